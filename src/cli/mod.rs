@@ -1,0 +1,82 @@
+//! Command-line front end (DESIGN.md §5). Each subcommand lives in its own file and returns an
+//! exit code; errors are printed here as one line and mapped to exit code 2.
+
+use clap::{Parser, Subcommand};
+
+mod iri;
+mod profile;
+mod response;
+
+/// Exit code: success.
+pub const EXIT_OK: i32 = 0;
+/// Exit code: a check failed (e.g. `regress` found drift).
+#[allow(dead_code)]
+pub const EXIT_CHECK_FAILED: i32 = 1;
+/// Exit code: bad input or runtime error.
+pub const EXIT_ERROR: i32 = 2;
+
+/// Whole-Life Pavement Performance Model: flexible-pavement damage under dynamic truck loads,
+/// run as seeded, parallel Monte-Carlo parameter studies.
+#[derive(Debug, Parser)]
+#[command(name = "wlppm", version, about, long_about = None)]
+pub struct Cli {
+    /// Print only errors.
+    #[arg(long, short, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// Print more detail about what is being done.
+    #[arg(long, short, global = true)]
+    pub verbose: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    Response(response::Args),
+    Iri(iri::Args),
+    Profile(profile::Args),
+}
+
+/// How chatty the commands should be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verbosity {
+    /// Errors only.
+    Quiet,
+    /// Normal output.
+    Normal,
+    /// Extra detail on stderr.
+    Verbose,
+}
+
+/// Parses the command line, runs the subcommand and returns the process exit code.
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_ERROR } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let verbosity = if cli.quiet {
+        Verbosity::Quiet
+    } else if cli.verbose {
+        Verbosity::Verbose
+    } else {
+        Verbosity::Normal
+    };
+    let result = match cli.command {
+        Command::Response(a) => response::run(a, verbosity),
+        Command::Iri(a) => iri::run(a, verbosity),
+        Command::Profile(a) => profile::run(a, verbosity),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            // One line on stderr; chains are joined so the root cause is visible.
+            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("error: {}", msg.join(": ").replace('\n', " "));
+            EXIT_ERROR
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! damage (not yet implemented).

@@ -1,0 +1,1 @@
+//! Layered-elastic primary response, influence functions and tables.

@@ -1,0 +1,1 @@
+//! simulation (not yet implemented).

@@ -1,0 +1,1 @@
+//! Quarter-car vehicles and fleets.
