@@ -1,1 +1,5 @@
-//! Quarter-car vehicles and fleets.
+//! Quarter-car vehicles and fleets: dynamic tyre forces over a road profile.
+
+pub mod tyre;
+
+pub use tyre::{ContactCircle, Tyre};
