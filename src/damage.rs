@@ -1,1 +1,357 @@
-//! damage (not yet implemented).
+//! Damage laws: fatigue (Eq 10–12), subgrade rut (Eq 15), asphalt viscous rut and modulus
+//! degradation (Eq 16), and the per-pass kernels that turn a tyre-force history and influence
+//! functions into damage at one point.
+//!
+//! **Quasi-static influence-function method.** A wheel at position ξ carrying force F(ξ) produces
+//! at a point x the response F(ξ)·I(x − ξ), where I is the response per newton (influence
+//! function) of the structure *at the response point*. As the wheel passes, the point sees the
+//! history h(ξ) = F(ξ)·I(x − ξ) over ξ.
+//!
+//! * Fatigue (Eq 10–12): peak counting (the paper's method) takes one cycle per pass at the
+//!   peak tensile longitudinal strain max_ξ h(ξ) at the bottom of the asphalt; rainflow counting
+//!   (ASTM E1049-85 §5.4.4) is offered as an option and counts every closed cycle of the history
+//!   with its range as the strain level. Miner's rule sums 1/Nf.
+//! * Subgrade rut (Eq 15): δ = L1·ε^L2 per pass (δ in mm, ε the peak vertical compressive strain
+//!   at the top of the subgrade **in strain**, DESIGN.md §2), with peak counting.
+//! * Asphalt viscous rut: Δw(x) = (1/V)·∫F(ξ)·I_v(x − ξ) dξ with I_v the rate of permanent
+//!   surface deflection per newton (m/s/N) — evaluated by the rectangle rule at the profile
+//!   spacing (exact to the accuracy of the sampled force, since I_v decays to zero at both ends).
+//! * Modulus degradation (Eq 16): E/E0 = exp(K·D), K = ln (E/E0)_c, and (E/E0)_c for D ≥ 1;
+//!   discretised to `levels` equal steps from 1 down to (E/E0)_c (paper: 9 levels, 1.0 … 0.2).
+//!
+//! Influence functions here are *half* functions: `half[k]` is the response at offset k·dx and,
+//! by symmetry of every tyre configuration about the load centre, also at −k·dx.
+
+use serde::{Deserialize, Serialize};
+
+/// How strain histories are reduced to cycles for Miner's rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CycleCounting {
+    /// One cycle per pass at the peak tensile strain (the paper's choice, after Gillespie et al.).
+    #[default]
+    Peak,
+    /// Rainflow counting of the whole history; each cycle's strain level is its range.
+    Rainflow,
+}
+
+/// Eq 15 subgrade rut law δ = L1·ε^L2 (δ mm per pass, ε in strain).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SubgradeRutLaw {
+    /// Multiplicative constant L1 (mm).
+    pub l1_mm: f64,
+    /// Exponent L2.
+    pub l2: f64,
+}
+
+impl SubgradeRutLaw {
+    /// Eq 15: permanent deformation (m) of one pass at peak compressive strain `strain`.
+    #[inline]
+    pub fn rut_per_pass_m(&self, strain: f64) -> f64 {
+        if strain <= 0.0 {
+            0.0
+        } else {
+            1e-3 * self.l1_mm * strain.powf(self.l2)
+        }
+    }
+}
+
+/// Eq 16 modulus degradation with its discretisation into levels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModulusDegradation {
+    /// (E/E0)_c, the modulus ratio at the end of the fatigue life (paper: 0.2).
+    pub residual_ratio: f64,
+    /// Number of discrete levels from 1.0 down to `residual_ratio` inclusive (paper: 9).
+    pub levels: usize,
+}
+
+impl Default for ModulusDegradation {
+    fn default() -> Self {
+        ModulusDegradation { residual_ratio: 0.2, levels: 9 }
+    }
+}
+
+impl ModulusDegradation {
+    /// Eq 16: continuous modulus ratio E/E0 at Miner damage `d`.
+    pub fn ratio(&self, d: f64) -> f64 {
+        if d >= 1.0 {
+            self.residual_ratio
+        } else {
+            (self.residual_ratio.ln() * d.max(0.0)).exp()
+        }
+    }
+
+    /// The modulus ratio of level `i` (0 = undamaged, 1.0; `levels − 1` = `residual_ratio`).
+    pub fn level_ratio(&self, level: usize) -> f64 {
+        if self.levels <= 1 {
+            return 1.0;
+        }
+        let step = (1.0 - self.residual_ratio) / (self.levels - 1) as f64;
+        1.0 - step * level.min(self.levels - 1) as f64
+    }
+
+    /// The level whose ratio is nearest to Eq 16's ratio at damage `d` (ties go to the less
+    /// damaged level, so an undamaged section stays at level 0).
+    pub fn level(&self, d: f64) -> usize {
+        if self.levels <= 1 {
+            return 0;
+        }
+        let step = (1.0 - self.residual_ratio) / (self.levels - 1) as f64;
+        let x = (1.0 - self.ratio(d)) / step;
+        // Round half down: level k covers ratios within half a step of its own.
+        let k = (x - 0.5).ceil().max(0.0) as usize;
+        k.min(self.levels - 1)
+    }
+}
+
+/// Peak of F(ξ)·I(x − ξ) over ξ for the point at sample index `j` of `force`.
+///
+/// `force[i]` is the tyre force (N) with the wheel at sample `i`; `half[k]` the influence
+/// function at offsets ±k·dx; only offsets `0..half.len()` with both samples inside `force`
+/// contribute. Returns the largest value (it may be negative only if I < 0 everywhere).
+#[inline]
+pub fn peak_response(force: &[f64], half: &[f64], j: usize) -> f64 {
+    let mut best = force.get(j).map_or(f64::NEG_INFINITY, |f| f * half[0]);
+    for (k, &ik) in half.iter().enumerate().skip(1) {
+        if let Some(&f) = force.get(j + k) {
+            best = best.max(f * ik);
+        }
+        if k <= j {
+            best = best.max(force[j - k] * ik);
+        }
+    }
+    best
+}
+
+/// Σ_ξ F(ξ)·I(x − ξ) over the samples around index `j` (the discrete convolution at one point).
+///
+/// Multiply by dx/V for the viscous rut per pass.
+#[inline]
+pub fn convolve_at(force: &[f64], half: &[f64], j: usize) -> f64 {
+    let mut s = force.get(j).map_or(0.0, |f| f * half[0]);
+    for (k, &ik) in half.iter().enumerate().skip(1) {
+        let fwd = force.get(j + k).copied().unwrap_or(0.0);
+        let back = if k <= j { force[j - k] } else { 0.0 };
+        s += (fwd + back) * ik;
+    }
+    s
+}
+
+/// The full response history F(ξ)·I(x − ξ) at sample `j`, ordered by wheel position ξ
+/// (for rainflow counting).
+pub fn response_history(force: &[f64], half: &[f64], j: usize, out: &mut Vec<f64>) {
+    out.clear();
+    let n = half.len();
+    for k in (1..n).rev() {
+        if k <= j {
+            out.push(force[j - k] * half[k]);
+        }
+    }
+    if let Some(&f) = force.get(j) {
+        out.push(f * half[0]);
+    }
+    for k in 1..n {
+        if let Some(&f) = force.get(j + k) {
+            out.push(f * half[k]);
+        }
+    }
+}
+
+/// One rainflow cycle: its range (peak − valley) and count (1 for a full, 0.5 for a half cycle).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RainflowCycle {
+    /// Range |peak − valley|.
+    pub range: f64,
+    /// Mean (peak + valley)/2.
+    pub mean: f64,
+    /// 1.0 for a full cycle, 0.5 for a residual half cycle.
+    pub count: f64,
+}
+
+/// Rainflow counting by the ASTM E1049-85 §5.4.4 four-point rule on the turning points of
+/// `history`; the residue is counted as half cycles.
+pub fn rainflow(history: &[f64], cycles: &mut Vec<RainflowCycle>) {
+    cycles.clear();
+    let mut stack: Vec<f64> = Vec::with_capacity(16);
+    let push_cycle = |cycles: &mut Vec<RainflowCycle>, a: f64, b: f64, count: f64| {
+        cycles.push(RainflowCycle { range: (a - b).abs(), mean: 0.5 * (a + b), count });
+    };
+    for p in turning_points(history) {
+        stack.push(p);
+        while stack.len() >= 3 {
+            let n = stack.len();
+            let x = (stack[n - 1] - stack[n - 2]).abs();
+            let y = (stack[n - 2] - stack[n - 3]).abs();
+            if x < y {
+                break;
+            }
+            if n == 3 {
+                // Y contains the starting point: half cycle, drop the first point.
+                push_cycle(cycles, stack[0], stack[1], 0.5);
+                stack.remove(0);
+            } else {
+                push_cycle(cycles, stack[n - 3], stack[n - 2], 1.0);
+                let last = stack[n - 1];
+                stack.truncate(n - 3);
+                stack.push(last);
+            }
+        }
+    }
+    for w in stack.windows(2) {
+        push_cycle(cycles, w[0], w[1], 0.5);
+    }
+}
+
+/// The local extrema of `x` including its end points (plateaus collapsed).
+fn turning_points(x: &[f64]) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::with_capacity(8);
+    for &v in x {
+        match out.len() {
+            0 => out.push(v),
+            1 => {
+                if v != out[0] {
+                    out.push(v)
+                }
+            }
+            n => {
+                let (a, b) = (out[n - 2], out[n - 1]);
+                if v == b {
+                    continue;
+                }
+                if (b - a) * (v - b) > 0.0 {
+                    out[n - 1] = v; // still moving the same way
+                } else {
+                    out.push(v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Miner damage (Eq 12) of one pass from a history under the chosen cycle counting.
+///
+/// `damage_per_cycle(ε)` is 1/Nf(ε) of Eq 10 with ε in strain.
+pub fn miner_damage_of_history(
+    history: &[f64],
+    counting: CycleCounting,
+    damage_per_cycle: impl Fn(f64) -> f64,
+    scratch: &mut Vec<RainflowCycle>,
+) -> f64 {
+    match counting {
+        CycleCounting::Peak => {
+            let peak = history.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if peak > 0.0 {
+                damage_per_cycle(peak)
+            } else {
+                0.0
+            }
+        }
+        CycleCounting::Rainflow => {
+            rainflow(history, scratch);
+            scratch.iter().map(|c| c.count * damage_per_cycle(c.range)).sum()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn eq15_matches_design_consistency_pairs() {
+        // DESIGN.md §2: all three (L1, L2) pairs give ≈ 4.8e-7 mm per pass at ε ≈ 1.95e-4.
+        for (l1, l2) in [(2.47e-3, 1.0), (3.31e8, 4.0), (4.63e6, 3.5)] {
+            let law = SubgradeRutLaw { l1_mm: l1, l2 };
+            let mm = 1e3 * law.rut_per_pass_m(1.95e-4);
+            assert!((mm / 4.8e-7 - 1.0).abs() < 0.06, "L2 = {l2}: {mm:e} mm");
+        }
+        assert_eq!(SubgradeRutLaw { l1_mm: 1.0, l2: 2.0 }.rut_per_pass_m(-1e-4), 0.0);
+    }
+
+    #[test]
+    fn eq16_ratio_and_levels() {
+        let m = ModulusDegradation::default();
+        assert_relative_eq!(m.ratio(0.0), 1.0);
+        assert_relative_eq!(m.ratio(1.0), 0.2);
+        assert_relative_eq!(m.ratio(5.0), 0.2);
+        assert_relative_eq!(m.ratio(0.5), 0.2f64.sqrt(), max_relative = 1e-12);
+        let ratios: Vec<f64> = (0..9).map(|l| m.level_ratio(l)).collect();
+        for (l, r) in ratios.iter().enumerate() {
+            assert_relative_eq!(*r, 1.0 - 0.1 * l as f64, epsilon = 1e-12);
+        }
+        assert_eq!(m.level(0.0), 0);
+        assert_eq!(m.level(1.0), 8);
+        assert_eq!(m.level(3.0), 8);
+        // E/E0 = 0.7 at D = ln 0.7 / ln 0.2 → level 3 exactly; slightly less damage rounds to it too.
+        let d07 = 0.7f64.ln() / 0.2f64.ln();
+        assert_eq!(m.level(d07), 3);
+        // The level is always the nearest ratio.
+        for i in 0..200 {
+            let d = i as f64 / 150.0;
+            let l = m.level(d);
+            let r = m.ratio(d);
+            for other in 0..9 {
+                assert!((m.level_ratio(l) - r).abs() <= (m.level_ratio(other) - r).abs() + 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn peak_and_convolution_against_brute_force() {
+        let force: Vec<f64> = (0..40).map(|i| 1000.0 + 100.0 * (i as f64 * 0.7).sin()).collect();
+        let half = [3.0, 2.0, 0.5, -0.4, -0.1];
+        for j in [0usize, 1, 3, 17, 38, 39] {
+            let mut best = f64::NEG_INFINITY;
+            let mut sum = 0.0;
+            for (i, f) in force.iter().enumerate() {
+                let k = (i as i64 - j as i64).unsigned_abs() as usize;
+                if k < half.len() {
+                    best = best.max(f * half[k]);
+                    sum += f * half[k];
+                }
+            }
+            assert_relative_eq!(peak_response(&force, &half, j), best);
+            assert_relative_eq!(convolve_at(&force, &half, j), sum, max_relative = 1e-14);
+            let mut h = Vec::new();
+            response_history(&force, &half, j, &mut h);
+            assert_relative_eq!(h.iter().sum::<f64>(), sum, max_relative = 1e-14);
+            assert_relative_eq!(h.iter().copied().fold(f64::NEG_INFINITY, f64::max), best);
+        }
+    }
+
+    #[test]
+    fn rainflow_matches_astm_e1049_example() {
+        // ASTM E1049-85 Fig. 6 example: -2, 1, -3, 5, -1, 3, -4, 4, -2.
+        // Expected (range: count): 3: 0.5, 4: 1.5, 6: 0.5, 8: 1.0, 9: 0.5.
+        let hist = [-2.0, 1.0, -3.0, 5.0, -1.0, 3.0, -4.0, 4.0, -2.0];
+        let mut cycles = Vec::new();
+        rainflow(&hist, &mut cycles);
+        let mut by_range = std::collections::BTreeMap::new();
+        for c in &cycles {
+            *by_range.entry(c.range as i64).or_insert(0.0) += c.count;
+        }
+        let expect: std::collections::BTreeMap<i64, f64> =
+            [(3, 0.5), (4, 1.5), (6, 0.5), (8, 1.0), (9, 0.5)].into_iter().collect();
+        assert_eq!(by_range, expect);
+    }
+
+    #[test]
+    fn rainflow_of_single_pulse_equals_peak_count() {
+        // A zero-to-peak-to-zero pulse is two half cycles of range = peak: one full cycle.
+        let hist = [0.0, 0.5, 1.0, 0.5, 0.0];
+        let law = |e: f64| e * e;
+        let mut s = Vec::new();
+        let peak = miner_damage_of_history(&hist, CycleCounting::Peak, law, &mut s);
+        let rain = miner_damage_of_history(&hist, CycleCounting::Rainflow, law, &mut s);
+        assert_relative_eq!(peak, 1.0);
+        assert_relative_eq!(rain, 1.0);
+        // Compressive valleys either side make the rainflow range larger than the peak.
+        let hist = [0.0, -0.2, 1.0, -0.2, 0.0];
+        let rain = miner_damage_of_history(&hist, CycleCounting::Rainflow, law, &mut s);
+        assert!(rain > 1.0);
+    }
+}
