@@ -45,6 +45,7 @@ pub mod profile;
 pub mod response;
 pub mod rng;
 pub mod simulation;
+pub mod study;
 pub mod vehicle;
 
 pub use error::{Error, Result};
