@@ -1,5 +1,28 @@
-//! Quarter-car vehicles and fleets: dynamic tyre forces over a road profile.
+//! Quarter-car vehicles and fleets: dynamic tyre forces over a road profile (paper, "Dynamic
+//! vehicle simulation", "Spatial repeatability", Appendix; DESIGN.md §2 "Vehicles", "Tyres and
+//! response points", "One increment").
+//!
+//! - [`quarter_car`]: the linear two-degree-of-freedom quarter-car (paper Figure 2), its steel and
+//!   air parameter sets, natural modes (eigenvalues of the system matrix) and analytic frequency
+//!   response.
+//! - [`simulate`]: the time integration over a sampled profile at constant speed — exact
+//!   state-transition discretisation for a piecewise-linear road, wheel lift-off located on the
+//!   exact trajectory, a static-load mode — prepared once per (car, speed, dx) and run in a hot
+//!   loop with a reusable output buffer.
+//! - [`fleet`]: vehicles (suspension, speed, traffic share, tyre) and fleets, with the simplified
+//!   case and minor-road defaults.
+//! - [`tyre`]: contact geometry of the wheel (how its force is spread over contact circles).
+//!
+//! Vehicle states and road elevations are positive **up** (the road profile's convention); the
+//! tyre force is a compression, positive, in N. The static wheel load uses
+//! g = [`GRAVITY_M_PER_S2`] = 9.81 m/s².
 
+pub mod fleet;
+pub mod quarter_car;
+pub mod simulate;
 pub mod tyre;
 
+pub use fleet::{Fleet, Vehicle};
+pub use quarter_car::{FrequencyResponse, NaturalMode, NaturalModes, QuarterCar, GRAVITY_M_PER_S2};
+pub use simulate::{LoadMode, QuarterCarSim, RunStats, Trace};
 pub use tyre::{ContactCircle, Tyre};

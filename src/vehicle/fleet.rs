@@ -1,0 +1,240 @@
+//! Vehicles and fleets: suspension, speed, traffic share and tyre of each quarter-car.
+//!
+//! A [`Fleet`] is the traffic of one realization: each [`Vehicle`] carries its share of the
+//! passes. Shares are fractions that must be > 0 and **sum to 1 within 1e-9**; they are *not*
+//! normalised silently, because a sum ≠ 1 almost always means a forgotten vehicle or percentages
+//! typed as fractions — the error says what the sum is and how to fix it.
+//!
+//! Defaults (DESIGN.md §2; paper "Spatial repeatability" and Appendix):
+//! - [`Fleet::simplified_case`]: one steel vehicle at 22.5 m/s (80 km/h) on a super-single tyre.
+//! - [`Fleet::minor_road`]: four steel vehicles with k_s = 0.396 / 0.817 / 1.616 / 1.017 MN/m at the
+//!   mid-points 11.2 / 15.6 / 20.1 / 24.6 m/s of the Appendix speed bands, traffic shares
+//!   5 / 19 / 48 / 28 %, dual tyres. Bands 1–3 have body-bounce wavelengths V/f ≈ 8 m, so they
+//!   load the same spots (spatial repeatability).
+
+use serde::{Deserialize, Serialize};
+
+use super::quarter_car::into_result;
+use super::{QuarterCar, QuarterCarSim, Tyre};
+use crate::{Error, Result};
+
+/// Tolerance on the sum of a fleet's traffic shares.
+pub const SHARE_SUM_TOLERANCE: f64 = 1e-9;
+
+/// One vehicle type of a fleet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vehicle {
+    /// A short unique name (used in keys and tables), e.g. `band-1`.
+    pub name: String,
+    /// Quarter-car parameters.
+    pub suspension: QuarterCar,
+    /// Constant speed (m/s).
+    pub speed_m_per_s: f64,
+    /// Fraction of the passes made by this vehicle (0 < share ≤ 1; a fleet's shares sum to 1).
+    pub share: f64,
+    /// Tyre configuration of the wheel.
+    pub tyre: Tyre,
+}
+
+impl Vehicle {
+    /// Prepares the quarter-car simulation of this vehicle for a profile spacing `dx_m`.
+    pub fn simulator(&self, dx_m: f64, substeps: usize) -> Result<QuarterCarSim> {
+        QuarterCarSim::new(&self.suspension, self.speed_m_per_s, dx_m, substeps)
+    }
+
+    /// Checks the vehicle; `path` is its field path (e.g. `fleets.minor.vehicles[2]`).
+    pub fn validate(&self, source_name: &str, path: &str) -> Result<()> {
+        let mut errors = Vec::new();
+        self.collect_problems(source_name, path, &mut errors);
+        into_result(errors)
+    }
+
+    fn collect_problems(&self, source_name: &str, path: &str, errors: &mut Vec<Error>) {
+        let field = |name: &str| if path.is_empty() { name.to_owned() } else { format!("{path}.{name}") };
+        if self.name.trim().is_empty() {
+            errors.push(Error::input(source_name, field("name"), "must not be empty", Some("give each vehicle a short name, e.g. \"band-1\"")));
+        }
+        self.suspension.collect_problems(source_name, &field("suspension"), errors);
+        let v = self.speed_m_per_s;
+        if !(v.is_finite() && v > 0.0) {
+            errors.push(Error::input(
+                source_name,
+                field("speed_m_per_s"),
+                format!("must be a finite number > 0, got {v}"),
+                Some("speeds are in m/s (80 km/h = 22.2 m/s)"),
+            ));
+        }
+        let s = self.share;
+        if !(s.is_finite() && s > 0.0 && s <= 1.0) {
+            errors.push(Error::input(
+                source_name,
+                field("share"),
+                format!("must be a fraction in (0, 1], got {s}"),
+                Some("shares are fractions of the passes, e.g. 0.48 for 48 %; drop vehicles with no traffic"),
+            ));
+        }
+        if let Err(problem) = self.tyre.validate() {
+            errors.push(Error::input(source_name, field("tyre"), problem, None));
+        }
+    }
+}
+
+/// The vehicles of one traffic stream.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fleet {
+    /// The vehicle types, in a fixed order (outputs follow it).
+    pub vehicles: Vec<Vehicle>,
+}
+
+impl Fleet {
+    /// The simplified case study: one steel vehicle at 22.5 m/s on a super-single tyre.
+    pub fn simplified_case() -> Self {
+        Fleet {
+            vehicles: vec![Vehicle {
+                name: "steel-80kmh".to_owned(),
+                suspension: QuarterCar::steel(),
+                speed_m_per_s: 22.5,
+                share: 1.0,
+                tyre: Tyre::super_single(),
+            }],
+        }
+    }
+
+    /// The minor-road fleet of the parameter study (paper Appendix; DESIGN.md §2).
+    pub fn minor_road() -> Self {
+        let bands = [(0.396e6, 11.2, 0.05), (0.817e6, 15.6, 0.19), (1.616e6, 20.1, 0.48), (1.017e6, 24.6, 0.28)];
+        Fleet {
+            vehicles: bands
+                .iter()
+                .enumerate()
+                .map(|(i, &(ks, v, share))| Vehicle {
+                    name: format!("band-{}", i + 1),
+                    suspension: QuarterCar::steel().with_suspension_stiffness(ks),
+                    speed_m_per_s: v,
+                    share,
+                    tyre: Tyre::dual(),
+                })
+                .collect(),
+        }
+    }
+
+    /// Checks every vehicle, unique names, and that the shares sum to 1 within
+    /// [`SHARE_SUM_TOLERANCE`]. Reports all problems; `path` is the fleet's field path.
+    pub fn validate(&self, source_name: &str, path: &str) -> Result<()> {
+        let field = |name: &str| if path.is_empty() { name.to_owned() } else { format!("{path}.{name}") };
+        let mut errors = Vec::new();
+        if self.vehicles.is_empty() {
+            errors.push(Error::input(source_name, field("vehicles"), "must list at least one vehicle", None));
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            v.collect_problems(source_name, &field(&format!("vehicles[{i}]")), &mut errors);
+            if self.vehicles[..i].iter().any(|o| o.name == v.name) {
+                errors.push(Error::input(
+                    source_name,
+                    field(&format!("vehicles[{i}].name")),
+                    format!("duplicate vehicle name {:?}", v.name),
+                    Some("vehicle names must be unique within a fleet"),
+                ));
+            }
+        }
+        let sum: f64 = self.vehicles.iter().map(|v| v.share).sum();
+        if !self.vehicles.is_empty() && sum.is_finite() && (sum - 1.0).abs() > SHARE_SUM_TOLERANCE {
+            errors.push(Error::input(
+                source_name,
+                field("vehicles[].share"),
+                format!("shares must sum to 1 (±{SHARE_SUM_TOLERANCE:e}), they sum to {sum}"),
+                Some("shares are fractions, not percentages; check for a missing vehicle or divide each share by the sum"),
+            ));
+        }
+        into_result(errors)
+    }
+
+    /// Prepares one simulator per vehicle, in fleet order.
+    pub fn simulators(&self, dx_m: f64, substeps: usize) -> Result<Vec<QuarterCarSim>> {
+        self.vehicles.iter().map(|v| v.simulator(dx_m, substeps)).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_fleets_are_valid_and_match_design() {
+        let f = Fleet::minor_road();
+        f.validate("defaults", "fleet").unwrap();
+        Fleet::simplified_case().validate("defaults", "fleet").unwrap();
+        let ks: Vec<f64> = f.vehicles.iter().map(|v| v.suspension.suspension_stiffness_n_per_m).collect();
+        assert_eq!(ks, vec![0.396e6, 0.817e6, 1.616e6, 1.017e6]);
+        assert!(f.vehicles.iter().all(|v| v.tyre == Tyre::dual() && v.suspension.sprung_mass_kg == 4500.0));
+    }
+
+    #[test]
+    fn bands_one_to_three_share_an_8_m_body_bounce_wavelength() {
+        // DESIGN.md §2 sanity check: V/f ≈ 8 m for bands 1–3 (f from the eigenvalues).
+        let f = Fleet::minor_road();
+        let lam: Vec<f64> =
+            f.vehicles.iter().map(|v| v.suspension.body_bounce_wavelength_m(v.speed_m_per_s).unwrap()).collect();
+        for l in &lam[..3] {
+            assert!((l - 8.0).abs() < 0.5, "{lam:?}");
+        }
+        assert!(lam[3] > 10.0, "{lam:?}");
+    }
+
+    #[test]
+    fn fleet_round_trips_through_toml_and_rejects_unknown_fields() {
+        let f = Fleet::minor_road();
+        // The toml crate is built with the `parse` feature only; JSON is the round-trip format here.
+        let json = serde_json::to_string(&f).unwrap();
+        assert!(json.contains("speed_m_per_s") && json.contains("suspension_stiffness_n_per_m"));
+        let back: Fleet = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, f);
+        let src = r#"
+            [[vehicles]]
+            name = "a"
+            speed_m_per_s = 22.5
+            share = 1.0
+            tyre = { kind = "super-single", radius_m = 0.135 }
+            suspension = { sprung_mass_kg = 4500, unsprung_mass_kg = 500, suspension_stiffness_n_per_m = 1.6e6, suspension_damping_ns_per_m = 15e3, tyre_stiffness_n_per_m = 3.5e6 }
+        "#;
+        let parsed: Fleet = toml::from_str(src).unwrap();
+        assert_eq!(parsed, Fleet::simplified_case_named("a"));
+        let bad = src.replace("share = 1.0", "share = 1.0\nspeed_kmh = 80");
+        assert!(toml::from_str::<Fleet>(&bad).is_err());
+        let bad = src.replace("tyre_stiffness_n_per_m", "tyre_stiffness");
+        assert!(toml::from_str::<Fleet>(&bad).is_err());
+    }
+
+    #[test]
+    fn validation_reports_every_problem_with_its_path() {
+        let mut f = Fleet::minor_road();
+        f.vehicles[0].speed_m_per_s = -3.0;
+        f.vehicles[1].share = 19.0;
+        f.vehicles[2].name = "band-1".into();
+        f.vehicles[3].suspension.unsprung_mass_kg = f64::NAN;
+        let msg = f.validate("study.toml", "fleets.minor").unwrap_err().to_string();
+        for s in [
+            "fleets.minor.vehicles[0].speed_m_per_s",
+            "fleets.minor.vehicles[1].share",
+            "fleets.minor.vehicles[2].name",
+            "fleets.minor.vehicles[3].suspension.unsprung_mass_kg",
+            "sum to",
+        ] {
+            assert!(msg.contains(s), "missing {s} in {msg}");
+        }
+        let mut g = Fleet::minor_road();
+        g.vehicles.pop();
+        assert!(g.validate("s", "").unwrap_err().to_string().contains("sum to 0.72"));
+        assert!(Fleet { vehicles: vec![] }.validate("s", "").is_err());
+    }
+
+    impl Fleet {
+        fn simplified_case_named(name: &str) -> Fleet {
+            let mut f = Fleet::simplified_case();
+            f.vehicles[0].name = name.to_owned();
+            f
+        }
+    }
+}

@@ -1,0 +1,631 @@
+//! Time integration of the quarter-car over a road profile: exact discretisation, wheel lift-off.
+//!
+//! ## Input and time base
+//!
+//! The road `y(x)` is a profile sampled at `x_i = i·dx` (m, elevation positive up), taken as
+//! **piecewise linear between samples** (first-order hold). The vehicle moves at a constant speed
+//! `V`, so the sample interval in time is `Δt = dx/V` and within an interval the road under the
+//! tyre is `y(t) = y_i + s·t` with slope-rate `s = (y_{i+1} − y_i)/Δt`.
+//!
+//! ## Discretisation
+//!
+//! Each contact mode is a linear (affine) system, written with the augmented state
+//! `ξ = [x, y, s, 1]` (7 components; `ẏ = s`, `ṡ = 0`):
+//!
+//! ```text
+//! in contact: ẋ = A_c x + b y            b = [0, 0, 0, k_t/m_u]
+//! airborne:   ẋ = A_a x + f              f = [0, 0, 0, −W/m_u],  A_a = A_c without k_t
+//! ξ(t+τ) = exp(M τ) ξ(t)                 M = [[A, b, 0, f], [0, 0, 1, 0], [0, 0, 0, 0], [0, 0, 0, 0]]
+//! ```
+//!
+//! so `x(t+τ) = Φ(τ) x + g_y(τ) y(t) + g_s(τ) s + g_1(τ)` is **exact** for a piecewise-linear road
+//! in either mode, at any step size. The matrix exponentials (nalgebra's Padé scaling-and-squaring
+//! `exp`) are computed once per (car, speed, dx, sub-steps) when a [`QuarterCarSim`] is built and
+//! reused for every run. Each profile interval may be split into `substeps` equal sub-steps.
+//!
+//! ## Wheel lift-off (a piecewise-linear, continuous system)
+//!
+//! The tyre force is `F = k_t·max(0, δ)` with the tyre deflection `δ = W/k_t + y − z_u`: the wheel
+//! is in contact while `δ > 0` and airborne while `δ ≤ 0`; both modes agree at `δ = 0`, so the
+//! state is continuous through a switch (no impact). Within a sub-step the code detects a switch
+//! (a sign change of `δ` at the sub-step end, or an interior extremum of `δ` — the cubic Hermite
+//! interpolant of `δ, δ̇` predicts the dip and the exact state at the predicted extremum confirms
+//! it) and locates it by bisection **on the exact trajectory**: the sub-step is divided into
+//! `2^30` time units and exact maps for every power-of-two number of units are precomputed, so the
+//! switch time is found to `Δt_sub/2^30` (≈ 4 ps at 0.1 m and 22.5 m/s) with 31 cheap
+//! matrix–vector products and no run-time matrix exponential. The rest of the sub-step is then
+//! integrated exactly in the new mode (further switches are handled the same way, at most
+//! [`MAX_SWITCHES_PER_SUBSTEP`]). A lift-off event is a contact → air transition.
+//!
+//! The output force is never negative: `F_i = 0` at samples where the wheel is airborne and
+//! `k_t·max(0, δ_i)` otherwise.
+//!
+//! ## Initial conditions and lead-in
+//!
+//! A run starts in static equilibrium at the first profile point (`z_s = z_u = y_0`, velocities
+//! zero, wheel in contact). The start-up transient (body bounce decays in ≈ 1/(ζω) ≈ 0.7 s for
+//! the steel set, ≈ 16 m at 22.5 m/s) is the caller's business: pass a profile that begins with
+//! a lead-in of road before the section of interest and discard the forces on the lead-in. The
+//! caller chooses the lead-in length (a few body-bounce decay lengths: 50–100 m is ample for the
+//! default sets).
+//!
+//! ## Units
+//!
+//! Road and states in m and m/s (positive up), forces in N (compression positive), time in s.
+
+use nalgebra::SMatrix;
+use serde::{Deserialize, Serialize};
+
+use super::QuarterCar;
+use crate::{Error, Result};
+
+/// log₂ of the number of time units per sub-step used to locate contact-mode switches.
+const UNIT_BITS: usize = 30;
+/// Number of precomputed power-of-two step maps per mode (2⁰ … 2³⁰ units).
+const LEVELS: usize = UNIT_BITS + 1;
+/// Largest accepted number of internal sub-steps per profile interval.
+pub const MAX_SUBSTEPS: usize = 4096;
+/// Upper bound on contact-mode switches handled inside one sub-step (a safeguard against a
+/// grazing contact chattering; the sub-step is then finished in the current mode).
+pub const MAX_SWITCHES_PER_SUBSTEP: usize = 16;
+
+/// Whether a vehicle applies its dynamic tyre force or only its static load (cases 0 and 2 of
+/// the paper use static loads).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LoadMode {
+    /// Tyre force from the quarter-car simulation over the profile.
+    #[default]
+    Dynamic,
+    /// The constant static wheel load W at every point.
+    Static,
+}
+
+/// Counters of one run (work and lift-off), in the spirit of "assert the work counters".
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunStats {
+    /// Profile points simulated (= output length).
+    pub points: usize,
+    /// Number of contact → air transitions.
+    pub liftoff_events: usize,
+    /// Output samples at which the wheel was airborne (force 0).
+    pub airborne_samples: usize,
+    /// Total airborne time (s), from the located switch times.
+    pub airborne_time_s: f64,
+    /// Sub-steps that went through the switch search (a work counter; 0 on a road without
+    /// near-lift-off events).
+    pub switch_searches: usize,
+}
+
+/// Full state history of a run (diagnostics and tests; the hot path is
+/// [`QuarterCarSim::tyre_forces`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    /// Time of each profile point, `i·Δt` (s).
+    pub time_s: Vec<f64>,
+    /// States `[z_s, ż_s, z_u, ż_u]` at each profile point (m, m/s; positive up; absolute, i.e.
+    /// on the same datum as the road).
+    pub states: Vec<[f64; 4]>,
+    /// Tyre force at each point (N, ≥ 0).
+    pub tyre_force_n: Vec<f64>,
+    /// Whether the wheel was airborne at each point.
+    pub airborne: Vec<bool>,
+    /// Counters of the run.
+    pub stats: RunStats,
+}
+
+/// Exact one-step map of one contact mode over one step length:
+/// `x' = Φ x + g_y y + g_s s + g_1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct StepMap {
+    phi: [[f64; 4]; 4],
+    gy: [f64; 4],
+    gs: [f64; 4],
+    g1: [f64; 4],
+}
+
+impl StepMap {
+    #[inline(always)]
+    fn apply(&self, x: &[f64; 4], y: f64, s: f64) -> [f64; 4] {
+        let mut r = [0.0; 4];
+        for (i, ri) in r.iter_mut().enumerate() {
+            let p = &self.phi[i];
+            *ri = p[0] * x[0] + p[1] * x[1] + p[2] * x[2] + p[3] * x[3]
+                + (self.gy[i] * y + self.gs[i] * s + self.g1[i]);
+        }
+        r
+    }
+
+    /// The exact map over time `tau` of `ẋ = A x + b y + f`, with `y` ramping at rate `s`.
+    fn exact(a: &nalgebra::Matrix4<f64>, b: &[f64; 4], f: &[f64; 4], tau: f64) -> Result<Self> {
+        let mut m = SMatrix::<f64, 7, 7>::zeros();
+        for i in 0..4 {
+            for j in 0..4 {
+                m[(i, j)] = a[(i, j)];
+            }
+            m[(i, 4)] = b[i];
+            m[(i, 6)] = f[i];
+        }
+        m[(4, 5)] = 1.0;
+        let e = (m * tau).exp();
+        if e.iter().any(|v| !v.is_finite()) {
+            return Err(Error::numerical("quarter-car discretisation", format!("exp(M·{tau:e}) is not finite")));
+        }
+        let mut map = StepMap { phi: [[0.0; 4]; 4], gy: [0.0; 4], gs: [0.0; 4], g1: [0.0; 4] };
+        for i in 0..4 {
+            for j in 0..4 {
+                map.phi[i][j] = e[(i, j)];
+            }
+            map.gy[i] = e[(i, 4)];
+            map.gs[i] = e[(i, 5)];
+            map.g1[i] = e[(i, 6)];
+        }
+        Ok(map)
+    }
+}
+
+/// A quarter-car prepared for one speed and profile spacing: holds the discretised matrices so
+/// that runs over many profiles cost only matrix–vector products.
+#[derive(Debug, Clone)]
+pub struct QuarterCarSim {
+    car: QuarterCar,
+    speed: f64,
+    dx: f64,
+    dt: f64,
+    substeps: usize,
+    h_sub: f64,
+    kt: f64,
+    static_load: f64,
+    static_deflection: f64,
+    /// Full sub-step maps, [contact, air] (the hot path).
+    full: [StepMap; 2],
+    /// `levels[mode][j]`: exact map over `2^j` units of `h_sub / 2^UNIT_BITS`.
+    levels: Box<[[StepMap; LEVELS]; 2]>,
+}
+
+impl QuarterCarSim {
+    /// Prepares `car` at `speed_m_per_s` over a profile spaced `dx_m`, with `substeps` ≥ 1 equal
+    /// internal sub-steps per profile interval (1 is exact between switches; more sub-steps only
+    /// tighten the detection of very short contact/air episodes).
+    pub fn new(car: &QuarterCar, speed_m_per_s: f64, dx_m: f64, substeps: usize) -> Result<Self> {
+        let mut errors = Vec::new();
+        car.collect_problems("quarter-car simulation", "suspension", &mut errors);
+        if !(speed_m_per_s.is_finite() && speed_m_per_s > 0.0) {
+            errors.push(Error::input(
+                "quarter-car simulation",
+                "speed_m_per_s",
+                format!("must be a finite number > 0, got {speed_m_per_s}"),
+                Some("give the vehicle speed in m/s, e.g. 22.5"),
+            ));
+        }
+        if !(dx_m.is_finite() && dx_m > 0.0) {
+            errors.push(Error::input(
+                "quarter-car simulation",
+                "dx_m",
+                format!("must be a finite number > 0, got {dx_m}"),
+                Some("give the profile spacing in m, e.g. 0.1"),
+            ));
+        }
+        if !(1..=MAX_SUBSTEPS).contains(&substeps) {
+            errors.push(Error::input(
+                "quarter-car simulation",
+                "substeps",
+                format!("must be between 1 and {MAX_SUBSTEPS}, got {substeps}"),
+                Some("1 is exact between contact switches; use 4–16 only for a refinement check"),
+            ));
+        }
+        super::quarter_car::into_result(errors)?;
+
+        let dt = dx_m / speed_m_per_s;
+        let h_sub = dt / substeps as f64;
+        let w = car.static_load_n();
+        let mu = car.unsprung_mass_kg;
+        let b_contact = [0.0, 0.0, 0.0, car.tyre_stiffness_n_per_m / mu];
+        let f_air = [0.0, 0.0, 0.0, -w / mu];
+        let a_contact = car.system_matrix(true);
+        let a_air = car.system_matrix(false);
+        let unit = h_sub / (1u64 << UNIT_BITS) as f64;
+        let mut maps = Vec::with_capacity(2);
+        for (a, b, f) in [(&a_contact, &b_contact, &[0.0; 4]), (&a_air, &[0.0; 4], &f_air)] {
+            let mut level = Vec::with_capacity(LEVELS);
+            for j in 0..LEVELS {
+                level.push(StepMap::exact(a, b, f, unit * (1u64 << j) as f64)?);
+            }
+            let level: [StepMap; LEVELS] = level.try_into().expect("LEVELS maps");
+            maps.push(level);
+        }
+        let levels: Box<[[StepMap; LEVELS]; 2]> = Box::new([maps[0], maps[1]]);
+        Ok(QuarterCarSim {
+            car: *car,
+            speed: speed_m_per_s,
+            dx: dx_m,
+            dt,
+            substeps,
+            h_sub,
+            kt: car.tyre_stiffness_n_per_m,
+            static_load: w,
+            static_deflection: w / car.tyre_stiffness_n_per_m,
+            full: [levels[0][UNIT_BITS], levels[1][UNIT_BITS]],
+            levels,
+        })
+    }
+
+    /// The car being simulated.
+    pub fn car(&self) -> &QuarterCar {
+        &self.car
+    }
+    /// Speed (m/s).
+    pub fn speed_m_per_s(&self) -> f64 {
+        self.speed
+    }
+    /// Profile spacing (m).
+    pub fn dx_m(&self) -> f64 {
+        self.dx
+    }
+    /// Time between profile points, dx/V (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+    /// Internal sub-steps per profile interval.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+    /// Static wheel load W (N).
+    pub fn static_load_n(&self) -> f64 {
+        self.static_load
+    }
+
+    /// Tyre force (N, ≥ 0) at every point of `road_m` (elevations at spacing dx, positive up),
+    /// written into `out` (cleared and resized; reuse it across calls to avoid allocation).
+    /// Starts in static equilibrium at the first point (see the module doc on lead-in).
+    ///
+    /// Errors (`Error::Numerical`) if the road holds a non-finite elevation.
+    pub fn tyre_forces(&self, road_m: &[f64], out: &mut Vec<f64>) -> Result<RunStats> {
+        out.clear();
+        out.resize(road_m.len(), 0.0);
+        let (kt, w) = (self.kt, self.static_deflection);
+        let y_ref = road_m.first().copied().unwrap_or(0.0);
+        self.run(road_m, |i, x, air| {
+            out[i] = if air { 0.0 } else { kt * (w + (road_m[i] - y_ref) - x[2]).max(0.0) };
+        })
+    }
+
+    /// Tyre forces in the given [`LoadMode`]: the simulation for `Dynamic`, the constant static
+    /// load W at every point for `Static` (then all counters but `points` are 0).
+    pub fn forces(&self, mode: LoadMode, road_m: &[f64], out: &mut Vec<f64>) -> Result<RunStats> {
+        match mode {
+            LoadMode::Dynamic => self.tyre_forces(road_m, out),
+            LoadMode::Static => {
+                out.clear();
+                out.resize(road_m.len(), self.static_load);
+                Ok(RunStats { points: road_m.len(), ..RunStats::default() })
+            }
+        }
+    }
+
+    /// The full state history of a dynamic run (allocates; for diagnostics and tests).
+    pub fn trace(&self, road_m: &[f64]) -> Result<Trace> {
+        let n = road_m.len();
+        let mut tr = Trace {
+            time_s: (0..n).map(|i| i as f64 * self.dt).collect(),
+            states: vec![[0.0; 4]; n],
+            tyre_force_n: vec![0.0; n],
+            airborne: vec![false; n],
+            stats: RunStats::default(),
+        };
+        let (kt, w) = (self.kt, self.static_deflection);
+        let y_ref = road_m.first().copied().unwrap_or(0.0);
+        tr.stats = self.run(road_m, |i, x, air| {
+            tr.states[i] = [x[0] + y_ref, x[1], x[2] + y_ref, x[3]];
+            tr.airborne[i] = air;
+            tr.tyre_force_n[i] = if air { 0.0 } else { kt * (w + (road_m[i] - y_ref) - x[2]).max(0.0) };
+        })?;
+        Ok(tr)
+    }
+
+    /// The integration loop. States are kept relative to the first road elevation `y_ref` (the
+    /// model is translation invariant) so absolute elevations cost no precision. `sink(i, x, air)`
+    /// receives the relative state at every profile point.
+    fn run<F: FnMut(usize, &[f64; 4], bool)>(&self, road_m: &[f64], mut sink: F) -> Result<RunStats> {
+        let mut stats = RunStats { points: road_m.len(), ..RunStats::default() };
+        let Some(&y_ref) = road_m.first() else {
+            return Ok(stats);
+        };
+        if !y_ref.is_finite() {
+            return Err(non_finite_road(road_m));
+        }
+        let mut x = [0.0; 4];
+        let mut air = false;
+        sink(0, &x, air);
+        let inv_dt = 1.0 / self.dt;
+        let inv_sub = 1.0 / self.substeps as f64;
+        for (i, pair) in road_m.windows(2).enumerate() {
+            let ya = pair[0] - y_ref;
+            let dy = pair[1] - pair[0];
+            let s = dy * inv_dt;
+            if self.substeps == 1 {
+                self.substep(&mut x, &mut air, ya, s, &mut stats);
+            } else {
+                for k in 0..self.substeps {
+                    self.substep(&mut x, &mut air, ya + dy * (k as f64 * inv_sub), s, &mut stats);
+                }
+            }
+            stats.airborne_samples += usize::from(air);
+            sink(i + 1, &x, air);
+        }
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(non_finite_road(road_m));
+        }
+        Ok(stats)
+    }
+
+    /// Advances one sub-step from road elevation `y0` (relative) at slope-rate `s`.
+    #[inline(always)]
+    fn substep(&self, x: &mut [f64; 4], air: &mut bool, y0: f64, s: f64, stats: &mut RunStats) {
+        let x1 = self.full[usize::from(*air)].apply(x, y0, s);
+        let sig = if *air { -1.0 } else { 1.0 };
+        let w = self.static_deflection;
+        let g1 = sig * (w + y0 + s * self.h_sub - x1[2]);
+        if g1 >= 0.0 {
+            // No sign change at the end; an interior dip of σδ is possible only if σδ̇ goes
+            // from negative to positive and σδ is small compared with h·|δ̇| (the cubic Hermite
+            // interpolant lies above min(g0, g1) − (4/27)·h·(|g0'| + |g1'|); 0.25 adds margin).
+            let gp0 = sig * (s - x[3]);
+            let gp1 = sig * (s - x1[3]);
+            let quiet = !(gp0 < 0.0 && gp1 > 0.0)
+                || (sig * (w + y0 - x[2])).min(g1) >= 0.25 * self.h_sub * (gp0.abs() + gp1.abs());
+            if quiet {
+                *x = x1;
+                if *air {
+                    stats.airborne_time_s += self.h_sub;
+                }
+                return;
+            }
+        }
+        self.switching_substep(x, air, y0, s, stats);
+    }
+
+    /// Exact state after `n` units from unit time `t` in one mode (composition of the
+    /// power-of-two maps).
+    fn advance(&self, x: &[f64; 4], air: bool, mut t: u64, n: u64, y0: f64, s: f64) -> [f64; 4] {
+        let unit = self.h_sub / (1u64 << UNIT_BITS) as f64;
+        let maps = &self.levels[usize::from(air)];
+        let mut x = *x;
+        for j in (0..LEVELS).rev() {
+            if n & (1u64 << j) != 0 {
+                x = maps[j].apply(&x, y0 + s * (t as f64 * unit), s);
+                t += 1u64 << j;
+            }
+        }
+        x
+    }
+
+    /// The slow path of one sub-step: find and cross every contact-mode switch exactly.
+    #[inline(never)]
+    #[cold]
+    fn switching_substep(&self, x: &mut [f64; 4], air: &mut bool, y0: f64, s: f64, stats: &mut RunStats) {
+        stats.switch_searches += 1;
+        let end: u64 = 1u64 << UNIT_BITS;
+        let unit = self.h_sub / end as f64;
+        let w = self.static_deflection;
+        let road = |t: u64| y0 + s * (t as f64 * unit);
+        let delta = |x: &[f64; 4], t: u64| w + road(t) - x[2];
+        let mut t = 0u64;
+        let mut xt = *x;
+        let mut switches = 0;
+        loop {
+            let mode = usize::from(*air);
+            let sig = if *air { -1.0 } else { 1.0 };
+            let x_end = self.advance(&xt, *air, t, end - t, y0, s);
+            let g_end = sig * delta(&x_end, end);
+            // First point b (in units) where the current mode is known to be violated.
+            let mut bracket = None;
+            if g_end < 0.0 || !g_end.is_finite() {
+                bracket = Some(end);
+            } else if end - t >= 2 {
+                let g0 = sig * delta(&xt, t);
+                let gp0 = sig * (s - xt[3]);
+                let gp1 = sig * (s - x_end[3]);
+                let h = (end - t) as f64 * unit;
+                if gp0 < 0.0 && gp1 > 0.0 && g0.min(g_end) < 0.25 * h * (gp0.abs() + gp1.abs()) {
+                    let theta = hermite_argmin(g0, gp0 * h, g_end, gp1 * h);
+                    let off = ((theta * (end - t) as f64).round() as u64).clamp(1, end - t - 1);
+                    let tm = t + off;
+                    let xm = self.advance(&xt, *air, t, off, y0, s);
+                    if sig * delta(&xm, tm) < 0.0 {
+                        bracket = Some(tm);
+                    }
+                }
+            }
+            let Some(b) = bracket else {
+                if *air {
+                    stats.airborne_time_s += (end - t) as f64 * unit;
+                }
+                xt = x_end;
+                break;
+            };
+            // Bisection on the exact trajectory: the last unit time in [t, b) still in this mode.
+            let mut tt = t;
+            let mut xw = xt;
+            for j in (0..LEVELS).rev() {
+                let step = 1u64 << j;
+                if tt + step < b {
+                    let xn = self.levels[mode][j].apply(&xw, road(tt), s);
+                    if sig * delta(&xn, tt + step) >= 0.0 {
+                        tt += step;
+                        xw = xn;
+                    }
+                }
+            }
+            // One unit further the other mode holds strictly; switch there.
+            xw = self.levels[mode][0].apply(&xw, road(tt), s);
+            tt += 1;
+            if *air {
+                stats.airborne_time_s += (tt - t) as f64 * unit;
+            } else {
+                stats.liftoff_events += 1;
+            }
+            *air = !*air;
+            xt = xw;
+            t = tt;
+            switches += 1;
+            if t >= end {
+                break;
+            }
+            if switches >= MAX_SWITCHES_PER_SUBSTEP {
+                if *air {
+                    stats.airborne_time_s += (end - t) as f64 * unit;
+                }
+                xt = self.advance(&xt, *air, t, end - t, y0, s);
+                break;
+            }
+        }
+        *x = xt;
+    }
+}
+
+/// Location θ ∈ (0, 1) of the minimum of the cubic Hermite interpolant with values `p0`, `p1` and
+/// θ-derivatives `d0 < 0 < d1` at θ = 0, 1 (bisection on its derivative).
+fn hermite_argmin(p0: f64, d0: f64, p1: f64, d1: f64) -> f64 {
+    let a = 2.0 * p0 - 2.0 * p1 + d0 + d1;
+    let b = -3.0 * p0 + 3.0 * p1 - 2.0 * d0 - d1;
+    let deriv = |th: f64| (3.0 * a * th + 2.0 * b) * th + d0;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if deriv(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+fn non_finite_road(road_m: &[f64]) -> Error {
+    match road_m.iter().position(|v| !v.is_finite()) {
+        Some(i) => Error::numerical(
+            "quarter-car run",
+            format!("road elevation at index {i} is {} (every elevation must be finite)", road_m[i]),
+        ),
+        None => Error::numerical("quarter-car run", "the vehicle state became non-finite"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Slow, obviously-correct reference: RK4 on the nonlinear ODE with F = k_t·max(0, δ), the
+    /// road linear between samples, `n` RK4 steps per profile interval.
+    fn rk4_forces(car: &QuarterCar, v: f64, dx: f64, road: &[f64], n: usize) -> Vec<f64> {
+        let (ms, mu) = (car.sprung_mass_kg, car.unsprung_mass_kg);
+        let (ks, cs, kt) =
+            (car.suspension_stiffness_n_per_m, car.suspension_damping_ns_per_m, car.tyre_stiffness_n_per_m);
+        let w = car.static_load_n();
+        let rhs = |x: &[f64; 4], y: f64| {
+            let fs = ks * (x[0] - x[2]) + cs * (x[1] - x[3]);
+            let ft = (w + kt * (y - x[2])).max(0.0);
+            [x[1], -fs / ms, x[3], (fs + ft - w) / mu]
+        };
+        let dt = dx / v;
+        let h = dt / n as f64;
+        let mut x = [road[0], 0.0, road[0], 0.0];
+        let mut out = vec![w];
+        for p in road.windows(2) {
+            let s = (p[1] - p[0]) / dt;
+            for k in 0..n {
+                let t0 = k as f64 * h;
+                let y = |t: f64| p[0] + s * t;
+                let add = |a: &[f64; 4], b: &[f64; 4], c: f64| [a[0] + c * b[0], a[1] + c * b[1], a[2] + c * b[2], a[3] + c * b[3]];
+                let k1 = rhs(&x, y(t0));
+                let k2 = rhs(&add(&x, &k1, h / 2.0), y(t0 + h / 2.0));
+                let k3 = rhs(&add(&x, &k2, h / 2.0), y(t0 + h / 2.0));
+                let k4 = rhs(&add(&x, &k3, h), y(t0 + h));
+                for i in 0..4 {
+                    x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                }
+            }
+            out.push((w + kt * (p[1] - x[2])).max(0.0));
+        }
+        out
+    }
+
+    #[test]
+    fn exact_map_matches_rk4_in_contact() {
+        // Smooth road that never lifts the wheel: exact discretisation vs fine RK4.
+        let car = QuarterCar::steel();
+        let (v, dx) = (20.0, 0.1);
+        let road: Vec<f64> = (0..600).map(|i| 0.004 * (0.9 * i as f64 * dx).sin() + 0.001 * (7.0 * i as f64 * dx).cos()).collect();
+        let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
+        let mut f = Vec::new();
+        let st = sim.tyre_forces(&road, &mut f).unwrap();
+        assert_eq!(st.liftoff_events, 0);
+        let r = rk4_forces(&car, v, dx, &road, 64);
+        let max_diff = f.iter().zip(&r).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(max_diff < 1e-5, "max |exact − RK4| = {max_diff} N");
+    }
+
+    #[test]
+    fn bump_lifts_wheel_and_matches_rk4() {
+        // A 40 mm step-like ramp up then down at speed: the wheel leaves the ground. Oracle: RK4
+        // with 2000 steps per interval on F = k_t·max(0, δ) (error O(h²) at the kinks).
+        let car = QuarterCar::steel();
+        let (v, dx) = (25.0, 0.1);
+        let mut road = vec![0.0; 400];
+        for (i, r) in road.iter_mut().enumerate() {
+            let x = i as f64 * dx;
+            if (10.0..10.3).contains(&x) {
+                *r = 0.04 * (x - 10.0) / 0.3;
+            } else if (10.3..13.0).contains(&x) {
+                *r = 0.04;
+            } else if (13.0..13.2).contains(&x) {
+                *r = 0.04 * (1.0 - (x - 13.0) / 0.2);
+            }
+        }
+        let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
+        let mut f = Vec::new();
+        let st = sim.tyre_forces(&road, &mut f).unwrap();
+        assert!(st.liftoff_events >= 1, "{st:?}");
+        assert!(st.airborne_samples >= 1, "{st:?}");
+        assert!(f.iter().all(|&v| v >= 0.0 && v.is_finite()));
+        let r = rk4_forces(&car, v, dx, &road, 2000);
+        let max_diff = f.iter().zip(&r).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(max_diff < 1e-2, "max |exact − RK4| = {max_diff} N, {st:?}");
+    }
+
+    #[test]
+    fn flat_road_stays_static_and_static_mode_is_constant() {
+        let car = QuarterCar::air();
+        let sim = QuarterCarSim::new(&car, 22.5, 0.1, 1).unwrap();
+        let road = vec![3.7; 100];
+        let mut f = Vec::new();
+        sim.tyre_forces(&road, &mut f).unwrap();
+        assert!(f.iter().all(|v| (v - 49_050.0).abs() < 1e-6), "{:?}", &f[..3]);
+        let st = sim.forces(LoadMode::Static, &[0.0, 1.0, -2.0], &mut f).unwrap();
+        assert_eq!(f, vec![car.static_load_n(); 3]);
+        assert_eq!(st.points, 3);
+        assert!(sim.tyre_forces(&[], &mut f).unwrap().points == 0 && f.is_empty());
+    }
+
+    #[test]
+    fn bad_inputs_are_errors_not_panics() {
+        let car = QuarterCar::steel();
+        for (v, dx, n) in [(0.0, 0.1, 1), (22.5, f64::NAN, 1), (22.5, 0.1, 0), (-1.0, -0.1, 99_999)] {
+            assert!(QuarterCarSim::new(&car, v, dx, n).is_err());
+        }
+        let e = QuarterCarSim::new(&car, -1.0, 0.1, 1).unwrap_err().to_string();
+        assert!(e.contains("speed_m_per_s"), "{e}");
+        let sim = QuarterCarSim::new(&car, 22.5, 0.1, 1).unwrap();
+        let mut f = Vec::new();
+        let e = sim.tyre_forces(&[0.0, 0.01, f64::NAN, 0.0], &mut f).unwrap_err().to_string();
+        assert!(e.contains("index 2"), "{e}");
+        assert!(sim.tyre_forces(&[f64::INFINITY, 0.0], &mut f).is_err());
+    }
+
+    #[test]
+    fn hermite_argmin_of_symmetric_parabola_is_centre() {
+        // p(θ) = (θ − ½)² − c: p0 = p1, d0 = −1, d1 = 1 ⇒ minimum at θ = ½.
+        assert!((hermite_argmin(0.25, -1.0, 0.25, 1.0) - 0.5).abs() < 1e-12);
+    }
+}
