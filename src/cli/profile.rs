@@ -1,12 +1,95 @@
-//! `wlppm profile` (placeholder until its issue lands).
+//! `wlppm profile --iri X --length-m L --seed S [--out FILE.csv] [--dx-m DX]` — a random surface
+//! profile (Eq 3) scaled to an exact IRI (DESIGN.md §5).
 
-use super::Verbosity;
+use std::io::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+
+use super::{Verbosity, EXIT_OK};
+use wlppm::profile::{io, iri, scale_to_iri, spectrum, IriFilter, Profile};
+use wlppm::rng::stream_rng;
 
 /// Arguments of `wlppm profile`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+#[command(
+    about = "Random road surface profile (Eq 3, PSD c·γ^-2.5) scaled to an exact IRI, as CSV",
+    long_about = "Random road surface profile from the one-sided PSD S(γ) = c·γ^-2.5 (Eq 3) with \
+                  random phases and inverse FFT, scaled so that its IRI is exactly the target. The \
+                  output covers 0 … L m (round(L/dx)+1 points, header `distance_m,elevation_m`); it \
+                  is cut from a synthesis at least 4096 points long so that wavelengths of several \
+                  hundred metres are present. Phases come from the seeded stream \
+                  (seed, \"surface\", no key): the same seed gives the same profile on any machine.",
+    after_help = "Examples:\n  wlppm profile --iri 2 --length-m 100 --seed 1 --out road.csv\n  \
+                  wlppm profile --iri 3 --length-m 400 --seed 7 --dx-m 0.05 > rough.csv"
+)]
+pub struct Args {
+    /// Target IRI of the output profile (mm/m = m/km), ≥ 0.
+    #[arg(long, value_name = "MM_PER_M")]
+    pub iri: f64,
+    /// Length of the output profile (m); at least 11 m plus the 0.25 m slope base.
+    #[arg(long = "length-m", value_name = "M")]
+    pub length_m: f64,
+    /// Seed of the random phases.
+    #[arg(long)]
+    pub seed: u64,
+    /// Output CSV file (stdout if omitted).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Sample spacing (m), in (0, 1].
+    #[arg(long = "dx-m", value_name = "M", default_value_t = 0.1)]
+    pub dx_m: f64,
+}
 
 /// Runs the subcommand.
-pub fn run(_args: Args, _v: Verbosity) -> anyhow::Result<i32> {
-    anyhow::bail!("`wlppm profile` is not implemented yet")
+pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
+    let bad = |field: &str, problem: String, fix: &str| {
+        wlppm::Error::input("command line", field, problem, Some(fix))
+    };
+    if !(args.iri.is_finite() && args.iri >= 0.0) {
+        return Err(bad("--iri", format!("must be finite and ≥ 0, got {}", args.iri), "e.g. --iri 2 for a new principal road").into());
+    }
+    if !(args.dx_m.is_finite() && args.dx_m > 0.0 && args.dx_m <= 1.0) {
+        return Err(bad("--dx-m", format!("must be in (0, 1] m, got {}", args.dx_m), "the paper uses --dx-m 0.1").into());
+    }
+    let filter = IriFilter::new(args.dx_m)?;
+    let min_len = (filter.min_points() - 1) as f64 * args.dx_m;
+    if !(args.length_m.is_finite() && args.length_m >= min_len - 1e-9) {
+        return Err(bad(
+            "--length-m",
+            format!("must be ≥ {min_len:.2} m (11 m IRI initialisation + slope base) at dx = {} m, got {}", args.dx_m, args.length_m),
+            "e.g. --length-m 100",
+        )
+        .into());
+    }
+    let m = (args.length_m / args.dx_m).round();
+    if m > 5e7 {
+        return Err(bad("--length-m", format!("{} points is too many", m + 1.0), "use a shorter profile or a coarser --dx-m").into());
+    }
+    let points = m as usize + 1;
+    let n_gen = points.next_power_of_two().max(spectrum::DEFAULT_SURFACE_POINTS);
+    // c only fixes the shape; IRI 2 ↔ c ≈ 7.3e-8.
+    let c = 7.3e-8;
+    let mut rng = stream_rng(args.seed, "surface", &[]);
+    let full = spectrum::surface_profile(c, n_gen, args.dx_m, &mut rng)?;
+    let mut profile = Profile::new(args.dx_m, full.elevation_m[..points].to_vec())?;
+    let factor = scale_to_iri(&mut profile, args.iri)?;
+    if v == Verbosity::Verbose {
+        eprintln!(
+            "profile: {points} points ({} m at dx = {} m) cut from {n_gen} synthesized; scale factor {factor:.6}; IRI {:.9} mm/m",
+            profile.length_m(),
+            args.dx_m,
+            iri(&profile)?
+        );
+    }
+    let text = io::profile_csv_string(&profile);
+    match &args.out {
+        Some(path) => std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?,
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(text.as_bytes()).context("writing to stdout")?;
+            out.flush().context("writing to stdout")?;
+        }
+    }
+    Ok(EXIT_OK)
 }
