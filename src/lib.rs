@@ -37,6 +37,7 @@
 //! `DefaultHasher`. Parallel results are collected in key order and reduced sequentially.
 #![deny(missing_docs)]
 
+pub mod aggregate;
 pub mod climate;
 pub mod damage;
 pub mod error;
@@ -45,6 +46,7 @@ pub mod profile;
 pub mod response;
 pub mod rng;
 pub mod simulation;
+pub mod store;
 pub mod study;
 pub mod vehicle;
 
