@@ -349,6 +349,26 @@ mod tests {
     }
 
     #[test]
+    fn eq3_mean_iri_is_about_7400_sqrt_c() {
+        // DESIGN.md §2: expected IRI ≈ 7.4e3·√c mm/m (IRI 2 ↔ c ≈ 7.3e-8). A property of the
+        // spectrum, so checked loosely (±5 %) on the mean over 48 seeds of 409.6 m (measured:
+        // 7411 ± 10, per-seed spread ≈ 1 %).
+        let c = 7.3e-8;
+        let spec = SurfaceSpectrum::new(c).unwrap();
+        let plan = SpectralSynthesizer::new(4096, 0.1, |g| spec.psd(g)).unwrap();
+        let vals: Vec<f64> = (0..48u64)
+            .map(|s| {
+                let p = Profile { dx_m: 0.1, elevation_m: plan.generate(&mut stream_rng(s, "surface", &["iri"])) };
+                iri::iri(&p).unwrap() / c.sqrt()
+            })
+            .collect();
+        let mean = vals.iter().sum::<f64>() / vals.len() as f64;
+        let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (vals.len() - 1) as f64).sqrt();
+        eprintln!("IRI/√c = {mean:.1} ± {:.1} (sd {sd:.1}, 48 seeds × 409.6 m)", sd / (vals.len() as f64).sqrt());
+        assert!((mean / 7.4e3 - 1.0).abs() < 0.05, "IRI/√c = {mean}");
+    }
+
+    #[test]
     fn bad_inputs_are_errors() {
         assert!(SurfaceSpectrum::new(0.0).is_err());
         assert!(SurfaceSpectrum::new(f64::NAN).is_err());
