@@ -367,14 +367,13 @@ impl QuarterCarSim {
         let w = self.static_deflection;
         let g1 = sig * (w + y0 + s * self.h_sub - x1[2]);
         if g1 >= 0.0 {
-            // No sign change at the end; an interior dip of σδ is possible only if σδ̇ goes
-            // from negative to positive and σδ is small compared with h·|δ̇| (the cubic Hermite
-            // interpolant lies above min(g0, g1) − (4/27)·h·(|g0'| + |g1'|); 0.25 adds margin).
+            // No sign change at the end. An interior dip of σδ below 0 is possible only if σδ is
+            // small compared with h·|δ̇| at the ends: the cubic Hermite interpolant of (δ, δ̇)
+            // lies above min(g0, g1) − (4/27)·h·(|g0'| + |g1'|); 0.25 adds margin for the
+            // difference between the true trajectory and the cubic.
             let gp0 = sig * (s - x[3]);
             let gp1 = sig * (s - x1[3]);
-            let quiet = !(gp0 < 0.0 && gp1 > 0.0)
-                || (sig * (w + y0 - x[2])).min(g1) >= 0.25 * self.h_sub * (gp0.abs() + gp1.abs());
-            if quiet {
+            if (sig * (w + y0 - x[2])).min(g1) >= 0.25 * self.h_sub * (gp0.abs() + gp1.abs()) {
                 *x = x1;
                 if *air {
                     stats.airborne_time_s += self.h_sub;
@@ -400,6 +399,79 @@ impl QuarterCarSim {
         x
     }
 
+    /// Axle acceleration z̈_u (m/s²) of a relative state with the road at relative elevation `y`.
+    fn axle_acceleration(&self, x: &[f64; 4], air: bool, y: f64) -> f64 {
+        let c = &self.car;
+        let susp = c.suspension_stiffness_n_per_m * (x[0] - x[2]) + c.suspension_damping_ns_per_m * (x[1] - x[3]);
+        let tyre = if air { -self.static_load } else { self.kt * (y - x[2]) };
+        (susp + tyre) / c.unsprung_mass_kg
+    }
+
+    /// Looks for an interior dip of σδ below zero between unit times `t` and `end` (both ends
+    /// valid in the current mode) and returns a unit time at which the mode is violated.
+    ///
+    /// Candidates are the interior local minima of the cubic Hermite interpolant of (σδ, σδ̇);
+    /// each is refined on the exact trajectory by Newton's method on σδ̇ = 0 (σδ̈ = σ(ÿ − z̈_u)
+    /// with ÿ = 0 within the step), safeguarded by bisection when σδ̇ changes sign over the
+    /// step, and the exact σδ at the refined minimum decides.
+    #[allow(clippy::too_many_arguments)]
+    fn interior_violation(
+        &self,
+        xt: &[f64; 4],
+        t: u64,
+        x_end: &[f64; 4],
+        end: u64,
+        air: bool,
+        y0: f64,
+        s: f64,
+    ) -> Option<u64> {
+        let unit = self.h_sub / (1u64 << UNIT_BITS) as f64;
+        let sig = if air { -1.0 } else { 1.0 };
+        let w = self.static_deflection;
+        let road = |t: u64| y0 + s * (t as f64 * unit);
+        let g = |x: &[f64; 4], t: u64| sig * (w + road(t) - x[2]);
+        let gp = |x: &[f64; 4]| sig * (s - x[3]);
+        let (g0, g1, gp0, gp1) = (g(xt, t), g(x_end, end), gp(xt), gp(x_end));
+        let span = end - t;
+        let h = span as f64 * unit;
+        if g0.min(g1) >= 0.25 * h * (gp0.abs() + gp1.abs()) {
+            return None;
+        }
+        for theta in hermite_local_minima(g0, gp0 * h, g1, gp1 * h).into_iter().flatten() {
+            // Safeguarding bracket [lo, hi] with σδ̇(lo) < 0 < σδ̇(hi), when the ends provide one.
+            let mut bracket = (gp0 < 0.0 && gp1 > 0.0).then_some((t, end));
+            let mut tm = t + ((theta * span as f64).round() as u64).clamp(1, span - 1);
+            let mut xm = self.advance(xt, air, t, tm - t, y0, s);
+            for _ in 0..40 {
+                let d1 = gp(&xm);
+                let d2 = -sig * self.axle_acceleration(&xm, air, road(tm));
+                if let Some((lo, hi)) = bracket.as_mut() {
+                    if d1 < 0.0 {
+                        *lo = tm;
+                    } else {
+                        *hi = tm;
+                    }
+                }
+                let newton = (d2 > 0.0).then(|| tm as f64 - d1 / d2 / unit);
+                let next = match (newton, bracket) {
+                    (Some(n), Some((lo, hi))) if n > lo as f64 && n < hi as f64 => n.round() as u64,
+                    (_, Some((lo, hi))) => lo + (hi - lo) / 2,
+                    (Some(n), None) => (n.round().max((t + 1) as f64) as u64).min(end - 1),
+                    (None, None) => break,
+                };
+                if next == tm || bracket.is_some_and(|(lo, hi)| hi - lo <= 1) {
+                    break;
+                }
+                tm = next;
+                xm = self.advance(xt, air, t, tm - t, y0, s);
+            }
+            if g(&xm, tm) < 0.0 {
+                return Some(tm);
+            }
+        }
+        None
+    }
+
     /// The slow path of one sub-step: find and cross every contact-mode switch exactly.
     #[inline(never)]
     #[cold]
@@ -423,19 +495,7 @@ impl QuarterCarSim {
             if g_end < 0.0 || !g_end.is_finite() {
                 bracket = Some(end);
             } else if end - t >= 2 {
-                let g0 = sig * delta(&xt, t);
-                let gp0 = sig * (s - xt[3]);
-                let gp1 = sig * (s - x_end[3]);
-                let h = (end - t) as f64 * unit;
-                if gp0 < 0.0 && gp1 > 0.0 && g0.min(g_end) < 0.25 * h * (gp0.abs() + gp1.abs()) {
-                    let theta = hermite_argmin(g0, gp0 * h, g_end, gp1 * h);
-                    let off = ((theta * (end - t) as f64).round() as u64).clamp(1, end - t - 1);
-                    let tm = t + off;
-                    let xm = self.advance(&xt, *air, t, off, y0, s);
-                    if sig * delta(&xm, tm) < 0.0 {
-                        bracket = Some(tm);
-                    }
-                }
+                bracket = self.interior_violation(&xt, t, &x_end, end, *air, y0, s);
             }
             let Some(b) = bracket else {
                 if *air {
@@ -484,22 +544,30 @@ impl QuarterCarSim {
     }
 }
 
-/// Location θ ∈ (0, 1) of the minimum of the cubic Hermite interpolant with values `p0`, `p1` and
-/// θ-derivatives `d0 < 0 < d1` at θ = 0, 1 (bisection on its derivative).
-fn hermite_argmin(p0: f64, d0: f64, p1: f64, d1: f64) -> f64 {
+/// Interior local minima θ ∈ (0, 1) of the cubic Hermite interpolant with values `p0`, `p1` and
+/// θ-derivatives `d0`, `d1` at θ = 0, 1 (at most one, the cubic having at most one local minimum).
+fn hermite_local_minima(p0: f64, d0: f64, p1: f64, d1: f64) -> [Option<f64>; 1] {
+    // p(θ) = aθ³ + bθ² + d0·θ + p0; p'(θ) = 3aθ² + 2bθ + d0; minimum where p' = 0 and p'' > 0.
     let a = 2.0 * p0 - 2.0 * p1 + d0 + d1;
     let b = -3.0 * p0 + 3.0 * p1 - 2.0 * d0 - d1;
-    let deriv = |th: f64| (3.0 * a * th + 2.0 * b) * th + d0;
-    let (mut lo, mut hi) = (0.0, 1.0);
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if deriv(mid) < 0.0 {
-            lo = mid;
+    let (qa, qb, qc) = (3.0 * a, 2.0 * b, d0);
+    let is_min = |th: f64| th > 0.0 && th < 1.0 && 2.0 * qa * th + qb > 0.0;
+    let root = if qa.abs() <= 1e-14 * (qb.abs() + qc.abs()) {
+        // Quadratic p: one stationary point.
+        (qb != 0.0).then(|| -qc / qb).filter(|&th| is_min(th))
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            None
         } else {
-            hi = mid;
+            // Stable roots of the quadratic; the minimum is the one with p'' = ±√disc > 0.
+            let sq = disc.sqrt();
+            let q = -0.5 * (qb + qb.signum() * sq);
+            let roots = [q / qa, if q != 0.0 { qc / q } else { f64::NAN }];
+            roots.into_iter().find(|&th| is_min(th))
         }
-    }
-    0.5 * (lo + hi)
+    };
+    [root]
 }
 
 fn non_finite_road(road_m: &[f64]) -> Error {
@@ -595,6 +663,29 @@ mod tests {
     }
 
     #[test]
+    fn airborne_episodes_inside_one_step_are_caught() {
+        // A staircase road with 0.5 m spacing at 20 m/s (Δt = 25 ms): after each 75 mm rise over
+        // one interval (every 3 m) the axle overshoots and hops off the flat tread for a few ms
+        // (≈ 9 ms on average), mostly landing again before the next sample, so δ > 0 at both ends of the step that holds the episode.
+        // Only the interior-extremum check can see these. Oracles: 64 sub-steps and RK4.
+        let car = QuarterCar::steel();
+        let (v, dx) = (20.0, 0.5);
+        let road: Vec<f64> = (0..400).map(|i| 0.075 * ((i + 5) / 6) as f64).collect();
+        let mut f1 = Vec::new();
+        let mut f64_ = Vec::new();
+        let s1 = QuarterCarSim::new(&car, v, dx, 1).unwrap().tyre_forces(&road, &mut f1).unwrap();
+        let s64 = QuarterCarSim::new(&car, v, dx, 64).unwrap().tyre_forces(&road, &mut f64_).unwrap();
+        assert!(s1.liftoff_events > 20, "{s1:?}");
+        assert!(s1.airborne_samples < s1.liftoff_events / 2, "episodes should be mostly between samples: {s1:?}");
+        assert_eq!(s1.liftoff_events, s64.liftoff_events, "{s1:?} {s64:?}");
+        assert!((s1.airborne_time_s - s64.airborne_time_s).abs() < 1e-9, "{s1:?} {s64:?}");
+        let r = rk4_forces(&car, v, dx, &road, 1000);
+        let d64 = f1.iter().zip(&f64_).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let drk = f1.iter().zip(&r).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(d64 < 1e-4 && drk < 0.05, "1× vs 64×: {d64} N, vs RK4: {drk} N");
+    }
+
+    #[test]
     fn flat_road_stays_static_and_static_mode_is_constant() {
         let car = QuarterCar::air();
         let sim = QuarterCarSim::new(&car, 22.5, 0.1, 1).unwrap();
@@ -624,8 +715,12 @@ mod tests {
     }
 
     #[test]
-    fn hermite_argmin_of_symmetric_parabola_is_centre() {
-        // p(θ) = (θ − ½)² − c: p0 = p1, d0 = −1, d1 = 1 ⇒ minimum at θ = ½.
-        assert!((hermite_argmin(0.25, -1.0, 0.25, 1.0) - 0.5).abs() < 1e-12);
+    fn hermite_local_minimum_of_known_cubics() {
+        // p(θ) = (θ − ½)²: p0 = p1 = ¼, d0 = −1, d1 = 1 ⇒ minimum at θ = ½.
+        assert!((hermite_local_minima(0.25, -1.0, 0.25, 1.0)[0].unwrap() - 0.5).abs() < 1e-12);
+        // p(θ) = θ³ − θ²: p(0) = 0, p'(0) = 0 (a maximum), p(1) = 0, p'(1) = 1 ⇒ minimum at θ = ⅔.
+        assert!((hermite_local_minima(0.0, 0.0, 0.0, 1.0)[0].unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        // p(θ) = θ: monotone, no interior minimum.
+        assert!(hermite_local_minima(0.0, 1.0, 1.0, 1.0)[0].is_none());
     }
 }
