@@ -1,9 +1,240 @@
-//! One WLPPM instance: the whole-life loop (DESIGN.md §2, "One increment", "Criteria").
+//! One WLPPM instance: the whole-life loop (paper Fig 1; DESIGN.md §2 "One increment",
+//! "Criteria").
 //!
-//! (The loop itself is being written; this file currently holds the output types that the store
-//! and the aggregator consume.)
+//! ## Geometry
+//!
+//! The evaluated section has `N = length/dx` points at x_j = j·dx (0.1 m default), grouped into
+//! sub-sections of `subsection_m` (0.5 m) that each carry one asphalt-thickness level (fixed)
+//! and one modulus-degradation level (updated after every increment, Eq 16). The road the
+//! vehicles drive on is longer: a **lead-in** before the section lets the quarter-car dynamics
+//! settle, and a short **lead-out** after it keeps every influence function inside the sampled
+//! forces. Road sample `lead_in + j` is section point `j`.
+//!
+//! ## One increment
+//!
+//! 1. Every vehicle of the fleet is driven over the current road (or applies its static load),
+//!    giving its tyre force at every road sample.
+//! 2. The increment is split into climate slices (the calendar months it spans, merged when
+//!    nothing differs between them). For each slice, each vehicle and each (thickness level,
+//!    modulus level) present, the asphalt modulus E = E0·(E/E0)_level with E0 from Eq 2, 4, 6–8
+//!    at that slice's air temperature, the layer's thickness, the vehicle's speed and the age, and
+//!    the asphalt viscosity λ_a from Eq 13–14, select influence functions from the
+//!    [`InfluenceSource`].
+//! 3. At each point the influence functions of its sub-section are blended linearly with the
+//!    neighbouring sub-section's (weight ½ at a boundary, 1 at a sub-section centre; paper,
+//!    "Pavement stiffness variations"), and the damage kernels of [`crate::damage`] give the
+//!    per-pass fatigue (peak or rainflow, Eq 10–12), subgrade rut (Eq 15, peak counting) and
+//!    viscous asphalt rut ((1/V)·∫F·I_v dξ), weighted by the slice's passes × the vehicle's share.
+//!    For the convolution (linear in I) the blend is applied to the results, which is identical.
+//! 4. The rut (asphalt + subgrade) is subtracted from the section's profile. The lead-in is
+//!    lowered by the rut at the section entrance and the lead-out by the rut at its exit, so the
+//!    road stays continuous and no artificial step excites the vehicles (a constant offset of
+//!    the whole lead-in, where the vehicle starts in equilibrium, excites nothing).
+//! 5. With modulus feedback on, each sub-section's level is set from its mean fatigue damage.
+//!
+//! A history row (passes, time, rut mean / percentile / max with its asphalt and subgrade parts,
+//! fatigue mean / percentile / max, IRI of the section, mean modulus ratio, lift-off count) is
+//! recorded after every increment; row 0 is the initial state. Critical and failure pass counts
+//! are interpolated in the history ([`crate::aggregate::Criteria`]).
+//!
+//! Units: lengths m (rut reported in mm in the history), forces N, moduli MPa.
 
 use serde::{Deserialize, Serialize};
+
+use crate::aggregate::{percentile_select, Criteria};
+use crate::climate::{Climate, HOURS_PER_MONTH};
+use crate::damage::{self, CycleCounting, ModulusDegradation, RainflowCycle, SubgradeRutLaw};
+use crate::materials::{Asphalt, FatigueLaw, MixDesign};
+use crate::profile::{IriFilter, Levels};
+use crate::vehicle::{Fleet, LoadMode, QuarterCarSim, Tyre};
+use crate::{Error, Result};
+
+// ---------------------------------------------------------------------------------------------
+// Configuration
+// ---------------------------------------------------------------------------------------------
+
+/// The asphalt layer: nominal thickness, Poisson's ratio, mix design and ageing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AsphaltLayer {
+    /// Nominal (mean) thickness (m).
+    pub thickness_m: f64,
+    /// Poisson's ratio (paper: 0.4).
+    pub poisson: f64,
+    /// Mix design (Eq 5–7, 11, 14).
+    pub mix: MixDesign,
+    /// Ageing reaction constant Λ of Eq 8 (°C²/h), `None` = no ageing.
+    pub ageing_lambda: Option<f64>,
+}
+
+/// The layers under the asphalt: granular sub-base and semi-infinite subgrade.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LowerLayers {
+    /// Granular sub-base thickness (m; paper: 0.2).
+    pub granular_thickness_m: f64,
+    /// Granular sub-base modulus (MPa; paper: 100).
+    pub granular_modulus_mpa: f64,
+    /// Granular sub-base Poisson's ratio (paper: 0.3).
+    pub granular_poisson: f64,
+    /// Subgrade modulus (MPa; Eq 9: 10·CBR).
+    pub subgrade_modulus_mpa: f64,
+    /// Subgrade Poisson's ratio (paper: 0.4).
+    pub subgrade_poisson: f64,
+}
+
+/// The evaluated section and the road around it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Section {
+    /// Evaluated length (m; paper: 100).
+    pub length_m: f64,
+    /// Point spacing (m; paper: 0.1).
+    pub dx_m: f64,
+    /// Sub-section length for thickness and modulus levels (m; paper: 0.5).
+    pub subsection_m: f64,
+    /// Road before the section, for the vehicle dynamics to settle (m).
+    pub lead_in_m: f64,
+    /// Road after the section, at least the influence functions' reach (m).
+    pub lead_out_m: f64,
+}
+
+impl Section {
+    /// Number of evaluated points, round(length/dx).
+    pub fn points(&self) -> usize {
+        (self.length_m / self.dx_m).round() as usize
+    }
+    /// Number of lead-in samples, round(lead_in/dx).
+    pub fn lead_in_points(&self) -> usize {
+        (self.lead_in_m / self.dx_m).round() as usize
+    }
+    /// Number of lead-out samples, round(lead_out/dx).
+    pub fn lead_out_points(&self) -> usize {
+        (self.lead_out_m / self.dx_m).round() as usize
+    }
+    /// Total road samples: lead-in + section + lead-out.
+    pub fn road_points(&self) -> usize {
+        self.lead_in_points() + self.points() + self.lead_out_points()
+    }
+    /// Number of sub-sections, ceil(points·dx/subsection) (the last may be shorter).
+    pub fn subsections(&self) -> usize {
+        crate::profile::sections::subsection_count(self.points(), self.dx_m, self.subsection_m)
+    }
+}
+
+/// How the horizon is divided into increments (profile and modulus updates).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Increments {
+    /// Each increment spans this many months of traffic (minor road: 1).
+    Months(u32),
+    /// The horizon is split into this many equal increments (simplified case: 80).
+    Count(u32),
+}
+
+/// Traffic volume and time stepping.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Traffic {
+    /// Passes of the whole fleet per year, spread evenly over the months (default 75 000).
+    pub passes_per_year: f64,
+    /// Cumulative passes at which the simulation stops.
+    pub horizon_passes: f64,
+    /// Increment definition.
+    pub increments: Increments,
+}
+
+/// How the viscous asphalt rut rate I_v is obtained (DESIGN.md §2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ViscousMethod {
+    /// Elastic–viscous analogy: asphalt E → λ_a, ν → 0.499, lower layers rigid (default).
+    #[default]
+    ElasticViscousAnalogy,
+    /// Depth integral of [σ_z − ½(σ_r + σ_θ)]/λ_a under the elastic stresses.
+    DeviatorIntegral,
+}
+
+/// Damage laws and feedback switches.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DamageModel {
+    /// Last term of log10 k1 in Eq 11 (default −40.7, LR1132; printed −46.06).
+    pub fatigue_constant: f64,
+    /// Cycle counting for fatigue.
+    pub cycle_counting: CycleCounting,
+    /// Subgrade rut law (Eq 15).
+    pub subgrade: SubgradeRutLaw,
+    /// Modulus degradation (Eq 16) and its levels.
+    pub degradation: ModulusDegradation,
+    /// Whether fatigue damage lowers the asphalt modulus of later increments.
+    pub modulus_feedback: bool,
+    /// Viscous rut method.
+    pub viscous_method: ViscousMethod,
+}
+
+/// Everything that defines one WLPPM instance except the random inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstanceConfig {
+    /// Asphalt layer.
+    pub asphalt: AsphaltLayer,
+    /// Granular and subgrade layers.
+    pub lower: LowerLayers,
+    /// Section geometry.
+    pub section: Section,
+    /// Monthly climate (Eq 1).
+    pub climate: Climate,
+    /// Traffic and increments.
+    pub traffic: Traffic,
+    /// Damage laws.
+    pub damage: DamageModel,
+    /// Critical and failure criteria.
+    pub criteria: Criteria,
+    /// The vehicle fleet.
+    pub fleet: Fleet,
+    /// Dynamic or static tyre forces.
+    pub loads: LoadMode,
+    /// Pass counts at which whole profiles are kept (the first increment reaching each is used);
+    /// the initial state is always kept when this is non-empty.
+    pub snapshot_passes: Vec<f64>,
+    /// Internal quarter-car sub-steps per profile interval (1 is exact for a piecewise-linear road).
+    pub vehicle_substeps: usize,
+}
+
+/// The random (or measured) inputs of one instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstanceInputs {
+    /// Initial road elevation (m, up positive) at spacing dx: lead-in, section, lead-out
+    /// ([`Section::road_points`] samples).
+    pub road_m: Vec<f64>,
+    /// Asphalt thickness level of every sub-section (values in m).
+    pub thickness: Levels,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Influence functions
+// ---------------------------------------------------------------------------------------------
+
+/// Half influence functions per newton of wheel force at offsets k·dx, k = 0, 1, … (symmetric).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct InfluenceSet {
+    /// Longitudinal strain ε_xx at the bottom of the asphalt (tension positive), per N.
+    pub strain_bottom: Vec<f64>,
+    /// Vertical compressive strain at the top of the subgrade (compression positive), per N.
+    pub strain_subgrade: Vec<f64>,
+    /// Rate of permanent surface deflection for unit asphalt viscosity (m/s per N, times MPa·s):
+    /// divide by λ_a (MPa·s) for I_v.
+    pub viscous_unit: Vec<f64>,
+}
+
+/// Where influence functions come from: interpolated tables for studies, direct solves or
+/// closed-form stand-ins in tests. Must be shareable across threads.
+pub trait InfluenceSource: Sync {
+    /// Influence functions for the tyre, asphalt thickness `h_m` and asphalt modulus `e_mpa`,
+    /// written into `out` (buffers reused to avoid allocation in the loop).
+    fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()>;
+    /// Profile spacing the functions are sampled at (m).
+    fn dx_m(&self) -> f64;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Outputs
+// ---------------------------------------------------------------------------------------------
 
 /// The damage mode by which a pavement reaches a criterion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -80,4 +311,672 @@ pub struct IncrementRecord {
     pub modulus_ratio_mean: f64,
     /// Wheel lift-off events summed over the fleet's simulated runs in this increment.
     pub liftoff_events: u64,
+}
+
+/// The section's state per point at one pass count.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Cumulative passes.
+    pub passes: f64,
+    /// Surface elevation of the section's points (m, up positive).
+    pub elevation_m: Vec<f64>,
+    /// Asphalt (viscous) rut per point (m).
+    pub rut_asphalt_m: Vec<f64>,
+    /// Subgrade rut per point (m).
+    pub rut_subgrade_m: Vec<f64>,
+    /// Miner fatigue damage per point.
+    pub fatigue: Vec<f64>,
+    /// Asphalt thickness per point (its sub-section's level, m).
+    pub thickness_m: Vec<f64>,
+    /// Modulus ratio E/E0 per point (its sub-section's level).
+    pub modulus_ratio: Vec<f64>,
+}
+
+/// Everything one instance produces.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Row 0 = initial state, then one row per increment.
+    pub history: Vec<IncrementRecord>,
+    /// When the critical thresholds were reached.
+    pub critical: CriterionPasses,
+    /// When the failure thresholds were reached.
+    pub failure: CriterionPasses,
+    /// Whole-section snapshots at the requested pass counts.
+    pub snapshots: Vec<Snapshot>,
+    /// Distinct material-range warnings raised during the run.
+    pub warnings: Vec<String>,
+}
+
+impl Outcome {
+    /// The last history row (the state at the horizon).
+    pub fn last(&self) -> &IncrementRecord {
+        self.history.last().expect("a history has at least its initial row")
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The loop
+// ---------------------------------------------------------------------------------------------
+
+/// A climate slice of an increment: part of one calendar month.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Slice {
+    air_c: f64,
+    hours: f64,
+    passes: f64,
+}
+
+/// Per-point blending: own sub-section, neighbour and the own weight.
+#[derive(Debug, Clone, Copy)]
+struct Blend {
+    own: usize,
+    other: usize,
+    w_own: f64,
+}
+
+/// Checks an instance before it runs; every problem is reported with its field.
+pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> {
+    let mut errs = Vec::new();
+    let src = "instance";
+    let s = &config.section;
+    let mut need = |ok: bool, field: &str, problem: String| {
+        if !ok {
+            errs.push(Error::input(src, field, problem, None));
+        }
+    };
+    need(s.dx_m.is_finite() && s.dx_m > 0.0, "section.dx_m", format!("must be > 0, got {}", s.dx_m));
+    need(s.length_m.is_finite() && s.length_m >= 10.0 * s.dx_m, "section.length_m", format!("must be ≥ 10·dx, got {}", s.length_m));
+    need(s.subsection_m.is_finite() && s.subsection_m >= s.dx_m, "section.subsection_m", format!("must be ≥ dx, got {}", s.subsection_m));
+    need(s.lead_in_m.is_finite() && s.lead_in_m >= 0.0, "section.lead_in_m", format!("must be ≥ 0, got {}", s.lead_in_m));
+    need(s.lead_out_m.is_finite() && s.lead_out_m >= 0.0, "section.lead_out_m", format!("must be ≥ 0, got {}", s.lead_out_m));
+    let t = &config.traffic;
+    need(t.passes_per_year.is_finite() && t.passes_per_year > 0.0, "traffic.passes_per_year", format!("must be > 0, got {}", t.passes_per_year));
+    need(t.horizon_passes.is_finite() && t.horizon_passes > 0.0, "traffic.horizon_passes", format!("must be > 0, got {}", t.horizon_passes));
+    match t.increments {
+        Increments::Months(m) => need(m > 0, "traffic.increment_months", "must be ≥ 1".into()),
+        Increments::Count(n) => need(n > 0, "traffic.increments", "must be ≥ 1".into()),
+    }
+    need(config.vehicle_substeps >= 1, "vehicle_substeps", "must be ≥ 1".into());
+    let h = config.asphalt.thickness_m;
+    need(h.is_finite() && h > 0.0, "pavement.asphalt.thickness_mm", format!("must be > 0, got {}", h * 1e3));
+    if s.dx_m > 0.0 && s.subsection_m > 0.0 && s.length_m > 0.0 {
+        need(
+            inputs.road_m.len() == s.road_points(),
+            "road",
+            format!("has {} samples, the section needs lead-in + section + lead-out = {}", inputs.road_m.len(), s.road_points()),
+        );
+        need(
+            inputs.thickness.index.len() == s.subsections(),
+            "thickness",
+            format!("has {} sub-sections, the section has {}", inputs.thickness.index.len(), s.subsections()),
+        );
+    }
+    need(inputs.road_m.iter().all(|v| v.is_finite()), "road", "contains a non-finite elevation".into());
+    need(inputs.thickness.values.iter().all(|v| v.is_finite() && *v > 0.0), "thickness", "every level must be a finite thickness > 0".into());
+    match errs.len() {
+        0 => Ok(()),
+        1 => Err(errs.pop().expect("one error")),
+        _ => Err(Error::Inputs(errs)),
+    }
+}
+
+/// The climate slices of an increment spanning months [t0, t1) of traffic: calendar-month
+/// pieces, merged where neither temperature nor age differs (no ageing and equal temperature).
+fn slices(config: &InstanceConfig, t0_months: f64, t1_months: f64, passes: f64) -> Vec<Slice> {
+    let span = t1_months - t0_months;
+    let mut out: Vec<Slice> = Vec::new();
+    let mut t = t0_months;
+    while t < t1_months - 1e-12 {
+        let month = t.floor();
+        let end = (month + 1.0).min(t1_months);
+        let frac = (end - t) / span;
+        let air = config.climate.air_temperature(month as u64);
+        let hours = 0.5 * (t + end) * HOURS_PER_MONTH;
+        let p = passes * frac;
+        let ageing = config.asphalt.ageing_lambda.is_some();
+        match out.iter_mut().find(|s| !ageing && s.air_c == air) {
+            Some(s) => s.passes += p,
+            None => out.push(Slice { air_c: air, hours, passes: p }),
+        }
+        t = end;
+    }
+    out
+}
+
+/// The blend of every section point (see the module doc, step 3).
+fn blends(section: &Section) -> Vec<Blend> {
+    let n = section.points();
+    let m = section.subsections();
+    let l = section.subsection_m;
+    (0..n)
+        .map(|j| {
+            let x = j as f64 * section.dx_m;
+            let own = crate::profile::sections::subsection_of(j, section.dx_m, l).min(m - 1);
+            let lo = own as f64 * l;
+            let centre = lo + 0.5 * l;
+            if x < centre && own > 0 {
+                Blend { own, other: own - 1, w_own: 0.5 + (x - lo) / l }
+            } else if x >= centre && own + 1 < m {
+                Blend { own, other: own + 1, w_own: 0.5 + (lo + l - x) / l }
+            } else {
+                Blend { own, other: own, w_own: 1.0 }
+            }
+        })
+        .collect()
+}
+
+/// Runs one WLPPM instance to the horizon.
+pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences: &dyn InfluenceSource) -> Result<Outcome> {
+    validate(config, inputs)?;
+    let sec = config.section;
+    let dx = sec.dx_m;
+    if (influences.dx_m() - dx).abs() > 1e-12 * dx {
+        return Err(Error::input("instance", "section.dx_m", format!("{dx} m differs from the influence tables' spacing {} m", influences.dx_m()), None));
+    }
+    let n = sec.points();
+    let n_sub = sec.subsections();
+    let i0 = sec.lead_in_points();
+    let asphalt = Asphalt::new(config.asphalt.mix, config.asphalt.ageing_lambda);
+    let fatigue_law: FatigueLaw = asphalt.fatigue_law(config.damage.fatigue_constant);
+    let blend = blends(&sec);
+    let levels = &inputs.thickness;
+    let n_t = levels.values.len();
+    let n_m = config.damage.degradation.levels.max(1);
+    let point_thickness: Vec<f64> = blend.iter().map(|b| levels.value_of(b.own)).collect();
+
+    let sims: Vec<QuarterCarSim> = config.fleet.simulators(dx, config.vehicle_substeps)?;
+    let iri_filter = IriFilter::new(dx)?;
+    let initial_road = inputs.road_m.clone();
+    let mut road = inputs.road_m.clone();
+
+    // State.
+    let mut rut_a = vec![0.0; n];
+    let mut rut_s = vec![0.0; n];
+    let mut fat = vec![0.0; n];
+    let mut mod_level = vec![0usize; n_sub];
+
+    // Increment plan.
+    let months_per_pass = 12.0 / config.traffic.passes_per_year;
+    let (n_inc, passes_per_inc) = match config.traffic.increments {
+        Increments::Months(m) => {
+            let p = config.traffic.passes_per_year * f64::from(m) / 12.0;
+            ((config.traffic.horizon_passes / p - 1e-9).ceil().max(1.0) as u32, p)
+        }
+        Increments::Count(c) => (c, config.traffic.horizon_passes / f64::from(c)),
+    };
+
+    let mut warnings: Vec<String> = Vec::new();
+    let mut history = Vec::with_capacity(n_inc as usize + 1);
+    let mut scratch = Scratch::default();
+    let section_road = |road: &[f64]| road[i0..=i0 + n.min(road.len() - i0 - 1)].to_vec();
+    history.push(record(0, 0.0, 0.0, f64::NAN, &rut_a, &rut_s, &fat, &mod_level, &config.damage.degradation, &config.criteria, iri_filter.iri(&section_road(&road))?, 0, &mut scratch)?);
+    history[0].air_temperature_c = config.climate.mean_air_temperature(0, 12);
+
+    let mut snapshots = Vec::new();
+    let mut pending: Vec<f64> = config.snapshot_passes.clone();
+    pending.sort_by(f64::total_cmp);
+    if !pending.is_empty() {
+        snapshots.push(snapshot(0.0, &road[i0..i0 + n], &rut_a, &rut_s, &fat, &point_thickness, &blend, &mod_level, &config.damage.degradation));
+        pending.retain(|&p| p > 0.0);
+    }
+
+    // Per-(thickness level, modulus level) influence functions for the current vehicle/slice.
+    let mut table: Vec<Option<InfluenceSet>> = vec![None; n_t * n_m];
+    let mut forces: Vec<f64> = Vec::with_capacity(road.len());
+    let mut inc_rut_a = vec![0.0; n];
+    let mut inc_rut_s = vec![0.0; n];
+    let mut inc_fat = vec![0.0; n];
+
+    let mut passes_done = 0.0;
+    for k in 1..=n_inc {
+        let passes = passes_per_inc.min(config.traffic.horizon_passes - passes_done).max(0.0);
+        let t0 = passes_done * months_per_pass;
+        let t1 = (passes_done + passes) * months_per_pass;
+        let slices = slices(config, t0, t1, passes);
+        inc_rut_a.iter_mut().for_each(|v| *v = 0.0);
+        inc_rut_s.iter_mut().for_each(|v| *v = 0.0);
+        inc_fat.iter_mut().for_each(|v| *v = 0.0);
+        let mut liftoffs = 0u64;
+
+        // Which (thickness, modulus) level pairs occur.
+        let mut present = vec![false; n_t * n_m];
+        for s in 0..n_sub {
+            present[levels.index[s] * n_m + mod_level[s]] = true;
+        }
+
+        for (veh, sim) in config.fleet.vehicles.iter().zip(&sims) {
+            let stats = sim.forces(config.loads, &road, &mut forces)?;
+            liftoffs += stats.liftoff_events as u64;
+            if forces.iter().any(|f| !f.is_finite()) {
+                return Err(Error::numerical("quarter-car", format!("non-finite tyre force for vehicle `{}`", veh.name)));
+            }
+            for sl in &slices {
+                let weight = sl.passes * veh.share;
+                if weight <= 0.0 {
+                    continue;
+                }
+                // Influence functions for every present level pair.
+                let mut lambda_by_t = vec![0.0; n_t];
+                for t in 0..n_t {
+                    let h = levels.values[t];
+                    let st = asphalt.state(sl.air_c, h, veh.speed_m_per_s, sl.hours);
+                    for w in &st.warnings {
+                        let msg = format!("{}: {}", w.equation, w.message);
+                        if !warnings.contains(&msg) {
+                            warnings.push(msg);
+                        }
+                    }
+                    lambda_by_t[t] = st.mix_viscosity_mpa_s;
+                    for m in 0..n_m {
+                        let idx = t * n_m + m;
+                        if !present[idx] {
+                            continue;
+                        }
+                        let e = st.mix_stiffness_mpa * config.damage.degradation.level_ratio(m);
+                        let set = table[idx].get_or_insert_with(InfluenceSet::default);
+                        influences.influence(&veh.tyre, h, e, set)?;
+                    }
+                }
+                accumulate(
+                    &forces,
+                    i0,
+                    &blend,
+                    &levels.index,
+                    &mod_level,
+                    n_m,
+                    &table,
+                    &lambda_by_t,
+                    dx / veh.speed_m_per_s,
+                    weight,
+                    &config.damage,
+                    &fatigue_law,
+                    &mut inc_fat,
+                    &mut inc_rut_s,
+                    &mut inc_rut_a,
+                    &mut scratch,
+                );
+            }
+        }
+
+        for j in 0..n {
+            rut_a[j] += inc_rut_a[j];
+            rut_s[j] += inc_rut_s[j];
+            fat[j] += inc_fat[j];
+        }
+        if !rut_a.iter().chain(&rut_s).chain(&fat).all(|v| v.is_finite()) {
+            return Err(Error::numerical("damage accumulation", format!("non-finite damage after increment {k}")));
+        }
+        update_road(&mut road, &initial_road, i0, n, &rut_a, &rut_s);
+        if config.damage.modulus_feedback {
+            update_modulus_levels(&mut mod_level, &fat, &blend, &config.damage.degradation);
+        }
+        passes_done += passes;
+        let years = passes_done / config.traffic.passes_per_year;
+        let air = slices.iter().map(|s| s.air_c * s.passes).sum::<f64>() / passes.max(f64::MIN_POSITIVE);
+        let iri = iri_filter.iri(&section_road(&road))?;
+        history.push(record(k, passes_done, years, air, &rut_a, &rut_s, &fat, &mod_level, &config.damage.degradation, &config.criteria, iri, liftoffs, &mut scratch)?);
+        while let Some(&p) = pending.first() {
+            if passes_done + 1e-9 * passes_done.max(1.0) >= p {
+                snapshots.push(snapshot(passes_done, &road[i0..i0 + n], &rut_a, &rut_s, &fat, &point_thickness, &blend, &mod_level, &config.damage.degradation));
+                pending.remove(0);
+            } else {
+                break;
+            }
+        }
+    }
+
+    let lives = config.criteria.lives(&history);
+    Ok(Outcome { history, critical: lives.critical, failure: lives.failure, snapshots, warnings })
+}
+
+#[derive(Default)]
+struct Scratch {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    hist: Vec<f64>,
+    cycles: Vec<RainflowCycle>,
+    work: Vec<f64>,
+}
+
+/// Adds one vehicle's passes in one climate slice to the increment's damage.
+///
+/// `forces[i]` is the tyre force with the wheel at road sample `i`; section point `j` is road
+/// sample `i0 + j`. `table[t·n_m + m]` holds the influence functions of thickness level `t` at
+/// modulus level `m` (filled for every pair present), `lambda_by_t[t]` the asphalt viscosity of
+/// thickness level `t`, `dt` = dx/V the time the wheel takes per sample and `weight` the passes.
+#[allow(clippy::too_many_arguments)]
+fn accumulate(
+    forces: &[f64],
+    i0: usize,
+    blend: &[Blend],
+    thick_level: &[usize],
+    mod_level: &[usize],
+    n_m: usize,
+    table: &[Option<InfluenceSet>],
+    lambda_by_t: &[f64],
+    dt: f64,
+    weight: f64,
+    damage_model: &DamageModel,
+    fatigue_law: &FatigueLaw,
+    fat: &mut [f64],
+    rut_s: &mut [f64],
+    rut_a: &mut [f64],
+    scratch: &mut Scratch,
+) {
+    let get = |s: usize| -> (&InfluenceSet, usize) {
+        let t = thick_level[s];
+        let set = table[t * n_m + mod_level[s]].as_ref().expect("influence functions of every present level pair are filled");
+        (set, t)
+    };
+    let law = damage_model.subgrade;
+    for (j, b) in blend.iter().enumerate() {
+        let i = i0 + j;
+        let (own, t_own) = get(b.own);
+        let (other, t_other) = get(b.other);
+        let same = std::ptr::eq(own, other) || b.w_own >= 1.0;
+        // Peak-type responses need the blended influence functions themselves.
+        let (bottom, subgrade): (&[f64], &[f64]) = if same {
+            (&own.strain_bottom, &own.strain_subgrade)
+        } else {
+            blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own);
+            blend_into(&mut scratch.b, &own.strain_subgrade, &other.strain_subgrade, b.w_own);
+            (&scratch.a, &scratch.b)
+        };
+        let d_fat = match damage_model.cycle_counting {
+            CycleCounting::Peak => {
+                let peak = damage::peak_response(forces, positive_part(bottom), i);
+                fatigue_law.damage_per_cycle(peak)
+            }
+            CycleCounting::Rainflow => {
+                damage::response_history(forces, bottom, i, &mut scratch.hist);
+                damage::miner_damage_of_history(&scratch.hist, CycleCounting::Rainflow, |e| fatigue_law.damage_per_cycle(e), &mut scratch.cycles)
+            }
+        };
+        let peak_sub = damage::peak_response(forces, positive_part(subgrade), i);
+        let d_sub = law.rut_per_pass_m(peak_sub);
+        // The convolution is linear in I_v: blend the results (identical, and cheaper).
+        let mut conv = damage::convolve_at(forces, &own.viscous_unit, i) / lambda_by_t[t_own];
+        if !same {
+            let c_other = damage::convolve_at(forces, &other.viscous_unit, i) / lambda_by_t[t_other];
+            conv = b.w_own * conv + (1.0 - b.w_own) * c_other;
+        }
+        fat[j] += weight * d_fat;
+        rut_s[j] += weight * d_sub;
+        rut_a[j] += weight * dt * conv;
+    }
+}
+
+/// `out = w·a + (1 − w)·b`, the shorter function padded with zeros.
+fn blend_into(out: &mut Vec<f64>, a: &[f64], b: &[f64], w: f64) {
+    out.clear();
+    let n = a.len().max(b.len());
+    out.extend((0..n).map(|k| w * a.get(k).copied().unwrap_or(0.0) + (1.0 - w) * b.get(k).copied().unwrap_or(0.0)));
+}
+
+/// The prefix of a half influence function up to its last positive value. With non-negative
+/// forces, offsets beyond it give F·I ≤ 0 and cannot raise a positive peak (a non-positive peak
+/// does no damage either way), so peak searches can stop there.
+fn positive_part(half: &[f64]) -> &[f64] {
+    match half.iter().rposition(|&v| v > 0.0) {
+        Some(k) => &half[..=k],
+        None => &half[..1.min(half.len())],
+    }
+}
+
+/// Section profile = initial − rut; lead-in and lead-out follow the rut at the section's ends.
+fn update_road(road: &mut [f64], initial: &[f64], i0: usize, n: usize, rut_a: &[f64], rut_s: &[f64]) {
+    let entrance = rut_a[0] + rut_s[0];
+    let exit = rut_a[n - 1] + rut_s[n - 1];
+    for i in 0..road.len() {
+        let r = if i < i0 {
+            entrance
+        } else if i < i0 + n {
+            rut_a[i - i0] + rut_s[i - i0]
+        } else {
+            exit
+        };
+        road[i] = initial[i] - r;
+    }
+}
+
+/// Eq 16 feedback: each sub-section's modulus level from the mean fatigue damage of its points.
+fn update_modulus_levels(levels: &mut [usize], fat: &[f64], blend: &[Blend], deg: &ModulusDegradation) {
+    let mut sum = vec![0.0; levels.len()];
+    let mut cnt = vec![0usize; levels.len()];
+    for (j, b) in blend.iter().enumerate() {
+        sum[b.own] += fat[j];
+        cnt[b.own] += 1;
+    }
+    for s in 0..levels.len() {
+        if cnt[s] > 0 {
+            levels[s] = deg.level(sum[s] / cnt[s] as f64);
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record(
+    increment: u32,
+    passes: f64,
+    years: f64,
+    air: f64,
+    rut_a: &[f64],
+    rut_s: &[f64],
+    fat: &[f64],
+    mod_level: &[usize],
+    deg: &ModulusDegradation,
+    criteria: &Criteria,
+    iri: f64,
+    liftoffs: u64,
+    scratch: &mut Scratch,
+) -> Result<IncrementRecord> {
+    let n = rut_a.len() as f64;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let work = &mut scratch.work;
+    work.clear();
+    work.extend(rut_a.iter().zip(rut_s).map(|(a, s)| 1e3 * (a + s)));
+    let rut_mean = work.iter().sum::<f64>() / n;
+    let rut_max = work.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let rut_p = percentile_select(work, criteria.percentile)?.unwrap_or(0.0);
+    work.clear();
+    work.extend_from_slice(fat);
+    let fat_max = work.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let fat_p = percentile_select(work, criteria.percentile)?.unwrap_or(0.0);
+    Ok(IncrementRecord {
+        increment,
+        passes,
+        years,
+        air_temperature_c: air,
+        rut_mean_mm: rut_mean,
+        rut_p95_mm: rut_p,
+        rut_max_mm: rut_max,
+        rut_asphalt_mean_mm: 1e3 * mean(rut_a),
+        rut_subgrade_mean_mm: 1e3 * mean(rut_s),
+        fatigue_mean: mean(fat),
+        fatigue_p95: fat_p,
+        fatigue_max: fat_max,
+        iri_mm_per_m: iri,
+        modulus_ratio_mean: mod_level.iter().map(|&l| deg.level_ratio(l)).sum::<f64>() / mod_level.len() as f64,
+        liftoff_events: liftoffs,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn snapshot(
+    passes: f64,
+    elevation: &[f64],
+    rut_a: &[f64],
+    rut_s: &[f64],
+    fat: &[f64],
+    thickness: &[f64],
+    blend: &[Blend],
+    mod_level: &[usize],
+    deg: &ModulusDegradation,
+) -> Snapshot {
+    Snapshot {
+        passes,
+        elevation_m: elevation.to_vec(),
+        rut_asphalt_m: rut_a.to_vec(),
+        rut_subgrade_m: rut_s.to_vec(),
+        fatigue: fat.to_vec(),
+        thickness_m: thickness.to_vec(),
+        modulus_ratio: blend.iter().map(|b| deg.level_ratio(mod_level[b.own])).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::{QuarterCar, Vehicle};
+
+    /// A closed-form stand-in for the layered-elastic tables: bell-shaped influence functions
+    /// whose size falls with modulus and thickness, so the loop can be tested on its own.
+    struct Bells {
+        dx: f64,
+    }
+
+    impl InfluenceSource for Bells {
+        fn influence(&self, _tyre: &Tyre, h: f64, e: f64, out: &mut InfluenceSet) -> Result<()> {
+            let n = 31;
+            let s = |k: usize| k as f64 * self.dx;
+            out.strain_bottom = (0..n).map(|k| {
+                let u = s(k) / 0.3;
+                2.0e-9 * (1.0 - 2.0 * u * u) * (-u * u).exp() * (5000.0 / e) * (0.25 / h).powi(2)
+            }).collect();
+            out.strain_subgrade = (0..n).map(|k| {
+                let u = s(k) / 0.6;
+                4.0e-9 * (-u * u).exp() * (5000.0 / e).powf(0.3) * (0.25 / h).powf(1.5)
+            }).collect();
+            out.viscous_unit = (0..n).map(|k| {
+                let u = s(k) / 0.4;
+                1.0e-3 * (-u * u).exp() * h / 0.25
+            }).collect();
+            Ok(())
+        }
+        fn dx_m(&self) -> f64 {
+            self.dx
+        }
+    }
+
+    fn config(loads: LoadMode, increments: u32, horizon: f64, feedback: bool) -> InstanceConfig {
+        let section = Section { length_m: 50.0, dx_m: 0.1, subsection_m: 0.5, lead_in_m: 60.0, lead_out_m: 5.0 };
+        InstanceConfig {
+            asphalt: AsphaltLayer { thickness_m: 0.25, poisson: 0.4, mix: MixDesign::default(), ageing_lambda: None },
+            lower: LowerLayers { granular_thickness_m: 0.2, granular_modulus_mpa: 100.0, granular_poisson: 0.3, subgrade_modulus_mpa: 40.0, subgrade_poisson: 0.4 },
+            section,
+            climate: Climate::constant(10.0),
+            traffic: Traffic { passes_per_year: 75_000.0, horizon_passes: horizon, increments: Increments::Count(increments) },
+            damage: DamageModel {
+                fatigue_constant: crate::materials::FATIGUE_CONSTANT_LR1132,
+                cycle_counting: CycleCounting::Peak,
+                subgrade: SubgradeRutLaw { l1_mm: 3.31e8, l2: 4.0 },
+                degradation: ModulusDegradation::default(),
+                modulus_feedback: feedback,
+                viscous_method: ViscousMethod::ElasticViscousAnalogy,
+            },
+            criteria: Criteria::default(),
+            fleet: Fleet::simplified_case(),
+            loads,
+            snapshot_passes: vec![],
+            vehicle_substeps: 1,
+        }
+    }
+
+    fn uniform_inputs(c: &InstanceConfig, h: f64) -> InstanceInputs {
+        let m = c.section.subsections();
+        InstanceInputs {
+            road_m: vec![0.0; c.section.road_points()],
+            thickness: Levels { values: vec![h], index: vec![0; m], means: vec![h; m] },
+        }
+    }
+
+    fn random_thickness(c: &InstanceConfig) -> InstanceInputs {
+        let m = c.section.subsections();
+        let values = vec![0.22, 0.24, 0.25, 0.26, 0.28];
+        let index: Vec<usize> = (0..m).map(|s| (s * 7 + s / 3) % values.len()).collect();
+        let means = index.iter().map(|&i| values[i]).collect();
+        InstanceInputs { road_m: vec![0.0; c.section.road_points()], thickness: Levels { values, index, means } }
+    }
+
+    #[test]
+    fn static_uniform_gives_every_point_the_same_damage() {
+        let mut c = config(LoadMode::Static, 5, 1e6, true);
+        c.snapshot_passes = vec![1e6];
+        let out = run_instance(&c, &uniform_inputs(&c, 0.25), &Bells { dx: 0.1 }).unwrap();
+        let snap = out.snapshots.last().unwrap();
+        for v in [&snap.rut_asphalt_m, &snap.rut_subgrade_m, &snap.fatigue] {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert!(lo > 0.0);
+            assert!((hi - lo) <= 1e-12 * hi, "spread {lo} .. {hi}");
+        }
+        let last = out.last();
+        assert!((last.rut_p95_mm - last.rut_mean_mm).abs() < 1e-9 * last.rut_mean_mm);
+        assert_eq!(last.iri_mm_per_m, 0.0);
+    }
+
+    #[test]
+    fn without_feedback_one_increment_of_2n_equals_two_of_n() {
+        // Static loads: the profile update cannot change the loads, and without modulus feedback
+        // damage is linear in passes.
+        let c1 = config(LoadMode::Static, 1, 2e6, false);
+        let c2 = config(LoadMode::Static, 2, 2e6, false);
+        let inputs = random_thickness(&c1);
+        let a = run_instance(&c1, &inputs, &Bells { dx: 0.1 }).unwrap();
+        let b = run_instance(&c2, &inputs, &Bells { dx: 0.1 }).unwrap();
+        let (x, y) = (a.last(), b.last());
+        for (p, q) in [(x.rut_mean_mm, y.rut_mean_mm), (x.rut_max_mm, y.rut_max_mm), (x.fatigue_max, y.fatigue_max), (x.rut_p95_mm, y.rut_p95_mm)] {
+            assert!((p - q).abs() <= 1e-12 * p.abs(), "{p} vs {q}");
+        }
+        assert!(x.rut_max_mm > x.rut_mean_mm * 1.01, "random thickness must make the rut uneven");
+    }
+
+    #[test]
+    fn rough_road_with_liftoff_gives_finite_damage_everywhere() {
+        let mut c = config(LoadMode::Dynamic, 3, 3e5, true);
+        c.fleet = Fleet { vehicles: vec![Vehicle { name: "fast".into(), suspension: QuarterCar::steel(), speed_m_per_s: 26.8, share: 1.0, tyre: Tyre::super_single() }] };
+        let mut inputs = random_thickness(&c);
+        // A harsh road: 30 mm bumps every 3.7 m make the wheel leave the ground.
+        inputs.road_m = (0..c.section.road_points()).map(|i| 0.03 * ((i as f64 * 0.1 / 3.7) * std::f64::consts::TAU).sin()).collect();
+        let out = run_instance(&c, &inputs, &Bells { dx: 0.1 }).unwrap();
+        assert!(out.history.iter().map(|r| r.liftoff_events).sum::<u64>() > 0, "the wheel should leave the ground");
+        for r in &out.history {
+            for v in [r.rut_mean_mm, r.rut_max_mm, r.fatigue_max, r.fatigue_p95, r.iri_mm_per_m] {
+                assert!(v.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn blend_weights_are_half_at_boundaries_and_one_at_centres() {
+        let s = Section { length_m: 2.0, dx_m: 0.05, subsection_m: 0.5, lead_in_m: 0.0, lead_out_m: 0.0 };
+        let b = blends(&s);
+        // x = 0.5 (j = 10) is a boundary: half own, half the previous sub-section.
+        assert_eq!((b[10].own, b[10].other), (1, 0));
+        assert!((b[10].w_own - 0.5).abs() < 1e-12);
+        // x = 0.75 (j = 15) is the centre of sub-section 1.
+        assert!((b[15].w_own - 1.0).abs() < 1e-12);
+        // x = 0.6 → 0.7 own toward the left neighbour; x = 0.9 → 0.7 own toward the right.
+        assert!((b[12].w_own - 0.7).abs() < 1e-12 && b[12].other == 0);
+        assert!((b[18].w_own - 0.7).abs() < 1e-12 && b[18].other == 2);
+        // The ends have no neighbour.
+        assert_eq!(b[0].w_own, 1.0);
+        assert_eq!(b[39].w_own, 1.0);
+    }
+
+    #[test]
+    fn slices_average_months_and_merge_without_ageing() {
+        let mut c = config(LoadMode::Static, 1, 1.0, false);
+        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7 };
+        // 1.5 months from the start of January: 2/3 of the passes in January, 1/3 in February.
+        let s = slices(&c, 0.0, 1.5, 300.0);
+        assert_eq!(s.len(), 2);
+        assert!((s[0].passes - 200.0).abs() < 1e-9 && (s[1].passes - 100.0).abs() < 1e-9);
+        assert!((s[0].air_c - 4.0).abs() < 1e-12);
+        // A whole year without ageing: 12 distinct temperatures? cos is symmetric about July, so
+        // months equally far from July share a temperature and merge: 7 slices.
+        let s = slices(&c, 0.0, 12.0, 1200.0);
+        assert_eq!(s.len(), 7);
+        assert!((s.iter().map(|x| x.passes).sum::<f64>() - 1200.0).abs() < 1e-9);
+    }
 }
