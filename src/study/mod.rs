@@ -1,5 +1,7 @@
 //! Study engine: study file → plan (realizations, seeds) → parallel run → store → aggregate.
 
 pub mod key;
+pub mod plan;
+pub mod spec;
 
 pub use key::RealizationKey;
