@@ -153,7 +153,7 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
         ));
     }
     let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
-    if !(dx > 0.0) {
+    if dx.is_nan() || dx <= 0.0 {
         return Err(Error::input(
             source,
             format!("line {}, field `distance_m`", lineno[n - 1]),

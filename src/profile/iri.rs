@@ -148,8 +148,9 @@ fn solve4(a: &[[f64; 4]; 4], b: &[f64; 4]) -> [f64; 4] {
         r.swap(col, piv);
         for row in col + 1..4 {
             let f = m[row][col] / m[col][col];
-            for k in col..4 {
-                m[row][k] -= f * m[col][k];
+            let pivot = m[col];
+            for (mk, pk) in m[row][col..].iter_mut().zip(&pivot[col..]) {
+                *mk -= f * pk;
             }
             r[row] -= f * r[col];
         }
@@ -291,18 +292,20 @@ impl IriFilter {
         let i11 = self.init_index;
         let z0 = (y[i11] - y[0]) / (i11 as f64 * self.dx_m);
         let mut z = [z0, 0.0, z0, 0.0];
-        let st = &self.st;
-        let pr = &self.pr;
+        let [r0, r1, r2, r3] = self.st;
+        let pr = self.pr;
         let km1 = self.k_points - 1;
         let inv_base = 1.0 / (km1 as f64 * self.dx_m);
         let steps = n - km1;
         let mut sum = 0.0;
+        // Sums are paired so the loop-carried dependency through z is one multiply and two adds
+        // deep (the input term does not depend on z).
         for i in 0..steps {
             let s = (y[i + km1] - y[i]) * inv_base;
-            let z1 = st[0][0] * z[0] + st[0][1] * z[1] + st[0][2] * z[2] + st[0][3] * z[3] + pr[0] * s;
-            let z2 = st[1][0] * z[0] + st[1][1] * z[1] + st[1][2] * z[2] + st[1][3] * z[3] + pr[1] * s;
-            let z3 = st[2][0] * z[0] + st[2][1] * z[1] + st[2][2] * z[2] + st[2][3] * z[3] + pr[2] * s;
-            let z4 = st[3][0] * z[0] + st[3][1] * z[1] + st[3][2] * z[2] + st[3][3] * z[3] + pr[3] * s;
+            let z1 = (r0[0] * z[0] + r0[1] * z[1]) + (r0[2] * z[2] + r0[3] * z[3]) + pr[0] * s;
+            let z2 = (r1[0] * z[0] + r1[1] * z[1]) + (r1[2] * z[2] + r1[3] * z[3]) + pr[1] * s;
+            let z3 = (r2[0] * z[0] + r2[1] * z[1]) + (r2[2] * z[2] + r2[3] * z[3]) + pr[2] * s;
+            let z4 = (r3[0] * z[0] + r3[1] * z[1]) + (r3[2] * z[2] + r3[3] * z[3]) + pr[3] * s;
             z = [z1, z2, z3, z4];
             sum += (z1 - z3).abs();
         }
@@ -364,7 +367,7 @@ fn check_target(target: f64) -> Result<()> {
 }
 
 fn apply_scale(profile: &mut Profile, target: f64, realized: f64) -> Result<f64> {
-    if !(realized > 0.0) {
+    if realized.is_nan() || realized <= 0.0 {
         return Err(Error::numerical(
             "IRI scaling",
             format!(

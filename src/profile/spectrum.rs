@@ -337,10 +337,10 @@ mod tests {
         // tolerance allows FFT SIMD paths to differ in the last bits.
         let p = surface_profile(1e-7, 4096, 0.1, &mut stream_rng(42, "surface", &["0"])).unwrap();
         let expect = [
-            2.51447389692453262e-2,
-            2.54700455426018837e-2,
-            2.52181765386223014e-2,
-            2.52107180579599355e-2,
+            0.025144738969245326,
+            0.025470045542601884,
+            0.0252181765386223,
+            0.025210718057959935,
         ];
         let scale = p.elevation_m.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (i, e) in expect.iter().enumerate() {

@@ -189,7 +189,7 @@ pub fn thickness_field(
     for v in t.iter_mut() {
         *v += mean_m;
     }
-    if let Some(i) = t.iter().position(|&v| !(v > 0.0)) {
+    if let Some(i) = t.iter().position(|&v| v.is_nan() || v <= 0.0) {
         return Err(Error::input(
             "thickness field",
             "cov",
