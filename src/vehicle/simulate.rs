@@ -118,7 +118,8 @@ pub struct Trace {
 /// `x' = Φ x + g_y y + g_s s + g_1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct StepMap {
-    phi: [[f64; 4]; 4],
+    /// Φ stored by columns, `cols[j][i] = Φ_ij` (contiguous columns vectorise).
+    cols: [[f64; 4]; 4],
     gy: [f64; 4],
     gs: [f64; 4],
     g1: [f64; 4],
@@ -127,11 +128,35 @@ struct StepMap {
 impl StepMap {
     #[inline(always)]
     fn apply(&self, x: &[f64; 4], y: f64, s: f64) -> [f64; 4] {
+        let c = &self.cols;
         let mut r = [0.0; 4];
         for (i, ri) in r.iter_mut().enumerate() {
-            let p = &self.phi[i];
-            *ri = p[0] * x[0] + p[1] * x[1] + p[2] * x[2] + p[3] * x[3]
+            // Balanced sums: a short dependency chain from x to x'.
+            *ri = (c[0][i] * x[0] + c[1][i] * x[1]) + (c[2][i] * x[2] + c[3][i] * x[3])
                 + (self.gy[i] * y + self.gs[i] * s + self.g1[i]);
+        }
+        r
+    }
+
+    /// [`Self::apply`] for the in-contact map (g_1 = 0).
+    #[inline(always)]
+    fn apply_contact(&self, x: &[f64; 4], y: f64, s: f64) -> [f64; 4] {
+        let c = &self.cols;
+        let mut r = [0.0; 4];
+        for (i, ri) in r.iter_mut().enumerate() {
+            *ri = (c[0][i] * x[0] + c[1][i] * x[1]) + (c[2][i] * x[2] + c[3][i] * x[3])
+                + (self.gy[i] * y + self.gs[i] * s);
+        }
+        r
+    }
+
+    /// [`Self::apply`] for the airborne map (g_y = g_s = 0).
+    #[inline(always)]
+    fn apply_air(&self, x: &[f64; 4]) -> [f64; 4] {
+        let c = &self.cols;
+        let mut r = [0.0; 4];
+        for (i, ri) in r.iter_mut().enumerate() {
+            *ri = (c[0][i] * x[0] + c[1][i] * x[1]) + (c[2][i] * x[2] + c[3][i] * x[3]) + self.g1[i];
         }
         r
     }
@@ -151,10 +176,10 @@ impl StepMap {
         if e.iter().any(|v| !v.is_finite()) {
             return Err(Error::numerical("quarter-car discretisation", format!("exp(M·{tau:e}) is not finite")));
         }
-        let mut map = StepMap { phi: [[0.0; 4]; 4], gy: [0.0; 4], gs: [0.0; 4], g1: [0.0; 4] };
+        let mut map = StepMap { cols: [[0.0; 4]; 4], gy: [0.0; 4], gs: [0.0; 4], g1: [0.0; 4] };
         for i in 0..4 {
             for j in 0..4 {
-                map.phi[i][j] = e[(i, j)];
+                map.cols[j][i] = e[(i, j)];
             }
             map.gy[i] = e[(i, 4)];
             map.gs[i] = e[(i, 5)];
@@ -283,10 +308,9 @@ impl QuarterCarSim {
     pub fn tyre_forces(&self, road_m: &[f64], out: &mut Vec<f64>) -> Result<RunStats> {
         out.clear();
         out.resize(road_m.len(), 0.0);
-        let (kt, w) = (self.kt, self.static_deflection);
-        let y_ref = road_m.first().copied().unwrap_or(0.0);
-        self.run(road_m, |i, x, air| {
-            out[i] = if air { 0.0 } else { kt * (w + (road_m[i] - y_ref) - x[2]).max(0.0) };
+        let kt = self.kt;
+        self.run(road_m, |i, _, air, delta| {
+            out[i] = if air { 0.0 } else { kt * delta.max(0.0) };
         })
     }
 
@@ -313,20 +337,20 @@ impl QuarterCarSim {
             airborne: vec![false; n],
             stats: RunStats::default(),
         };
-        let (kt, w) = (self.kt, self.static_deflection);
+        let kt = self.kt;
         let y_ref = road_m.first().copied().unwrap_or(0.0);
-        tr.stats = self.run(road_m, |i, x, air| {
+        tr.stats = self.run(road_m, |i, x, air, delta| {
             tr.states[i] = [x[0] + y_ref, x[1], x[2] + y_ref, x[3]];
             tr.airborne[i] = air;
-            tr.tyre_force_n[i] = if air { 0.0 } else { kt * (w + (road_m[i] - y_ref) - x[2]).max(0.0) };
+            tr.tyre_force_n[i] = if air { 0.0 } else { kt * delta.max(0.0) };
         })?;
         Ok(tr)
     }
 
     /// The integration loop. States are kept relative to the first road elevation `y_ref` (the
-    /// model is translation invariant) so absolute elevations cost no precision. `sink(i, x, air)`
-    /// receives the relative state at every profile point.
-    fn run<F: FnMut(usize, &[f64; 4], bool)>(&self, road_m: &[f64], mut sink: F) -> Result<RunStats> {
+    /// model is translation invariant) so absolute elevations cost no precision.
+    /// `sink(i, x, air, δ)` receives the relative state and the tyre deflection at every point.
+    fn run<F: FnMut(usize, &[f64; 4], bool, f64)>(&self, road_m: &[f64], mut sink: F) -> Result<RunStats> {
         let mut stats = RunStats { points: road_m.len(), ..RunStats::default() };
         let Some(&y_ref) = road_m.first() else {
             return Ok(stats);
@@ -336,7 +360,8 @@ impl QuarterCarSim {
         }
         let mut x = [0.0; 4];
         let mut air = false;
-        sink(0, &x, air);
+        let mut delta = self.static_deflection;
+        sink(0, &x, air, delta);
         let inv_dt = 1.0 / self.dt;
         let inv_sub = 1.0 / self.substeps as f64;
         for (i, pair) in road_m.windows(2).enumerate() {
@@ -344,14 +369,14 @@ impl QuarterCarSim {
             let dy = pair[1] - pair[0];
             let s = dy * inv_dt;
             if self.substeps == 1 {
-                self.substep(&mut x, &mut air, ya, s, &mut stats);
+                delta = self.substep(&mut x, &mut air, delta, ya, s, &mut stats);
             } else {
                 for k in 0..self.substeps {
-                    self.substep(&mut x, &mut air, ya + dy * (k as f64 * inv_sub), s, &mut stats);
+                    delta = self.substep(&mut x, &mut air, delta, ya + dy * (k as f64 * inv_sub), s, &mut stats);
                 }
             }
             stats.airborne_samples += usize::from(air);
-            sink(i + 1, &x, air);
+            sink(i + 1, &x, air, delta);
         }
         if !x.iter().all(|v| v.is_finite()) {
             return Err(non_finite_road(road_m));
@@ -359,13 +384,15 @@ impl QuarterCarSim {
         Ok(stats)
     }
 
-    /// Advances one sub-step from road elevation `y0` (relative) at slope-rate `s`.
+    /// Advances one sub-step from road elevation `y0` (relative) at slope-rate `s`; `d0` is the
+    /// tyre deflection δ at the start. Returns δ at the end.
     #[inline(always)]
-    fn substep(&self, x: &mut [f64; 4], air: &mut bool, y0: f64, s: f64, stats: &mut RunStats) {
-        let x1 = self.full[usize::from(*air)].apply(x, y0, s);
+    fn substep(&self, x: &mut [f64; 4], air: &mut bool, d0: f64, y0: f64, s: f64, stats: &mut RunStats) -> f64 {
+        let x1 = if *air { self.full[1].apply_air(x) } else { self.full[0].apply_contact(x, y0, s) };
         let sig = if *air { -1.0 } else { 1.0 };
         let w = self.static_deflection;
-        let g1 = sig * (w + y0 + s * self.h_sub - x1[2]);
+        let d1 = w + y0 + s * self.h_sub - x1[2];
+        let g1 = sig * d1;
         if g1 >= 0.0 {
             // No sign change at the end. An interior dip of σδ below 0 is possible only if σδ is
             // small compared with h·|δ̇| at the ends: the cubic Hermite interpolant of (δ, δ̇)
@@ -373,15 +400,16 @@ impl QuarterCarSim {
             // difference between the true trajectory and the cubic.
             let gp0 = sig * (s - x[3]);
             let gp1 = sig * (s - x1[3]);
-            if (sig * (w + y0 - x[2])).min(g1) >= 0.25 * self.h_sub * (gp0.abs() + gp1.abs()) {
+            if (sig * d0).min(g1) >= 0.25 * self.h_sub * (gp0.abs() + gp1.abs()) {
                 *x = x1;
                 if *air {
                     stats.airborne_time_s += self.h_sub;
                 }
-                return;
+                return d1;
             }
         }
         self.switching_substep(x, air, y0, s, stats);
+        w + y0 + s * self.h_sub - x[2]
     }
 
     /// Exact state after `n` units from unit time `t` in one mode (composition of the
