@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 
 use super::{Verbosity, EXIT_OK};
-use wlppm::profile::{io, iri, scale_to_iri, spectrum, IriFilter, Profile};
+use wlppm::profile::{io, iri, spectrum, IriFilter};
 use wlppm::rng::stream_rng;
 
 /// Arguments of `wlppm profile`.
@@ -62,21 +62,13 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         )
         .into());
     }
-    let m = (args.length_m / args.dx_m).round();
-    if m > 5e7 {
-        return Err(bad("--length-m", format!("{} points is too many", m + 1.0), "use a shorter profile or a coarser --dx-m").into());
-    }
-    let points = m as usize + 1;
-    let n_gen = points.next_power_of_two().max(spectrum::DEFAULT_SURFACE_POINTS);
-    // c only fixes the shape; IRI 2 ↔ c ≈ 7.3e-8.
-    let c = 7.3e-8;
     let mut rng = stream_rng(args.seed, "surface", &[]);
-    let full = spectrum::surface_profile(c, n_gen, args.dx_m, &mut rng)?;
-    let mut profile = Profile::new(args.dx_m, full.elevation_m[..points].to_vec())?;
-    let factor = scale_to_iri(&mut profile, args.iri)?;
+    let profile = spectrum::surface_with_section_iri(args.iri, 0.0, args.length_m, args.dx_m, &mut rng)?;
+    let points = profile.len();
+    let n_gen = points.next_power_of_two().max(spectrum::DEFAULT_SURFACE_POINTS);
     if v == Verbosity::Verbose {
         eprintln!(
-            "profile: {points} points ({} m at dx = {} m) cut from {n_gen} synthesized; scale factor {factor:.6}; IRI {:.9} mm/m",
+            "profile: {points} points ({} m at dx = {} m) cut from {n_gen} synthesized; IRI {:.9} mm/m",
             profile.length_m(),
             args.dx_m,
             iri(&profile)?

@@ -26,7 +26,9 @@ use crate::{Error, Result};
 
 pub use iri::{iri, iri_window, scale_to_iri, scale_to_iri_window, IriFilter};
 pub use sections::{quantize_levels, subsection_means, Levels};
-pub use spectrum::{surface_profile, surface_profile_with_iri, SpectralSynthesizer, SurfaceSpectrum};
+pub use spectrum::{
+    surface_profile, surface_profile_with_iri, surface_with_section_iri, SpectralSynthesizer, SurfaceSpectrum,
+};
 pub use thickness::{thickness_field, ThicknessField, ThicknessSpectrum};
 
 /// Default profile sample spacing (m): the paper's 0.1 m (Nyquist wavelength 0.2 m).

@@ -35,7 +35,7 @@
 //! S_z(γ) = c·γ^−w with w = 2.5, c in m^0.5·cycle^1.5 (the paper's table gives c/1e-8:
 //! motorway 3–50, principal 3–800, minor 50–3000). The paper uses 0.1 m spacing and wavelengths to
 //! "several hundred metres"; [`DEFAULT_SURFACE_POINTS`] = 4096 at 0.1 m is 409.6 m. In practice the
-//! profile is scaled to a target IRI (see [`surface_profile_with_iri`] and
+//! profile is scaled to a target IRI (see [`surface_with_section_iri`], [`surface_profile_with_iri`] and
 //! [`super::iri::scale_to_iri_window`]), and c only fixes the shape. The mean IRI of Eq 3 profiles
 //! is ≈ 7.4e3·√c mm/m (DESIGN.md §2; measured in the tests).
 
@@ -209,6 +209,48 @@ pub fn surface_profile_with_iri(
     Ok(p)
 }
 
+/// Eq 3 profile for a section with a lead-in: covers 0 … `lead_in_m + section_m` (both ends
+/// included, spacing `dx_m`), cut from the start of a synthesis of
+/// max([`DEFAULT_SURFACE_POINTS`], next power of two) points so that wavelengths of several
+/// hundred metres are present, and scaled so that the IRI of the section window
+/// [`lead_in_m`, `lead_in_m + section_m`] (evaluated as a profile of its own, see
+/// [`super::iri::iri_window`]) is exactly `target_iri_mm_per_m`. `lead_in_m` may be 0.
+pub fn surface_with_section_iri(
+    target_iri_mm_per_m: f64,
+    lead_in_m: f64,
+    section_m: f64,
+    dx_m: f64,
+    rng: &mut StreamRng,
+) -> Result<Profile> {
+    if !(lead_in_m.is_finite() && lead_in_m >= 0.0 && section_m.is_finite() && section_m > 0.0) {
+        return Err(Error::input(
+            "surface profile",
+            "lead_in_m/section_m",
+            format!("need lead-in ≥ 0 and section > 0, got {lead_in_m} m and {section_m} m"),
+            None,
+        ));
+    }
+    if !(dx_m.is_finite() && dx_m > 0.0) {
+        return Err(Error::input("surface profile", "dx_m", format!("must be finite and > 0, got {dx_m}"), None));
+    }
+    let points = ((lead_in_m + section_m) / dx_m).round();
+    if points > 1e8 {
+        return Err(Error::input(
+            "surface profile",
+            "section_m",
+            format!("{points} points is too many"),
+            Some("use a shorter profile or a coarser spacing"),
+        ));
+    }
+    let points = points as usize + 1;
+    let n_gen = points.next_power_of_two().max(DEFAULT_SURFACE_POINTS);
+    let c = (target_iri_mm_per_m.max(1e-3) / 7.4e3).powi(2);
+    let mut full = surface_profile(c, n_gen, dx_m, rng)?;
+    full.elevation_m.truncate(points);
+    iri::scale_to_iri_window(&mut full, target_iri_mm_per_m, lead_in_m, section_m)?;
+    Ok(full)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -366,6 +408,28 @@ mod tests {
         let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (vals.len() - 1) as f64).sqrt();
         eprintln!("IRI/√c = {mean:.1} ± {:.1} (sd {sd:.1}, 48 seeds × 409.6 m)", sd / (vals.len() as f64).sqrt());
         assert!((mean / 7.4e3 - 1.0).abs() < 0.05, "IRI/√c = {mean}");
+    }
+
+    #[test]
+    fn section_profile_has_exact_section_iri_and_length() {
+        let mut rng = stream_rng(4, "surface", &["sec"]);
+        let p = surface_with_section_iri(3.0, 50.0, 100.0, 0.1, &mut rng).unwrap();
+        assert_eq!(p.len(), 1501);
+        assert!((iri::iri_window(&p, 50.0, 100.0).unwrap() - 3.0).abs() < 1e-9);
+        // the lead-in is rough too (not exactly 3: a different stretch of road)
+        let lead = iri::iri_window(&p, 0.0, 50.0).unwrap();
+        assert!(lead > 1.0 && lead < 9.0, "{lead}");
+        // the same stream gives the first 1501 points of the full synthesis, scaled
+        let full = surface_profile(
+            (3.0f64 / 7.4e3).powi(2),
+            4096,
+            0.1,
+            &mut stream_rng(4, "surface", &["sec"]),
+        )
+        .unwrap();
+        let f = p.elevation_m[700] / full.elevation_m[700];
+        assert!((p.elevation_m[3] / full.elevation_m[3] - f).abs() < 1e-12 * f.abs());
+        assert!(surface_with_section_iri(3.0, -1.0, 100.0, 0.1, &mut rng).is_err());
     }
 
     #[test]
