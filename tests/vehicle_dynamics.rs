@@ -244,6 +244,8 @@ fn dynamic_load_coefficient_on_iri2_road() {
             let (road, amps) = eq3_road(2.0, seed, "iri2");
             let st = sim.tyre_forces(&two_periods(&road), &mut f).unwrap();
             assert_eq!(st.liftoff_events, 0, "{name} seed {seed}");
+            // Work counter: far from lift-off the hot path never enters the switch search.
+            assert_eq!(st.switch_searches, 0, "{name} seed {seed}: {st:?}");
             let (_, sd) = mean_std(&f[N..2 * N]);
             let h = line_responses(&car, v, amps.len());
             let var: f64 = amps.iter().zip(&h).map(|(a, h)| 0.5 * a * a * h.norm_sqr()).sum();
@@ -370,12 +372,8 @@ fn minor_road_fleet_spatial_repeatability() {
     let (road0, amps) = eq3_road(3.0, 1, "iri3");
     let h: Vec<Vec<Complex<f64>>> = fleet.vehicles.iter().map(|v| line_responses(&v.suspension, v.speed_m_per_s, amps.len())).collect();
     let cov = |i: usize, j: usize| -> f64 { amps.iter().enumerate().map(|(k, a)| 0.5 * a * a * (h[i][k] * h[j][k].conj()).re).sum() };
-    let mut rho_oracle = vec![vec![0.0; nv]; nv];
-    for i in 0..nv {
-        for j in 0..nv {
-            rho_oracle[i][j] = cov(i, j) / (cov(i, i) * cov(j, j)).sqrt();
-        }
-    }
+    let rho_oracle: Vec<Vec<f64>> =
+        (0..nv).map(|i| (0..nv).map(|j| cov(i, j) / (cov(i, i) * cov(j, j)).sqrt()).collect()).collect();
     let mut rho_100 = vec![vec![Vec::new(); nv]; nv];
     for seed in 1..=8u64 {
         let road = if seed == 1 { road0.clone() } else { eq3_road(3.0, seed, "iri3").0 };
@@ -415,7 +413,7 @@ fn minor_road_fleet_spatial_repeatability() {
     for row in &rho_100 {
         println!("  {}", row.iter().map(|r| { let (m, s) = mean_std(r); format!("{m:6.3}±{s:.3}") }).collect::<Vec<_>>().join(" "));
     }
-    for i in 0..nv {
-        assert!((rho_oracle[i][i] - 1.0).abs() < 1e-12);
+    for (i, row) in rho_oracle.iter().enumerate() {
+        assert!((row[i] - 1.0).abs() < 1e-12);
     }
 }

@@ -28,9 +28,10 @@
 //! The tyre force is `F = k_t·max(0, δ)` with the tyre deflection `δ = W/k_t + y − z_u`: the wheel
 //! is in contact while `δ > 0` and airborne while `δ ≤ 0`; both modes agree at `δ = 0`, so the
 //! state is continuous through a switch (no impact). Within a sub-step the code detects a switch
-//! (a sign change of `δ` at the sub-step end, or an interior extremum of `δ` — the cubic Hermite
-//! interpolant of `δ, δ̇` predicts the dip and the exact state at the predicted extremum confirms
-//! it) and locates it by bisection **on the exact trajectory**: the sub-step is divided into
+//! (a sign change of `δ` at the sub-step end, or an interior dip of `δ` through zero: when `δ` is
+//! small compared with `Δt_sub·|δ̇|`, the local minimum of the cubic Hermite interpolant of
+//! `δ, δ̇` is refined by Newton's method on `δ̇ = 0` along the exact trajectory and its exact `δ`
+//! decides) and locates it by bisection **on the exact trajectory**: the sub-step is divided into
 //! `2^30` time units and exact maps for every power-of-two number of units are precomputed, so the
 //! switch time is found to `Δt_sub/2^30` (≈ 4 ps at 0.1 m and 22.5 m/s) with 31 cheap
 //! matrix–vector products and no run-time matrix exponential. The rest of the sub-step is then
@@ -465,7 +466,7 @@ impl QuarterCarSim {
         if g0.min(g1) >= 0.25 * h * (gp0.abs() + gp1.abs()) {
             return None;
         }
-        for theta in hermite_local_minima(g0, gp0 * h, g1, gp1 * h).into_iter().flatten() {
+        if let Some(theta) = hermite_local_minimum(g0, gp0 * h, g1, gp1 * h) {
             // Safeguarding bracket [lo, hi] with σδ̇(lo) < 0 < σδ̇(hi), when the ends provide one.
             let mut bracket = (gp0 < 0.0 && gp1 > 0.0).then_some((t, end));
             let mut tm = t + ((theta * span as f64).round() as u64).clamp(1, span - 1);
@@ -572,30 +573,26 @@ impl QuarterCarSim {
     }
 }
 
-/// Interior local minima θ ∈ (0, 1) of the cubic Hermite interpolant with values `p0`, `p1` and
-/// θ-derivatives `d0`, `d1` at θ = 0, 1 (at most one, the cubic having at most one local minimum).
-fn hermite_local_minima(p0: f64, d0: f64, p1: f64, d1: f64) -> [Option<f64>; 1] {
+/// The interior local minimum θ ∈ (0, 1), if any, of the cubic Hermite interpolant with values
+/// `p0`, `p1` and θ-derivatives `d0`, `d1` at θ = 0, 1 (a cubic has at most one local minimum).
+fn hermite_local_minimum(p0: f64, d0: f64, p1: f64, d1: f64) -> Option<f64> {
     // p(θ) = aθ³ + bθ² + d0·θ + p0; p'(θ) = 3aθ² + 2bθ + d0; minimum where p' = 0 and p'' > 0.
     let a = 2.0 * p0 - 2.0 * p1 + d0 + d1;
     let b = -3.0 * p0 + 3.0 * p1 - 2.0 * d0 - d1;
     let (qa, qb, qc) = (3.0 * a, 2.0 * b, d0);
     let is_min = |th: f64| th > 0.0 && th < 1.0 && 2.0 * qa * th + qb > 0.0;
-    let root = if qa.abs() <= 1e-14 * (qb.abs() + qc.abs()) {
+    if qa.abs() <= 1e-14 * (qb.abs() + qc.abs()) {
         // Quadratic p: one stationary point.
-        (qb != 0.0).then(|| -qc / qb).filter(|&th| is_min(th))
-    } else {
-        let disc = qb * qb - 4.0 * qa * qc;
-        if disc < 0.0 {
-            None
-        } else {
-            // Stable roots of the quadratic; the minimum is the one with p'' = ±√disc > 0.
-            let sq = disc.sqrt();
-            let q = -0.5 * (qb + qb.signum() * sq);
-            let roots = [q / qa, if q != 0.0 { qc / q } else { f64::NAN }];
-            roots.into_iter().find(|&th| is_min(th))
-        }
-    };
-    [root]
+        return (qb != 0.0).then(|| -qc / qb).filter(|&th| is_min(th));
+    }
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc < 0.0 {
+        return None;
+    }
+    // Stable roots of the quadratic p'; the minimum is the one where p'' > 0.
+    let q = -0.5 * (qb + qb.signum() * disc.sqrt());
+    let roots = [q / qa, if q != 0.0 { qc / q } else { f64::NAN }];
+    roots.into_iter().find(|&th| is_min(th))
 }
 
 fn non_finite_road(road_m: &[f64]) -> Error {
@@ -745,10 +742,10 @@ mod tests {
     #[test]
     fn hermite_local_minimum_of_known_cubics() {
         // p(θ) = (θ − ½)²: p0 = p1 = ¼, d0 = −1, d1 = 1 ⇒ minimum at θ = ½.
-        assert!((hermite_local_minima(0.25, -1.0, 0.25, 1.0)[0].unwrap() - 0.5).abs() < 1e-12);
+        assert!((hermite_local_minimum(0.25, -1.0, 0.25, 1.0).unwrap() - 0.5).abs() < 1e-12);
         // p(θ) = θ³ − θ²: p(0) = 0, p'(0) = 0 (a maximum), p(1) = 0, p'(1) = 1 ⇒ minimum at θ = ⅔.
-        assert!((hermite_local_minima(0.0, 0.0, 0.0, 1.0)[0].unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        assert!((hermite_local_minimum(0.0, 0.0, 0.0, 1.0).unwrap() - 2.0 / 3.0).abs() < 1e-12);
         // p(θ) = θ: monotone, no interior minimum.
-        assert!(hermite_local_minima(0.0, 1.0, 1.0, 1.0)[0].is_none());
+        assert!(hermite_local_minimum(0.0, 1.0, 1.0, 1.0).is_none());
     }
 }
