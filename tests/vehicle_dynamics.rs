@@ -226,7 +226,15 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
 
 /// Sampled tyre-force response of each line k of the road for a car at speed v.
 fn line_responses(car: &QuarterCar, v: f64, nk: usize) -> Vec<Complex<f64>> {
-    (0..nk).map(|k| if k == 0 { Complex::new(0.0, 0.0) } else { h_sampled(car, TAU * k as f64 / (N as f64 * DX) * v, DX / v).0 }).collect()
+    (0..nk)
+        .map(|k| {
+            if k == 0 {
+                Complex::new(0.0, 0.0)
+            } else {
+                h_sampled(car, TAU * k as f64 / (N as f64 * DX) * v, DX / v).0
+            }
+        })
+        .collect()
 }
 
 #[test]
@@ -370,8 +378,11 @@ fn minor_road_fleet_spatial_repeatability() {
     let nv = sims.len();
     // Line-sum oracle (seed independent over a full period: only the amplitudes matter).
     let (road0, amps) = eq3_road(3.0, 1, "iri3");
-    let h: Vec<Vec<Complex<f64>>> = fleet.vehicles.iter().map(|v| line_responses(&v.suspension, v.speed_m_per_s, amps.len())).collect();
-    let cov = |i: usize, j: usize| -> f64 { amps.iter().enumerate().map(|(k, a)| 0.5 * a * a * (h[i][k] * h[j][k].conj()).re).sum() };
+    let h: Vec<Vec<Complex<f64>>> =
+        fleet.vehicles.iter().map(|v| line_responses(&v.suspension, v.speed_m_per_s, amps.len())).collect();
+    let cov = |i: usize, j: usize| -> f64 {
+        amps.iter().enumerate().map(|(k, a)| 0.5 * a * a * (h[i][k] * h[j][k].conj()).re).sum()
+    };
     let rho_oracle: Vec<Vec<f64>> =
         (0..nv).map(|i| (0..nv).map(|j| cov(i, j) / (cov(i, i) * cov(j, j)).sqrt()).collect()).collect();
     let mut rho_100 = vec![vec![Vec::new(); nv]; nv];
@@ -390,7 +401,11 @@ fn minor_road_fleet_spatial_repeatability() {
         for i in 0..nv {
             for j in 0..nv {
                 let full = correlation(&forces[i][N..2 * N], &forces[j][N..2 * N]);
-                assert!((full - rho_oracle[i][j]).abs() < 1e-6, "seed {seed} ({i},{j}): {full} vs {}", rho_oracle[i][j]);
+                assert!(
+                    (full - rho_oracle[i][j]).abs() < 1e-6,
+                    "seed {seed} ({i},{j}): {full} vs {}",
+                    rho_oracle[i][j]
+                );
                 rho_100[i][j].push(correlation(&forces[i][N..N + 1001], &forces[j][N..N + 1001]));
             }
         }
@@ -411,7 +426,16 @@ fn minor_road_fleet_spatial_repeatability() {
     }
     println!("  over 100 m sections, mean ± std of 8 roads:");
     for row in &rho_100 {
-        println!("  {}", row.iter().map(|r| { let (m, s) = mean_std(r); format!("{m:6.3}±{s:.3}") }).collect::<Vec<_>>().join(" "));
+        println!(
+            "  {}",
+            row.iter()
+                .map(|r| {
+                    let (m, s) = mean_std(r);
+                    format!("{m:6.3}±{s:.3}")
+                })
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
     }
     for (i, row) in rho_oracle.iter().enumerate() {
         assert!((row[i] - 1.0).abs() < 1e-12);

@@ -53,7 +53,12 @@ impl Vehicle {
     fn collect_problems(&self, source_name: &str, path: &str, errors: &mut Vec<Error>) {
         let field = |name: &str| if path.is_empty() { name.to_owned() } else { format!("{path}.{name}") };
         if self.name.trim().is_empty() {
-            errors.push(Error::input(source_name, field("name"), "must not be empty", Some("give each vehicle a short name, e.g. \"band-1\"")));
+            errors.push(Error::input(
+                source_name,
+                field("name"),
+                "must not be empty",
+                Some("give each vehicle a short name, e.g. \"band-1\""),
+            ));
         }
         self.suspension.collect_problems(source_name, &field("suspension"), errors);
         let v = self.speed_m_per_s;

@@ -25,7 +25,7 @@
 //! ## Defaults
 //!
 //! Steel and air sets of a fully laden heavy vehicle, as tabulated by DESIGN.md §2 (the paper's
-//! Figure 2 values, from its reference [16]): masses 4500 kg / 500 kg, tyre 3.5 MN/m; steel
+//! Figure 2 values, from its reference \[16\]): masses 4500 kg / 500 kg, tyre 3.5 MN/m; steel
 //! `k_s` 1.6 MN/m, `c_s` 15 kN·s/m; air `k_s` 0.4 MN/m, `c_s` 20 kN·s/m.
 
 use nalgebra::{Complex, Matrix2, Matrix4};
@@ -110,11 +110,7 @@ impl QuarterCar {
     /// The air-suspension set (DESIGN.md §2): the steel masses and tyre, k_s 0.4 MN/m,
     /// c_s 20 kN·s/m.
     pub const fn air() -> Self {
-        QuarterCar {
-            suspension_stiffness_n_per_m: 0.4e6,
-            suspension_damping_ns_per_m: 20.0e3,
-            ..QuarterCar::steel()
-        }
+        QuarterCar { suspension_stiffness_n_per_m: 0.4e6, suspension_damping_ns_per_m: 20.0e3, ..QuarterCar::steel() }
     }
 
     /// A named preset: `"steel"` or `"air"`.
@@ -266,10 +262,7 @@ impl QuarterCar {
     /// Mass and stiffness matrices `(M, K)` of the in-contact model (for modal checks).
     pub fn mass_stiffness(&self) -> (Matrix2<f64>, Matrix2<f64>) {
         let (ks, kt) = (self.suspension_stiffness_n_per_m, self.tyre_stiffness_n_per_m);
-        (
-            Matrix2::new(self.sprung_mass_kg, 0.0, 0.0, self.unsprung_mass_kg),
-            Matrix2::new(ks, -ks, -ks, ks + kt),
-        )
+        (Matrix2::new(self.sprung_mass_kg, 0.0, 0.0, self.unsprung_mass_kg), Matrix2::new(ks, -ks, -ks, ks + kt))
     }
 }
 
@@ -359,7 +352,9 @@ mod tests {
             let det = e(0, 0) * e(1, 1) - e(0, 1) * e(1, 0);
             let scale = (kk[(0, 0)] * kk[(1, 1)]).abs();
             assert!(det.norm() < 1e-9 * scale, "det = {det}, mode {mode:?}");
-            assert!((mode.damped_hz - (mode.natural_hz.powi(2) * (1.0 - mode.damping_ratio.powi(2))).sqrt()).abs() < 1e-9);
+            assert!(
+                (mode.damped_hz - (mode.natural_hz.powi(2) * (1.0 - mode.damping_ratio.powi(2))).sqrt()).abs() < 1e-9
+            );
         }
     }
 
@@ -381,8 +376,8 @@ mod tests {
         // Newton on the whole car: F − W = m_s z̈_s + m_u z̈_u.
         for w in [1.0, 15.0, 60.0, 100.0, 400.0] {
             let r = car.frequency_response(w);
-            let balance = (r.body_displacement * car.sprung_mass_kg + r.axle_displacement * car.unsprung_mass_kg)
-                * (-w * w);
+            let balance =
+                (r.body_displacement * car.sprung_mass_kg + r.axle_displacement * car.unsprung_mass_kg) * (-w * w);
             assert!((balance - r.tyre_force).norm() < 1e-9 * r.tyre_force.norm(), "ω = {w}");
         }
         // ω → ∞: the axle cannot follow, F − W → k_t Y.

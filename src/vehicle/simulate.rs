@@ -133,7 +133,8 @@ impl StepMap {
         let mut r = [0.0; 4];
         for (i, ri) in r.iter_mut().enumerate() {
             // Balanced sums: a short dependency chain from x to x'.
-            *ri = (c[0][i] * x[0] + c[1][i] * x[1]) + (c[2][i] * x[2] + c[3][i] * x[3])
+            *ri = (c[0][i] * x[0] + c[1][i] * x[1])
+                + (c[2][i] * x[2] + c[3][i] * x[3])
                 + (self.gy[i] * y + self.gs[i] * s + self.g1[i]);
         }
         r
@@ -145,7 +146,8 @@ impl StepMap {
         let c = &self.cols;
         let mut r = [0.0; 4];
         for (i, ri) in r.iter_mut().enumerate() {
-            *ri = (c[0][i] * x[0] + c[1][i] * x[1]) + (c[2][i] * x[2] + c[3][i] * x[3])
+            *ri = (c[0][i] * x[0] + c[1][i] * x[1])
+                + (c[2][i] * x[2] + c[3][i] * x[3])
                 + (self.gy[i] * y + self.gs[i] * s);
         }
         r
@@ -630,7 +632,9 @@ mod tests {
             for k in 0..n {
                 let t0 = k as f64 * h;
                 let y = |t: f64| p[0] + s * t;
-                let add = |a: &[f64; 4], b: &[f64; 4], c: f64| [a[0] + c * b[0], a[1] + c * b[1], a[2] + c * b[2], a[3] + c * b[3]];
+                let add = |a: &[f64; 4], b: &[f64; 4], c: f64| {
+                    [a[0] + c * b[0], a[1] + c * b[1], a[2] + c * b[2], a[3] + c * b[3]]
+                };
                 let k1 = rhs(&x, y(t0));
                 let k2 = rhs(&add(&x, &k1, h / 2.0), y(t0 + h / 2.0));
                 let k3 = rhs(&add(&x, &k2, h / 2.0), y(t0 + h / 2.0));
@@ -649,7 +653,8 @@ mod tests {
         // Smooth road that never lifts the wheel: exact discretisation vs fine RK4.
         let car = QuarterCar::steel();
         let (v, dx) = (20.0, 0.1);
-        let road: Vec<f64> = (0..600).map(|i| 0.004 * (0.9 * i as f64 * dx).sin() + 0.001 * (7.0 * i as f64 * dx).cos()).collect();
+        let road: Vec<f64> =
+            (0..600).map(|i| 0.004 * (0.9 * i as f64 * dx).sin() + 0.001 * (7.0 * i as f64 * dx).cos()).collect();
         let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
         let mut f = Vec::new();
         let st = sim.tyre_forces(&road, &mut f).unwrap();
@@ -722,6 +727,13 @@ mod tests {
         assert_eq!(f, vec![car.static_load_n(); 3]);
         assert_eq!(st.points, 3);
         assert!(sim.tyre_forces(&[], &mut f).unwrap().points == 0 && f.is_empty());
+    }
+
+    #[test]
+    fn simulator_can_be_shared_across_threads() {
+        fn shared<T: Send + Sync>() {}
+        shared::<QuarterCarSim>();
+        shared::<RunStats>();
     }
 
     #[test]
