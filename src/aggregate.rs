@@ -178,7 +178,7 @@ pub fn first_crossing(passes: &[f64], values: &[f64], threshold: f64) -> Option<
 }
 
 /// The value of the piecewise-linear history (`passes`, `values`) at pass count `at`; `None`
-/// outside [passes[0], passes[last]] or for an empty history. At a repeated pass count the
+/// outside `[passes[0], passes[last]]` or for an empty history. At a repeated pass count the
 /// first row with that count is used.
 ///
 /// # Panics
@@ -511,7 +511,7 @@ fn check_history(what: &str, s: &Series) -> Result<()> {
     if s.passes.is_empty() {
         return Err(Error::numerical("aggregate", format!("{what}: empty history")));
     }
-    if s.passes.windows(2).any(|w| !(w[1] >= w[0])) || s.passes.iter().any(|p| !p.is_finite()) {
+    if s.passes.iter().any(|p| !p.is_finite()) || s.passes.windows(2).any(|w| w[1] < w[0]) {
         return Err(Error::numerical(
             "aggregate",
             format!("{what}: cumulative passes are not finite and non-decreasing"),
@@ -631,11 +631,16 @@ fn student_t_pdf(t: f64, dof: f64) -> f64 {
     (ln_c - 0.5 * (dof + 1.0) * (t * t / dof).ln_1p()).exp()
 }
 
+/// Degrees of freedom must be finite and > 0.
+fn valid_dof(dof: f64) -> bool {
+    dof.is_finite() && dof > 0.0
+}
+
 /// Cumulative distribution function of Student's t with `dof` > 0 degrees of freedom
 /// (regularized incomplete beta, relative accuracy ≈ 1e-14). `None` for NaN input or
 /// `dof` ≤ 0.
 pub fn student_t_cdf(t: f64, dof: f64) -> Option<f64> {
-    if t.is_nan() || !(dof > 0.0) || dof.is_infinite() {
+    if t.is_nan() || !valid_dof(dof) {
         return None;
     }
     let tail = student_t_upper_tail(t.abs(), dof);
@@ -647,7 +652,7 @@ pub fn student_t_cdf(t: f64, dof: f64) -> Option<f64> {
 /// when a Newton step leaves it) to ≈ 1e-13 relative. `None` unless 0 < p < 1 and `dof` > 0
 /// is finite.
 pub fn student_t_quantile(p: f64, dof: f64) -> Option<f64> {
-    if !(p > 0.0 && p < 1.0) || !(dof > 0.0) || dof.is_infinite() {
+    if p.is_nan() || p <= 0.0 || p >= 1.0 || !valid_dof(dof) {
         return None;
     }
     if p == 0.5 {
@@ -1603,7 +1608,8 @@ mod tests {
 
     #[test]
     fn criteria_defaults_serde_and_validation() {
-        let c: Criteria = toml::from_str("critical_rut_mm = 12.0").unwrap();
+        // Integers are accepted where floats are expected (`percentile = 95`).
+        let c: Criteria = toml::from_str("percentile = 95\ncritical_rut_mm = 12").unwrap();
         assert_eq!(c, Criteria { critical_rut_mm: 12.0, ..Criteria::default() });
         assert!(toml::from_str::<Criteria>("critical_rut = 12.0").is_err());
         let d = Criteria::default();
