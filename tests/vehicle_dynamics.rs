@@ -90,7 +90,7 @@ fn fit_phasor(t: &[f64], v: &[f64], w: f64) -> Complex<f64> {
 fn simulated_phasors(car: &QuarterCar, f_hz: f64, v: f64, dx: f64) -> (Complex<f64>, Complex<f64>) {
     let amp = 1e-3;
     let w = TAU * f_hz;
-    let duration = 40.0; // s: body-bounce transient (ζω ≈ 1.4 1/s) decays by e^-40 before the fit
+    let duration = 40.0; // s: the slowest transient (steel body bounce, ζω ≈ 0.76 1/s) decays by e^-23 before the fit
     let n = (duration * v / dx).round() as usize;
     let road: Vec<f64> = (0..n).map(|i| amp * (w * i as f64 * dx / v).sin()).collect();
     let sim = QuarterCarSim::new(car, v, dx, 1).unwrap();

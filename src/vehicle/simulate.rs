@@ -44,11 +44,11 @@
 //! ## Initial conditions and lead-in
 //!
 //! A run starts in static equilibrium at the first profile point (`z_s = z_u = y_0`, velocities
-//! zero, wheel in contact). The start-up transient (body bounce decays in ≈ 1/(ζω) ≈ 0.7 s for
-//! the steel set, ≈ 16 m at 22.5 m/s) is the caller's business: pass a profile that begins with
-//! a lead-in of road before the section of interest and discard the forces on the lead-in. The
-//! caller chooses the lead-in length (a few body-bounce decay lengths: 50–100 m is ample for the
-//! default sets).
+//! zero, wheel in contact). The start-up transient is the caller's business: pass a profile that
+//! begins with a lead-in of road before the section of interest and discard the forces on the
+//! lead-in; the caller chooses its length. The slowest transient is the steel set's body bounce
+//! (ζ ≈ 0.05, ω ≈ 15.6 rad/s: time constant 1/(ζω) ≈ 1.3 s, ≈ 30 m at 22.5 m/s), so ≈ 140 m
+//! brings it below 1 % and 200 m below 0.2 %; the air set settles about twice as fast.
 //!
 //! ## Units
 //!
