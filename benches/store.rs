@@ -69,21 +69,32 @@ fn bench_percentile(c: &mut Criterion) {
             black_box(percentile_select(&mut scratch, 95.0).unwrap())
         })
     });
-    c.bench_function("p95_1000_points_sort", |b| b.iter(|| black_box(percentile(black_box(&values), 95.0).unwrap())));
+    c.bench_function("p95_1000_points_sort", |b| {
+        b.iter(|| black_box(percentile(black_box(&values), 95.0).unwrap()))
+    });
 }
 
 fn bench_aggregate(c: &mut Criterion) {
     let cases: Vec<String> = ["0", "1", "2", "3"].iter().map(|s| s.to_string()).collect();
     let hists: Vec<(RealizationKey, Vec<IncrementRecord>)> = (0..100u32)
         .flat_map(|rep| {
-            cases.iter().enumerate().map(move |(ci, case)| (key(case, rep), history(5.0 + ci as f64 * 4.0 + rep as f64 * 0.05)))
+            cases
+                .iter()
+                .enumerate()
+                .map(move |(ci, case)| (key(case, rep), history(5.0 + ci as f64 * 4.0 + rep as f64 * 0.05)))
         })
         .collect();
     let mut g = c.benchmark_group("aggregate");
     g.sample_size(20);
     g.bench_function("study_4_cases_100_replicates_241_rows", |b| {
         b.iter(|| {
-            let mut agg = StudyAggregator::new(Criteria::default(), vec![(3.5, 4.63e6)], vec!["minor-road".into()], cases.clone()).unwrap();
+            let mut agg = StudyAggregator::new(
+                Criteria::default(),
+                vec![(3.5, 4.63e6)],
+                vec!["minor-road".into()],
+                cases.clone(),
+            )
+            .unwrap();
             for (k, h) in &hists {
                 agg.add_history(k, h).unwrap();
             }

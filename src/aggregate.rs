@@ -75,10 +75,7 @@ fn check_percent(percent: f64) -> Result<f64> {
 
 fn check_no_nan(values: &[f64]) -> Result<()> {
     if let Some(i) = values.iter().position(|v| v.is_nan()) {
-        return Err(Error::numerical(
-            "percentile",
-            format!("value {i} of {} is NaN", values.len()),
-        ));
+        return Err(Error::numerical("percentile", format!("value {i} of {} is NaN", values.len())));
     }
     Ok(())
 }
@@ -320,7 +317,9 @@ impl Criteria {
                     source,
                     field(name),
                     format!("failure threshold {f} is below the critical threshold {c}"),
-                    Some("failure must be at least as severe as critical (paper: 20 mm / 1.0 vs 10 mm / 0.5)"),
+                    Some(
+                        "failure must be at least as severe as critical (paper: 20 mm / 1.0 vs 10 mm / 0.5)",
+                    ),
                 ));
             }
         }
@@ -625,9 +624,8 @@ fn student_t_upper_tail(t: f64, dof: f64) -> f64 {
 
 /// Student t density.
 fn student_t_pdf(t: f64, dof: f64) -> f64 {
-    let ln_c = libm::lgamma(0.5 * (dof + 1.0))
-        - libm::lgamma(0.5 * dof)
-        - 0.5 * (dof * std::f64::consts::PI).ln();
+    let ln_c =
+        libm::lgamma(0.5 * (dof + 1.0)) - libm::lgamma(0.5 * dof) - 0.5 * (dof * std::f64::consts::PI).ln();
     (ln_c - 0.5 * (dof + 1.0) * (t * t / dof).ln_1p()).exp()
 }
 
@@ -1100,7 +1098,9 @@ impl StudyAggregator {
                         failure_passes: SummaryStats::from_options(
                             members.iter().map(|(_, m)| first(&m.lives.failure)),
                         )?,
-                        plrf_percent: SummaryStats::from_options(members.iter().map(|(_, m)| m.plrf_percent))?,
+                        plrf_percent: SummaryStats::from_options(
+                            members.iter().map(|(_, m)| m.plrf_percent),
+                        )?,
                         se_percent: SummaryStats::from_options(members.iter().map(|(_, m)| m.se_percent))?,
                     });
                     for (slot, m) in &members {
@@ -1126,7 +1126,12 @@ impl StudyAggregator {
                             buf.clear();
                             buf.extend(stored.iter().map(|s| s.fatigue_p95[k]));
                             let fat = band(&mut buf)?;
-                            points.push(CurvePoint { increment: inc, passes: p, rut_p95_mm: rut, fatigue_p95: fat });
+                            points.push(CurvePoint {
+                                increment: inc,
+                                passes: p,
+                                rut_p95_mm: rut,
+                                fatigue_p95: fat,
+                            });
                         }
                         curves.push(Curve {
                             l2,
@@ -1263,7 +1268,9 @@ mod tests {
     #[test]
     fn student_t_quantile_matches_tables_and_closed_forms() {
         // Two-sided 95 % critical values (any statistics table, to 3 decimals).
-        for (dof, table) in [(1.0, 12.706), (2.0, 4.303), (5.0, 2.571), (9.0, 2.262), (30.0, 2.042), (120.0, 1.980)] {
+        for (dof, table) in
+            [(1.0, 12.706), (2.0, 4.303), (5.0, 2.571), (9.0, 2.262), (30.0, 2.042), (120.0, 1.980)]
+        {
             let t = student_t_quantile(0.975, dof).unwrap();
             assert_abs_diff_eq!(t, table, epsilon = 5e-4);
         }
@@ -1291,7 +1298,9 @@ mod tests {
         // z = Φ⁻¹(0.975) = 1.959963984540054.
         let z: f64 = 1.959963984540054;
         for dof in [1e3, 1e4, 1e6] {
-            let cf = z + (z.powi(3) + z) / (4.0 * dof) + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * dof * dof);
+            let cf = z
+                + (z.powi(3) + z) / (4.0 * dof)
+                + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * dof * dof);
             assert_abs_diff_eq!(student_t_quantile(0.975, dof).unwrap(), cf, epsilon = 1e-8);
         }
     }
@@ -1461,10 +1470,8 @@ mod tests {
 
         // Replicate 1 without case 2: case 3 fails by fatigue at 2500, where case 0 has 0.5 and
         // case 1 0.75; N0 = 2500, case 1 critical at 1000 + 2/3·1000, case 3 at 1250.
-        let cases: Vec<(&str, &[IncrementRecord])> = [4, 5, 7]
-            .iter()
-            .map(|&i| (ex[i].0.case.as_str(), ex[i].1.as_deref().unwrap()))
-            .collect();
+        let cases: Vec<(&str, &[IncrementRecord])> =
+            [4, 5, 7].iter().map(|&i| (ex[i].0.case.as_str(), ex[i].1.as_deref().unwrap())).collect();
         let m = replicate_metrics(&Criteria::default(), &cases).unwrap();
         assert_eq!(m.len(), 3);
         assert_abs_diff_eq!(m[0].se_percent.unwrap(), 50.0, epsilon = 1e-9);
@@ -1501,12 +1508,20 @@ mod tests {
         assert_eq!(g[0].plrf_percent.n, 0);
         assert_eq!(g[0].se_percent.n, 2);
         assert_abs_diff_eq!(g[0].se_percent.mean.unwrap(), 50.0, epsilon = 1e-9);
-        assert_abs_diff_eq!(g[0].critical_passes.mean.unwrap(), (10000.0 / 3.0 + 2500.0) / 2.0, epsilon = 1e-9);
+        assert_abs_diff_eq!(
+            g[0].critical_passes.mean.unwrap(),
+            (10000.0 / 3.0 + 2500.0) / 2.0,
+            epsilon = 1e-9
+        );
         // Case "1": PLRF 25, 33.33 → mean 29.17; critical 2500, 1666.67, 3500 → median 2500;
         // one fatigue failure (3333.33), so n = 1 and no CI.
         assert_abs_diff_eq!(g[1].plrf_percent.mean.unwrap(), (25.0 + 100.0 / 3.0) / 2.0, epsilon = 1e-9);
         assert_abs_diff_eq!(g[1].critical_passes.median.unwrap(), 2500.0, epsilon = 1e-9);
-        assert_abs_diff_eq!(g[1].critical_passes.mean.unwrap(), (2500.0 + 5000.0 / 3.0 + 3500.0) / 3.0, epsilon = 1e-9);
+        assert_abs_diff_eq!(
+            g[1].critical_passes.mean.unwrap(),
+            (2500.0 + 5000.0 / 3.0 + 3500.0) / 3.0,
+            epsilon = 1e-9
+        );
         assert_eq!(g[1].failure_mode, Some(FailureMode::Fatigue));
         assert_eq!(g[1].failure_passes.n, 1);
         assert_eq!(g[1].failure_passes.ci95, None);
@@ -1561,7 +1576,16 @@ mod tests {
             assert!(v.get(f).is_some(), "{f}");
         }
         let g = &v["groups"][3];
-        for f in ["l2", "fleet", "case", "failure_mode", "critical_passes", "failure_passes", "plrf_percent", "se_percent"] {
+        for f in [
+            "l2",
+            "fleet",
+            "case",
+            "failure_mode",
+            "critical_passes",
+            "failure_passes",
+            "plrf_percent",
+            "se_percent",
+        ] {
             assert!(g.get(f).is_some(), "{f}");
         }
         assert_eq!(g["failure_mode"], "rut");
@@ -1603,7 +1627,9 @@ mod tests {
         nan[1].fatigue_p95 = f64::NAN;
         assert!(matches!(agg.add_history(&key("3", 0), &nan), Err(Error::Numerical { .. })));
         assert_eq!(agg.len(), 1);
-        assert!(StudyAggregator::new(Criteria::default(), vec![], vec![], vec!["0".into(), "0".into()]).is_err());
+        assert!(
+            StudyAggregator::new(Criteria::default(), vec![], vec![], vec!["0".into(), "0".into()]).is_err()
+        );
     }
 
     #[test]
@@ -1613,11 +1639,19 @@ mod tests {
         assert_eq!(c, Criteria { critical_rut_mm: 12.0, ..Criteria::default() });
         assert!(toml::from_str::<Criteria>("critical_rut = 12.0").is_err());
         let d = Criteria::default();
-        assert_eq!((d.percentile, d.critical_rut_mm, d.critical_fatigue, d.failure_rut_mm, d.failure_fatigue), (95.0, 10.0, 0.5, 20.0, 1.0));
+        assert_eq!(
+            (d.percentile, d.critical_rut_mm, d.critical_fatigue, d.failure_rut_mm, d.failure_fatigue),
+            (95.0, 10.0, 0.5, 20.0, 1.0)
+        );
         assert_eq!((d.baseline_case.as_str(), d.reference_case.as_str()), ("0", "3"));
         d.validate("study.toml", "criteria").unwrap();
         let bad = Criteria { percentile: 0.0, failure_rut_mm: 5.0, critical_fatigue: f64::NAN, ..d };
         let msg = bad.validate("study.toml", "criteria").unwrap_err().to_string();
-        assert!(msg.contains("criteria.percentile") && msg.contains("criteria.failure_rut_mm") && msg.contains("criteria.critical_fatigue"), "{msg}");
+        assert!(
+            msg.contains("criteria.percentile")
+                && msg.contains("criteria.failure_rut_mm")
+                && msg.contains("criteria.critical_fatigue"),
+            "{msg}"
+        );
     }
 }

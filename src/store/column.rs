@@ -52,10 +52,7 @@ pub trait ColumnValue: Sized {
 }
 
 fn downcast<'a, A: 'static>(array: &'a dyn Array, want: &str) -> Result<&'a A, String> {
-    array
-        .as_any()
-        .downcast_ref::<A>()
-        .ok_or_else(|| format!("expected {want}, found {}", array.data_type()))
+    array.as_any().downcast_ref::<A>().ok_or_else(|| format!("expected {want}, found {}", array.data_type()))
 }
 
 fn no_nulls(array: &dyn Array) -> Result<(), String> {

@@ -115,7 +115,13 @@ pub struct Manifest {
 
 impl Manifest {
     /// A manifest with no finished chunk; `study_file` is hashed into `study_hash`.
-    pub fn new(study: &str, seed: u64, study_file: &[u8], realizations: u64, shard: Option<Shard>) -> Manifest {
+    pub fn new(
+        study: &str,
+        seed: u64,
+        study_file: &[u8],
+        realizations: u64,
+        shard: Option<Shard>,
+    ) -> Manifest {
         Manifest {
             study: study.to_owned(),
             seed,

@@ -242,7 +242,8 @@ use parquet::file::properties::WriterProperties;
 pub use column::{ColumnSpec, ColumnValue, Table};
 pub use manifest::{ChunkRecord, FileRecord, Manifest, Shard, MANIFEST_FILE};
 pub use tables::{
-    CurveRow, GroupSummaryRow, HistoryRow, Keyed, ProfileRow, RealizationRow, ReplicateMetricsRow, ThicknessRow,
+    CurveRow, GroupSummaryRow, HistoryRow, Keyed, ProfileRow, RealizationRow, ReplicateMetricsRow,
+    ThicknessRow,
 };
 
 use crate::aggregate::StudySummary;
@@ -408,7 +409,12 @@ pub fn encode_table<T: Table>(rows: &[T], meta: &TableMeta) -> Result<Vec<u8>> {
 
 /// Writes `rows` as a Parquet file at `path` atomically; returns the file's record (with
 /// `relative` as its path) for the manifest.
-pub fn write_table<T: Table>(path: &Path, relative: &str, rows: &[T], meta: &TableMeta) -> Result<FileRecord> {
+pub fn write_table<T: Table>(
+    path: &Path,
+    relative: &str,
+    rows: &[T],
+    meta: &TableMeta,
+) -> Result<FileRecord> {
     let bytes = encode_table(rows, meta)?;
     write_atomic(path, &bytes)?;
     Ok(FileRecord::of_bytes(relative, &bytes))
@@ -509,7 +515,11 @@ fn check_schema<T: Table>(path: &Path, found: &arrow_schema::Schema) -> Result<(
             return Err(mismatch(path, c.name, format!("column missing (the file has {names:?})")));
         };
         if f.name() != c.name {
-            return Err(mismatch(path, c.name, format!("column {i} is `{}`, expected `{}`", f.name(), c.name)));
+            return Err(mismatch(
+                path,
+                c.name,
+                format!("column {i} is `{}`, expected `{}`", f.name(), c.name),
+            ));
         }
         if *f.data_type() != c.data_type || f.is_nullable() != c.nullable {
             return Err(mismatch(
@@ -529,7 +539,11 @@ fn check_schema<T: Table>(path: &Path, found: &arrow_schema::Schema) -> Result<(
         return Err(mismatch(
             path,
             found.fields()[want.len()].name(),
-            format!("unexpected extra column(s): the file has {} columns, expected {}", names.len(), want.len()),
+            format!(
+                "unexpected extra column(s): the file has {} columns, expected {}",
+                names.len(),
+                want.len()
+            ),
         ));
     }
     Ok(())
@@ -577,12 +591,28 @@ pub fn schema_markdown() -> String {
     let mut s = String::new();
     let parts = "`DIR/{}/part-NNNNNN.parquet`";
     let whole = "`DIR/{}.parquet`";
-    markdown_of::<RealizationRow>(&mut s, parts, "One row per realization; `status` \"error\" rows have only the key, seeds and `error`.");
-    markdown_of::<HistoryRow>(&mut s, parts, "One row per realization and increment, in increment order; row 0 is the initial state.");
+    markdown_of::<RealizationRow>(
+        &mut s,
+        parts,
+        "One row per realization; `status` \"error\" rows have only the key, seeds and `error`.",
+    );
+    markdown_of::<HistoryRow>(
+        &mut s,
+        parts,
+        "One row per realization and increment, in increment order; row 0 is the initial state.",
+    );
     markdown_of::<ProfileRow>(&mut s, parts, "Per point (0.1 m spacing) at chosen pass counts.");
     markdown_of::<ThicknessRow>(&mut s, parts, "Per 0.5 m sub-section.");
-    markdown_of::<ReplicateMetricsRow>(&mut s, whole, "Per realization with a history, groups in study order, then replicate.");
-    markdown_of::<GroupSummaryRow>(&mut s, whole, "Per (L2, fleet, case) in study order; the groups of summary.json.");
+    markdown_of::<ReplicateMetricsRow>(
+        &mut s,
+        whole,
+        "Per realization with a history, groups in study order, then replicate.",
+    );
+    markdown_of::<GroupSummaryRow>(
+        &mut s,
+        whole,
+        "Per (L2, fleet, case) in study order; the groups of summary.json.",
+    );
     markdown_of::<CurveRow>(&mut s, whole, "Per (L2, fleet, case) in study order and increment.");
     s.truncate(s.trim_end().len());
     s.push('\n');
@@ -605,7 +635,8 @@ mod tests {
     #[test]
     fn module_doc_holds_the_generated_schema_reference() {
         let src = include_str!("mod.rs");
-        let begin = src.find("//! SCHEMA-REFERENCE-BEGIN\n").expect("begin marker") + "//! SCHEMA-REFERENCE-BEGIN\n".len();
+        let begin = src.find("//! SCHEMA-REFERENCE-BEGIN\n").expect("begin marker")
+            + "//! SCHEMA-REFERENCE-BEGIN\n".len();
         let end = src.find("//! SCHEMA-REFERENCE-END").expect("end marker");
         let doc: String = src[begin..end]
             .lines()

@@ -344,9 +344,9 @@ impl RealizationRow {
         criteria: &Criteria,
         history: &[IncrementRecord],
     ) -> Result<RealizationRow> {
-        let last = history.last().ok_or_else(|| {
-            Error::numerical("realizations table", format!("{}: empty history", key.id()))
-        })?;
+        let last = history
+            .last()
+            .ok_or_else(|| Error::numerical("realizations table", format!("{}: empty history", key.id())))?;
         let lives = criteria.lives(history);
         let first = lives.failure.first();
         Ok(RealizationRow {
@@ -381,7 +381,12 @@ impl RealizationRow {
 
     /// The row of a realization that ended in an error (`message`): everything but the key,
     /// seeds and status is null.
-    pub fn failed(key: &RealizationKey, surface_seed: u64, thickness_seed: u64, message: &str) -> RealizationRow {
+    pub fn failed(
+        key: &RealizationKey,
+        surface_seed: u64,
+        thickness_seed: u64,
+        message: &str,
+    ) -> RealizationRow {
         RealizationRow {
             case: key.case.clone(),
             l2: key.l2,
@@ -507,7 +512,15 @@ fn ci_lo(s: &SummaryStats) -> Option<f64> {
 fn ci_hi(s: &SummaryStats) -> Option<f64> {
     s.ci95.map(|c| c[1])
 }
-fn stats(mean: Option<f64>, median: Option<f64>, p05: Option<f64>, p95: Option<f64>, lo: Option<f64>, hi: Option<f64>, n: u32) -> SummaryStats {
+fn stats(
+    mean: Option<f64>,
+    median: Option<f64>,
+    p05: Option<f64>,
+    p95: Option<f64>,
+    lo: Option<f64>,
+    hi: Option<f64>,
+    n: u32,
+) -> SummaryStats {
     SummaryStats { mean, median, p05, p95, ci95: lo.zip(hi).map(|(l, h)| [l, h]), n }
 }
 
