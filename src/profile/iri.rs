@@ -20,12 +20,12 @@
 //! ```
 //!
 //! where s_i is the slope over the moving-average base of K = max(2, ⌊0.25/dx + 0.5⌋ + 1)
-//! points: s_i = (y[i+K−1] − y[i]) / ((K−1)·dx) for i = 0 … n−K (this equals the slope between
+//! points: s_i = (y\[i+K−1\] − y\[i\]) / ((K−1)·dx) for i = 0 … n−K (this equals the slope between
 //! consecutive points of the profile smoothed by a (K−1)·dx moving average; at dx = 0.1 m the base
 //! is 0.3 m, K = 4). The rounding ⌊x + 0.5⌋ is Fortran `NINT` (half away from zero), not
 //! round-half-even: 0.25/0.05 + 0.5 = 5.5 gives K = 6, 0.25/0.125 = 2 gives K = 3.
 //!
-//! Initial state: Z1 = Z3 = (y[i₁₁] − y[0]) / (i₁₁·dx) with i₁₁ = round(11 m / dx) (the slope over
+//! Initial state: Z1 = Z3 = (y\[i₁₁\] − y\[0\]) / (i₁₁·dx) with i₁₁ = round(11 m / dx) (the slope over
 //! the first 11 m), Z2 = Z4 = 0. IRI = (1/(n−K+1))·Σ |Z1 − Z3| over the n−K+1 slope steps, in
 //! m/m, reported ×1000 as mm/m (= m/km). The state transition matrix is computed here by
 //! scaling-and-squaring with a degree-18 Taylor polynomial ([`expm`]); ST and PR come from one
@@ -172,7 +172,7 @@ fn solve4(a: &[[f64; 4]; 4], b: &[f64; 4]) -> [f64; 4] {
 /// Both come from one exponential of the augmented matrix (Van Loan 1978):
 /// exp([[A, B], [0, 0]]·dt) = [[exp(A dt), ∫₀^dt e^{Aτ}dτ·B], [0, 1]], and
 /// ∫₀^dt e^{Aτ}dτ = A⁻¹(exp(A dt) − I). This equals the textbook formula exactly but avoids the
-/// cancellation in ST − I (which costs ~1e-11 relative in PR[0]); the tests check it against
+/// cancellation in ST − I (which costs ~1e-11 relative in PR\[0\]); the tests check it against
 /// the formula and the published tables.
 pub fn state_transition(dx_m: f64) -> ([[f64; 4]; 4], [f64; 4]) {
     let a = golden_car_a();

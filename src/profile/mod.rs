@@ -3,7 +3,7 @@
 //! * [`spectrum`] — random-phase synthesis by inverse FFT of the surface PSD (Eq 3,
 //!   S(γ) = c·γ^−2.5) and the thickness PSD (Eq 17, S_h(γ) = F/(1 + (γ/γ0)^H)); the FFT and PSD
 //!   conventions are stated there once.
-//! * [`iri`] — the International Roughness Index by the golden-car algorithm (ASTM E1926), and
+//! * [`mod@iri`] — the International Roughness Index by the golden-car algorithm (ASTM E1926), and
 //!   exact scaling of a profile (or of one window of it) to a target IRI.
 //! * [`thickness`] — random asphalt thickness fields with a given mean and coefficient of
 //!   variation.

@@ -12,7 +12,7 @@
 //!   The resolved band is therefore [Δγ, ⌊(N−1)/2⌋·Δγ], i.e. wavelengths from 2·dx·N/(N−2)
 //!   (≈ 0.2 m at dx = 0.1 m) up to L.
 //! * **Amplitudes.** The standard discrete relation with deterministic amplitudes and random
-//!   phases (the paper's method, its ref. [11]):
+//!   phases (the paper's method, its ref. \[11\]):
 //!
 //!   ```text
 //!   x_n = Σ_k A_k cos(2π k n / N + φ_k),   A_k = √(2 S(γ_k) Δγ),   φ_k ~ U[0, 2π),
