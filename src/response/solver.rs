@@ -38,9 +38,10 @@
 //! e^{−mz}). At z = 0 the half-space kernel of the top layer (its surface values are constants:
 //! 2Gm·u_z → 2(1−ν), σ_z → −1, …) is subtracted, which leaves a kernel decaying like e^{−2mh₀}
 //! (integrated to 30/(2h₀)), and the half-space surface solution is added back in closed form
-//! (Lipschitz–Hankel integrals, [`super::special::surface_integrals`]). For m·h₀ ≥ 40 the top
-//! layer's coefficients equal the half-space ones to machine precision, so while only top-layer
-//! points are still active no system is solved. Interface points are evaluated with an explicit
+//! (Lipschitz–Hankel integrals, [`super::special::surface_integrals`]). Once only top-layer
+//! points (deepest z_top) are still active and m(2h₀ − z_top) ≥ 46, the waves reflected from
+//! the first interface are below 1e-20 there and the top layer's half-space coefficients are
+//! used without solving a system. Interface points are evaluated with an explicit
 //! layer index (top or bottom of that layer's own solution), never at z ± ε.
 //!
 //! Strains follow from the stresses by Hooke's law of the point's layer:
@@ -278,8 +279,11 @@ impl Quadrature {
 /// Cost of one solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Work {
-    /// Wavenumbers m at which the kernels were evaluated (quadrature nodes).
+    /// Wavenumbers m at which the kernels were evaluated (quadrature nodes, summed over the
+    /// shared sweep and the per-distance tail sweeps).
     pub wavenumbers: usize,
+    /// Bessel evaluations (J0, J1 at one m·r), the dominant cost.
+    pub bessel: usize,
     /// Layer systems factorised (≤ wavenumbers; the rest used the closed-form top layer).
     pub layer_solves: usize,
 }
@@ -287,6 +291,7 @@ pub struct Work {
 impl std::ops::AddAssign for Work {
     fn add_assign(&mut self, o: Work) {
         self.wavenumbers += o.wavenumbers;
+        self.bessel += o.bessel;
         self.layer_solves += o.layer_solves;
     }
 }
@@ -475,6 +480,39 @@ fn basis_states(nu: f64, zeta1: f64, zeta2: Option<f64>) -> [[f64; 4]; 4] {
     out
 }
 
+/// Row-major view of the assembly buffer, indexed like a matrix.
+struct Dense<'a> {
+    a: &'a mut Vec<f64>,
+    n: usize,
+}
+
+impl std::ops::Index<(usize, usize)> for Dense<'_> {
+    type Output = f64;
+    fn index(&self, (i, j): (usize, usize)) -> &f64 {
+        &self.a[i * self.n + j]
+    }
+}
+
+impl std::ops::IndexMut<(usize, usize)> for Dense<'_> {
+    fn index_mut(&mut self, (i, j): (usize, usize)) -> &mut f64 {
+        &mut self.a[i * self.n + j]
+    }
+}
+
+/// nalgebra LU (partial pivoting) of a stack-allocated N×N copy of the row-major system,
+/// right-hand side (−1, 0, …, 0); evaluates to false if singular.
+macro_rules! lu_solve_static {
+    ($n:literal, $a:expr, $out:expr) => {{
+        let a: &[f64] = $a;
+        let mat = nalgebra::SMatrix::<f64, $n, $n>::from_fn(|i, j| a[i * $n + j]);
+        let mut b = nalgebra::SVector::<f64, $n>::zeros();
+        b[0] = -1.0;
+        let ok = mat.lu().solve_mut(&mut b);
+        $out[..$n].copy_from_slice(b.as_slice());
+        ok
+    }};
+}
+
 struct System {
     n: usize,
     offset: Vec<usize>,
@@ -490,7 +528,7 @@ impl Structure {
     }
 
     /// Solves the layer system at wavenumber m for σ_z(0) = −1, τ_rz(0) = 0.
-    fn coefficients(&self, sys: &System, m: f64, out: &mut [f64]) -> Result<()> {
+    fn coefficients(&self, sys: &System, m: f64, scratch: &mut Vec<f64>, out: &mut [f64]) -> Result<()> {
         let n = sys.n;
         if sys.finite == 0 {
             // Bare half-space: A = −2ν, B = −1 (see the surface conditions below).
@@ -498,8 +536,10 @@ impl Structure {
             out[1] = -1.0;
             return Ok(());
         }
-        let mut a = DMatrix::<f64>::zeros(n, n);
-        let mut rhs = DVector::<f64>::zeros(n);
+        // Row-major n×n system in a reused buffer; right-hand side e_0·(−1).
+        scratch.clear();
+        scratch.resize(n * n, 0.0);
+        let mut a = Dense { a: scratch, n };
         let zeta2 = |i: usize| -> Option<f64> {
             if i < sys.finite {
                 Some(m * (self.bottom[i] - self.top[i]))
@@ -514,7 +554,6 @@ impl Structure {
             a[(0, k)] = s0[k][2];
             a[(1, k)] = s0[k][3];
         }
-        rhs[0] = -1.0;
         let mut row = 2;
         let nlayers = self.layer_count();
         for i in 0..sys.finite {
@@ -545,13 +584,28 @@ impl Structure {
             }
         }
         debug_assert_eq!(row, n);
-        let lu = a.lu();
-        match lu.solve(&rhs) {
-            Some(x) if x.iter().all(|v| v.is_finite()) => {
-                out[..n].copy_from_slice(x.as_slice());
-                Ok(())
+        let ok = match n {
+            4 => lu_solve_static!(4, scratch, out),
+            6 => lu_solve_static!(6, scratch, out),
+            8 => lu_solve_static!(8, scratch, out),
+            10 => lu_solve_static!(10, scratch, out),
+            12 => lu_solve_static!(12, scratch, out),
+            14 => lu_solve_static!(14, scratch, out),
+            16 => lu_solve_static!(16, scratch, out),
+            18 => lu_solve_static!(18, scratch, out),
+            _ => {
+                let mat = DMatrix::from_row_slice(n, n, scratch);
+                let mut rhs = DVector::<f64>::zeros(n);
+                rhs[0] = -1.0;
+                let ok = mat.lu().solve_mut(&mut rhs);
+                out[..n].copy_from_slice(rhs.as_slice());
+                ok
             }
-            _ => Err(Error::numerical(format!("layered-elastic solve at m = {m} 1/m"), "singular layer system")),
+        };
+        if ok && out[..n].iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(Error::numerical(format!("layered-elastic solve at m = {m} 1/m"), "singular layer system"))
         }
     }
 
@@ -602,17 +656,11 @@ impl Structure {
     /// Integrates the items; returns per-unit-pressure responses in item order.
     ///
     /// Every distinct depth has a truncation wavenumber (`cutoff`) and a decay length `d` (its
-    /// kernel decays like e^{−m d}); items are sorted by decreasing cutoff so that the set still
-    /// being integrated is a prefix. Panel widths are W = factor·2π/√((a + r)² + d²) over the
-    /// still-active set: one oscillation of J1(ma)·J0(mr) or one 2π e-folding per panel, so
-    /// panels widen as deep and far points drop out.
+    /// kernel decays like e^{−m d}). One sweep over m serves all items (one layer solve per m)
+    /// until only top-layer points remain in the regime where the top layer is a half-space;
+    /// the rest of each of those integrals needs no layer solve, so it is finished per distinct
+    /// (a, r) with panels sized for that r alone.
     pub(crate) fn integrate(&self, items: &[Item], quad: &Quadrature) -> Result<(Vec<Raw>, Work)> {
-        struct DepthInfo {
-            kind: DepthKind,
-            surface: bool,
-            cutoff: f64,
-            decay: f64,
-        }
         let sys = self.system();
         let h0 = self.h0();
         let mut depths: Vec<DepthInfo> = Vec::new();
@@ -644,155 +692,30 @@ impl Structure {
             };
             item_depth.push(idx);
         }
-        // Depths by decreasing cutoff; items by decreasing cutoff of their depth.
-        let mut dorder: Vec<usize> = (0..depths.len()).collect();
-        dorder.sort_by(|&i, &j| depths[j].cutoff.total_cmp(&depths[i].cutoff));
-        let mut drank = vec![0; depths.len()];
-        for (rank, &d) in dorder.iter().enumerate() {
-            drank[d] = rank;
-        }
-        let dcut: Vec<f64> = dorder.iter().map(|&d| depths[d].cutoff).collect();
-        let cut = |i: usize| depths[item_depth[i]].cutoff;
-        let mut order: Vec<usize> = (0..items.len()).collect();
-        order.sort_by(|&i, &j| cut(j).total_cmp(&cut(i)));
-        // Distinct r and a values; visiting items in decreasing cutoff, the first occurrence
-        // carries the largest cutoff, so these lists are sorted by decreasing cutoff too.
-        let mut rs: Vec<(f64, f64)> = Vec::new();
-        let mut radii: Vec<(f64, f64)> = Vec::new();
-        let mut item_r = vec![0; items.len()];
-        let mut item_a = vec![0; items.len()];
-        for &i in &order {
-            let it = &items[i];
-            let c = cut(i);
-            item_r[i] = match rs.iter().position(|x| x.0 == it.r) {
-                Some(p) => p,
-                None => {
-                    rs.push((it.r, c));
-                    rs.len() - 1
-                }
-            };
-            item_a[i] = match radii.iter().position(|x| x.0 == it.radius) {
-                Some(p) => p,
-                None => {
-                    radii.push((it.radius, c));
-                    radii.len() - 1
-                }
-            };
-        }
-
-        let nd = depths.len();
+        let ctx = SweepContext { sys: &sys, depths: &depths, item_depth: &item_depth, items, quad };
         let mut acc = vec![[0.0f64; 6]; items.len()];
-        let mut kern = vec![[0.0f64; 7]; nd];
-        let mut bes = vec![[0.0f64; 3]; rs.len()];
-        let mut ja = vec![0.0f64; radii.len()];
-        let mut coef = vec![0.0f64; sys.n.max(4)];
         let mut work = Work::default();
-        let hs_coef = {
-            let mut c = vec![0.0; sys.n.max(4)];
-            c[0] = -2.0 * self.poisson[0];
-            c[1] = -1.0;
-            c
-        };
-        let (mut n_items, mut n_depths, mut n_rs, mut n_radii) = (items.len(), nd, rs.len(), radii.len());
-        let mut sub_panels: Vec<(f64, f64)> = Vec::new();
-        let mut p0 = 0.0;
+        let all: Vec<usize> = (0..items.len()).collect();
         let mut panels = 0usize;
-        loop {
-            // Active sets at this panel start (cutoff 0 means "nothing to integrate").
-            let active = |c: f64| c > 0.0 && p0 < c;
-            while n_items > 0 && !active(cut(order[n_items - 1])) {
-                n_items -= 1;
-            }
-            if n_items == 0 {
-                break;
-            }
-            while n_depths > 0 && !active(dcut[n_depths - 1]) {
-                n_depths -= 1;
-            }
-            while n_rs > 0 && !active(rs[n_rs - 1].1) {
-                n_rs -= 1;
-            }
-            while n_radii > 0 && !active(radii[n_radii - 1].1) {
-                n_radii -= 1;
-            }
-            let a_act = radii[..n_radii].iter().map(|x| x.0).fold(0.0, f64::max);
-            let r_act = rs[..n_rs].iter().map(|x| x.0).fold(0.0, f64::max);
-            let d_act = dorder[..n_depths].iter().map(|&d| depths[d].decay).fold(0.0, f64::max);
-            let width = quad.panel_factor * 2.0 * PI / (a_act + r_act).hypot(d_act);
-            panels += 1;
-            if panels > quad.max_panels {
-                return Err(Error::input(
-                    SOURCE,
-                    "points",
-                    format!("a point is too close to the surface for the quadrature (needs m up to {:.3e} 1/m)", dcut[0]),
-                    Some("use z = 0 for surface responses, or a depth of at least ~1e-4 m"),
-                ));
-            }
-            sub_panels.clear();
-            if p0 == 0.0 {
-                // First panel [0, W], graded geometrically toward m = 0.
-                let mut hi = width;
-                while hi > quad.grading_floor * width {
-                    let lo = hi * quad.grading_ratio;
-                    sub_panels.push((lo, hi));
-                    hi = lo;
+        if let Some((start, rest)) = self.sweep(&ctx, &all, 0.0, false, &mut acc, &mut work, &mut panels)? {
+            let mut groups: Vec<((f64, f64), Vec<usize>)> = Vec::new();
+            for i in rest {
+                let key = (items[i].radius, items[i].r);
+                match groups.iter_mut().find(|g| g.0 == key) {
+                    Some(g) => g.1.push(i),
+                    None => groups.push((key, vec![i])),
                 }
-                sub_panels.push((0.0, hi));
-                sub_panels.reverse();
-            } else {
-                sub_panels.push((p0, p0 + width));
             }
-            p0 += width;
-            // Only top-layer depths active: for m·h₀ ≥ 40 the top layer is a half-space.
-            let only_top = dorder[..n_depths].iter().all(|&d| match depths[d].kind {
-                DepthKind::Field { layer, .. } => layer == 0,
-                DepthKind::TopLayerDeviator => false,
-            });
-            for &(lo, hi) in &sub_panels {
-                let half = 0.5 * (hi - lo);
-                let mid = 0.5 * (hi + lo);
-                for (x, w) in GL8_X.iter().zip(GL8_W) {
-                    let m = mid + half * x;
-                    let wt = half * w;
-                    work.wavenumbers += 1;
-                    let c: &[f64] = if sys.finite == 0 || (only_top && m * h0 >= 40.0) {
-                        &hs_coef
-                    } else {
-                        self.coefficients(&sys, m, &mut coef)?;
-                        work.layer_solves += 1;
-                        &coef
-                    };
-                    for (rank, &d) in dorder[..n_depths].iter().enumerate() {
-                        kern[rank] = self.kernel(&sys, &depths[d].kind, depths[d].surface, m, c);
-                    }
-                    for (b, &(r, _)) in bes[..n_rs].iter_mut().zip(&rs[..n_rs]) {
-                        let x = m * r;
-                        let j1 = special::j1(x);
-                        *b = [special::j0(x), j1, if r == 0.0 { 0.5 } else { j1 / x }];
-                    }
-                    for (v, &(a, _)) in ja[..n_radii].iter_mut().zip(&radii[..n_radii]) {
-                        *v = wt * special::j1(m * a);
-                    }
-                    for &i in &order[..n_items] {
-                        let k = &kern[drank[item_depth[i]]];
-                        let b = &bes[item_r[i]];
-                        let f = ja[item_a[i]];
-                        let s = &mut acc[i];
-                        s[0] += f * k[0] * b[0];
-                        s[1] += f * k[1] * b[1];
-                        s[2] += f * k[2] * b[0];
-                        s[3] += f * k[3] * b[1];
-                        s[4] += f * (k[4] * b[0] + k[6] * b[2]);
-                        s[5] += f * (k[5] * b[0] - k[6] * b[2]);
-                    }
-                }
+            for (_, group) in groups {
+                self.sweep(&ctx, &group, start, true, &mut acc, &mut work, &mut panels)?;
             }
         }
+        let unsorted = acc;
         // Scale by a and add the closed-form half-space surface parts.
         let mut out = Vec::with_capacity(items.len());
         for (i, it) in items.iter().enumerate() {
             let a = it.radius;
-            let s = acc[i];
+            let s = unsorted[i];
             let mut raw = Raw { uz: a * s[0], ur: a * s[1], sz: a * s[2], trz: a * s[3], sr: a * s[4], st: a * s[5] };
             let surface = depths[item_depth[i]].surface;
             match it.depth {
@@ -819,6 +742,191 @@ impl Structure {
             out.push(raw);
         }
         Ok((out, work))
+    }
+
+    /// Integrates the items `subset` over m from `start` (the first panel is graded toward 0 when
+    /// `start` = 0), adding into `acc` (indexed like `ctx.items`). Items are sorted by decreasing
+    /// cutoff so that the set still being integrated is a prefix; panel widths are
+    /// W = factor·2π/√((a + r)² + d²) over the still-active set (one oscillation of
+    /// J1(ma)·J0(mr), or one 2π e-folding of e^{−md}, per panel), so panels widen as deep and far
+    /// points drop out. With `half_space` the top layer's half-space coefficients are used at
+    /// every node (valid only in the regime established by the caller). Otherwise, when a panel
+    /// starts where only top-layer points remain and the top layer acts as a half-space, the
+    /// sweep stops and returns that m with the items still active.
+    #[allow(clippy::too_many_arguments)]
+    fn sweep(
+        &self,
+        ctx: &SweepContext<'_>,
+        subset: &[usize],
+        start: f64,
+        half_space: bool,
+        acc_out: &mut [[f64; 6]],
+        work: &mut Work,
+        panels: &mut usize,
+    ) -> Result<Option<(f64, Vec<usize>)>> {
+        let SweepContext { sys, depths, item_depth, items, quad } = *ctx;
+        let h0 = self.h0();
+        // Local distinct depths of the subset, by decreasing cutoff.
+        let mut dlist: Vec<usize> = Vec::new();
+        for &i in subset {
+            if !dlist.contains(&item_depth[i]) {
+                dlist.push(item_depth[i]);
+            }
+        }
+        dlist.sort_by(|&i, &j| depths[j].cutoff.total_cmp(&depths[i].cutoff));
+        let dcut: Vec<f64> = dlist.iter().map(|&d| depths[d].cutoff).collect();
+        let cut = |i: usize| depths[item_depth[i]].cutoff;
+        let mut order: Vec<usize> = subset.to_vec();
+        order.sort_by(|&i, &j| cut(j).total_cmp(&cut(i)));
+        // Distinct r and a values; visiting items in decreasing cutoff, the first occurrence
+        // carries the largest cutoff, so these lists are sorted by decreasing cutoff too.
+        let mut rs: Vec<(f64, f64)> = Vec::new();
+        let mut radii: Vec<(f64, f64)> = Vec::new();
+        let mut flat: Vec<(u32, u32, u32)> = Vec::with_capacity(order.len());
+        for &i in &order {
+            let it = &items[i];
+            let c = cut(i);
+            let rk = match rs.iter().position(|x| x.0 == it.r) {
+                Some(p) => p,
+                None => {
+                    rs.push((it.r, c));
+                    rs.len() - 1
+                }
+            };
+            let ak = match radii.iter().position(|x| x.0 == it.radius) {
+                Some(p) => p,
+                None => {
+                    radii.push((it.radius, c));
+                    radii.len() - 1
+                }
+            };
+            let dk = dlist.iter().position(|&d| d == item_depth[i]).unwrap_or(0);
+            flat.push((dk as u32, rk as u32, ak as u32));
+        }
+        let nd = dlist.len();
+        let mut acc = vec![[0.0f64; 6]; order.len()];
+        let mut kern = vec![[0.0f64; 7]; nd];
+        let mut bes = vec![[0.0f64; 3]; rs.len()];
+        let mut ja = vec![0.0f64; radii.len()];
+        let mut coef = vec![0.0f64; sys.n.max(4)];
+        let mut scratch = Vec::with_capacity(sys.n * sys.n);
+        let mut hs_coef = vec![0.0; sys.n.max(4)];
+        hs_coef[0] = -2.0 * self.poisson[0];
+        hs_coef[1] = -1.0;
+        let (mut n_items, mut n_depths, mut n_rs, mut n_radii) = (order.len(), nd, rs.len(), radii.len());
+        let mut sub_panels: Vec<(f64, f64)> = Vec::new();
+        let mut p0 = start;
+        let mut stopped = None;
+        loop {
+            // Active sets at this panel start (cutoff 0 means "nothing to integrate").
+            let active = |c: f64| c > 0.0 && p0 < c;
+            while n_items > 0 && !active(cut(order[n_items - 1])) {
+                n_items -= 1;
+            }
+            if n_items == 0 {
+                break;
+            }
+            while n_depths > 0 && !active(dcut[n_depths - 1]) {
+                n_depths -= 1;
+            }
+            while n_rs > 0 && !active(rs[n_rs - 1].1) {
+                n_rs -= 1;
+            }
+            while n_radii > 0 && !active(radii[n_radii - 1].1) {
+                n_radii -= 1;
+            }
+            // Only top-layer depths active (deepest z_top): the waves reflected from the first
+            // interface contribute e^{−m(2h₀ − z_top)} there, below 1e-20 once
+            // m(2h₀ − z_top) ≥ 46 — from there on the top layer is a half-space.
+            let only_top = dlist[..n_depths].iter().all(|&d| match depths[d].kind {
+                DepthKind::Field { layer, .. } => layer == 0,
+                DepthKind::TopLayerDeviator => false,
+            });
+            let z_top = dlist[..n_depths]
+                .iter()
+                .map(|&d| match depths[d].kind {
+                    DepthKind::Field { z, .. } => z,
+                    DepthKind::TopLayerDeviator => h0,
+                })
+                .fold(0.0, f64::max);
+            let shortcut_from = if only_top { 46.0 / (2.0 * h0 - z_top) } else { f64::INFINITY };
+            if !half_space && p0 > 0.0 && p0 >= shortcut_from {
+                stopped = Some((p0, order[..n_items].to_vec()));
+                break;
+            }
+            let a_act = radii[..n_radii].iter().map(|x| x.0).fold(0.0, f64::max);
+            let r_act = rs[..n_rs].iter().map(|x| x.0).fold(0.0, f64::max);
+            let d_act = dlist[..n_depths].iter().map(|&d| depths[d].decay).fold(0.0, f64::max);
+            let width = quad.panel_factor * 2.0 * PI / (a_act + r_act).hypot(d_act);
+            *panels += 1;
+            if *panels > quad.max_panels {
+                return Err(Error::input(
+                    SOURCE,
+                    "points",
+                    format!("a point is too close to the surface for the quadrature (needs m up to {:.3e} 1/m)", dcut[0]),
+                    Some("use z = 0 for surface responses, or a depth of at least ~1e-4 m"),
+                ));
+            }
+            sub_panels.clear();
+            if p0 == 0.0 {
+                // First panel [0, W], graded geometrically toward m = 0.
+                let mut hi = width;
+                while hi > quad.grading_floor * width {
+                    let lo = hi * quad.grading_ratio;
+                    sub_panels.push((lo, hi));
+                    hi = lo;
+                }
+                sub_panels.push((0.0, hi));
+                sub_panels.reverse();
+            } else {
+                sub_panels.push((p0, p0 + width));
+            }
+            p0 += width;
+            for &(lo, hi) in &sub_panels {
+                let half = 0.5 * (hi - lo);
+                let mid = 0.5 * (hi + lo);
+                for (x, w) in GL8_X.iter().zip(GL8_W) {
+                    let m = mid + half * x;
+                    let wt = half * w;
+                    work.wavenumbers += 1;
+                    let c: &[f64] = if half_space || sys.finite == 0 || m >= shortcut_from {
+                        &hs_coef
+                    } else {
+                        self.coefficients(sys, m, &mut scratch, &mut coef)?;
+                        work.layer_solves += 1;
+                        &coef
+                    };
+                    for (k, &d) in kern[..n_depths].iter_mut().zip(&dlist[..n_depths]) {
+                        *k = self.kernel(sys, &depths[d].kind, depths[d].surface, m, c);
+                    }
+                    work.bessel += n_rs;
+                    for (b, &(r, _)) in bes[..n_rs].iter_mut().zip(&rs[..n_rs]) {
+                        let (j0, j1, j1x) = special::j0_j1_j1x(m * r);
+                        *b = [j0, j1, j1x];
+                    }
+                    for (v, &(a, _)) in ja[..n_radii].iter_mut().zip(&radii[..n_radii]) {
+                        *v = wt * special::j0_j1(m * a).1;
+                    }
+                    for (s, &(dk, rk, ak)) in acc[..n_items].iter_mut().zip(&flat[..n_items]) {
+                        let k = &kern[dk as usize];
+                        let b = &bes[rk as usize];
+                        let f = ja[ak as usize];
+                        s[0] += f * k[0] * b[0];
+                        s[1] += f * k[1] * b[1];
+                        s[2] += f * k[2] * b[0];
+                        s[3] += f * k[3] * b[1];
+                        s[4] += f * (k[4] * b[0] + k[6] * b[2]);
+                        s[5] += f * (k[5] * b[0] - k[6] * b[2]);
+                    }
+                }
+            }
+        }
+        for (rank, &i) in order.iter().enumerate() {
+            for q in 0..6 {
+                acc_out[i][q] += acc[rank][q];
+            }
+        }
+        Ok(stopped)
     }
 
     /// Solves one axisymmetric load case at the given points.
@@ -961,6 +1069,24 @@ impl Structure {
             .collect();
         Ok(Solution { responses, work })
     }
+}
+
+/// A distinct evaluation depth with its truncation wavenumber and kernel decay length (m).
+struct DepthInfo {
+    kind: DepthKind,
+    surface: bool,
+    cutoff: f64,
+    decay: f64,
+}
+
+/// What every sweep of one integration shares.
+#[derive(Clone, Copy)]
+struct SweepContext<'a> {
+    sys: &'a System,
+    depths: &'a [DepthInfo],
+    item_depth: &'a [usize],
+    items: &'a [Item],
+    quad: &'a Quadrature,
 }
 
 /// Half-space surface kernel constants of a layer with (ν, G), slot order of [`Kernel`];

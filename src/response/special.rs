@@ -52,6 +52,65 @@ pub fn j1(x: f64) -> f64 {
     libm::j1(x)
 }
 
+/// Switch from libm to the Hankel asymptotic expansion in [`j0_j1`].
+const ASYMPTOTIC_FROM: f64 = 25.0;
+
+// Hankel's expansion (DLMF 10.17.1–10.17.3): J_ν(x) = √(2/(πx)) [P cos ω − Q sin ω],
+// ω = x − νπ/2 − π/4, P = Σ_j (−1)^j a_{2j}(ν) x^{−2j}, Q = Σ_j (−1)^j a_{2j+1}(ν) x^{−2j−1},
+// a_k(ν) = (4ν² − 1²)(4ν² − 3²)…(4ν² − (2k−1)²)/(k! 8^k). Exact rationals rounded to f64.
+// For x ≥ 25 the first omitted term (k = 20) is below 1e-17.
+const P0: [f64; 10] = [1.0, -0.0703125, 0.112152099609375, -0.5725014209747314, 6.074042001273483, -110.01714026924674, 3038.090510922384, -118838.42625678325, 6252951.493434797, -425939216.5047669];
+const Q0: [f64; 10] = [-0.125, 0.0732421875, -0.22710800170898438, 1.7277275025844574, -24.380529699556064, 551.3358961220206, -18257.755474293175, 832859.3040162893, -50069589.531988926, 3836255180.2304335];
+const P1: [f64; 10] = [1.0, 0.1171875, -0.144195556640625, 0.6765925884246826, -6.883914268109947, 121.59789187653587, -3302.2722944808525, 127641.2726461746, -6656367.718817688, 450278600.3050393];
+const Q1: [f64; 10] = [0.375, -0.1025390625, 0.2775764465332031, -1.993531733751297, 27.248827311268542, -603.8440767050702, 19718.37591223663, -890297.8767070678, 53104110.10968523, -4043620325.107754];
+
+#[inline(always)]
+fn horner<const N: usize>(c: &[f64; 10], y: f64) -> f64 {
+    let mut acc = 0.0;
+    for &ci in c[..N].iter().rev() {
+        acc = acc * y + ci;
+    }
+    acc
+}
+
+/// (J0(x), J1(x), J1(x)/x) for x ≥ 0 together: libm below x = 25; above, Hankel's asymptotic
+/// expansion with one shared `sincos` (libm's j0 and j1 each reduce the argument and evaluate
+/// both sin and cos, which dominated the solver's cost). The number of terms drops with x so
+/// that the first omitted term stays below 1e-17 (x ≥ 25: 10 + 10, ≥ 50: 7 + 6, ≥ 100: 5 + 5,
+/// ≥ 200: 4 + 4). Agrees with libm and with 30-digit references to ~1e-16 absolute (tests).
+#[inline]
+pub fn j0_j1_j1x(x: f64) -> (f64, f64, f64) {
+    if x < ASYMPTOTIC_FROM {
+        let j1 = libm::j1(x);
+        return (libm::j0(x), j1, if x < 1e-8 { 0.5 - x * x / 16.0 } else { j1 / x });
+    }
+    let (s, c) = libm::sincos(x);
+    let inv = 1.0 / x;
+    let y = inv * inv;
+    let amp = (std::f64::consts::FRAC_2_PI * inv).sqrt() * std::f64::consts::FRAC_1_SQRT_2;
+    let (p0, q0, p1, q1) = if x >= 200.0 {
+        (horner::<4>(&P0, y), horner::<4>(&Q0, y), horner::<4>(&P1, y), horner::<4>(&Q1, y))
+    } else if x >= 100.0 {
+        (horner::<5>(&P0, y), horner::<5>(&Q0, y), horner::<5>(&P1, y), horner::<5>(&Q1, y))
+    } else if x >= 50.0 {
+        (horner::<7>(&P0, y), horner::<6>(&Q0, y), horner::<7>(&P1, y), horner::<6>(&Q1, y))
+    } else {
+        (horner::<10>(&P0, y), horner::<10>(&Q0, y), horner::<10>(&P1, y), horner::<10>(&Q1, y))
+    };
+    // cos(x − π/4) = (c + s)/√2, sin(x − π/4) = (s − c)/√2;
+    // cos(x − 3π/4) = (s − c)/√2, sin(x − 3π/4) = −(s + c)/√2.
+    let j0 = amp * (p0 * (c + s) - inv * q0 * (s - c));
+    let j1 = amp * (p1 * (s - c) + inv * q1 * (s + c));
+    (j0, j1, j1 * inv)
+}
+
+/// (J0(x), J1(x)); see [`j0_j1_j1x`].
+#[inline]
+pub fn j0_j1(x: f64) -> (f64, f64) {
+    let (a, b, _) = j0_j1_j1x(x);
+    (a, b)
+}
+
 /// J1(x)/x, with its limit ½ at x = 0.
 #[inline]
 pub fn j1_over_x(x: f64) -> f64 {
@@ -179,6 +238,27 @@ mod tests {
         }
         for z in [3.831_705_970_207_512, 7.015_586_669_815_619, 29.046_828_534_916_855] {
             assert!(j1(z).abs() < 1e-15, "J1 at zero {z}: {}", j1(z));
+        }
+        for (x, r0, r1) in table {
+            let (a, b) = j0_j1(x);
+            assert!((a - r0).abs() < 2e-15 && (b - r1).abs() < 2e-15, "j0_j1({x}) = ({a}, {b})");
+        }
+        // 30-digit references just above the switch to the asymptotic expansion.
+        for (x, r0, r1) in [
+            (25.0, 0.096_266_783_275_958_12, -0.125_350_249_580_289_9),
+            (25.7, 0.153_477_015_157_197_0, -0.031_825_885_750_454_32),
+            (31.7, 0.123_997_877_576_981_1, -0.066_643_835_466_589_81),
+        ] {
+            let (a, b) = j0_j1(x);
+            assert!((a - r0).abs() < 1e-15 && (b - r1).abs() < 1e-15, "j0_j1({x}) = ({a}, {b}) vs ({r0}, {r1})");
+        }
+        // Dense sweep against libm (itself ~1e-16): both ways agree to ≤ 1e-15 absolute.
+        let mut x = 0.0;
+        while x < 3000.0 {
+            let (a, b, c) = j0_j1_j1x(x);
+            assert!((a - j0(x)).abs() < 1e-15 && (b - j1(x)).abs() < 1e-15, "x = {x}");
+            assert!((c - j1_over_x(x)).abs() < 1e-15, "x = {x}");
+            x += 0.0137;
         }
         assert!((j1_over_x(0.0) - 0.5).abs() < 1e-16);
         assert!((j1_over_x(1e-9) - j1(1e-9) / 1e-9).abs() < 1e-15);

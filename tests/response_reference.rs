@@ -1,0 +1,420 @@
+//! Layered-elastic solver against independent references:
+//!
+//! * `tests/data/lea/*.json` — high-accuracy Burmister solutions (see tests/data/README.md);
+//!   acceptance: ≤ 1e-4 relative on every value ≥ 1e-3 of the peak of its group (same depth
+//!   role and quantity), and within 1e-5 of that peak otherwise.
+//! * Extra structures not in the shared data (thin very stiff over very soft, > 1 m thick,
+//!   ν = 0.5, rigid base) checked the same way against a 2× refined quadrature.
+//! * Published ELLEA1 tables (4 decimals) and a KENPAVE run (4 significant figures).
+//! * The work counter of the 60-point reference structure (cost regression guard).
+
+use serde_json::Value;
+use wlppm::response::{Base, CircularLoad, FieldPoint, Layer, PlacedLoad, Point, Quadrature, Structure};
+
+fn data(name: &str) -> Value {
+    let path = format!("{}/tests/data/lea/{name}", env!("CARGO_MANIFEST_DIR"));
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+fn structure_of(input: &Value) -> Structure {
+    let layers = input["layers"].as_array().unwrap();
+    let n = layers.len();
+    let finite = layers[..n - 1]
+        .iter()
+        .map(|l| Layer {
+            thickness_m: l["thickness_m"].as_f64().unwrap(),
+            modulus_mpa: l["modulus_mpa"].as_f64().unwrap(),
+            poisson: l["poisson"].as_f64().unwrap(),
+        })
+        .collect();
+    let last = &layers[n - 1];
+    Structure::new(
+        finite,
+        Base::HalfSpace { modulus_mpa: last["modulus_mpa"].as_f64().unwrap(), poisson: last["poisson"].as_f64().unwrap() },
+    )
+    .unwrap()
+}
+
+const QUANTITIES: [&str; 7] = ["u_z_m", "sigma_z_mpa", "sigma_r_mpa", "sigma_t_mpa", "eps_z", "eps_r", "eps_t"];
+
+fn value(r: &wlppm::response::AxisymmetricResponse, q: &str) -> f64 {
+    match q {
+        "u_z_m" => r.u_z,
+        "sigma_z_mpa" => r.sigma_z,
+        "sigma_r_mpa" => r.sigma_r,
+        "sigma_t_mpa" => r.sigma_t,
+        "eps_z" => r.eps_z,
+        "eps_r" => r.eps_r,
+        "eps_t" => r.eps_t,
+        _ => unreachable!(),
+    }
+}
+
+/// Checks `got` against `want` per group with the acceptance rule; returns the worst
+/// (relative error on significant values, error/peak on small ones). A group whose reference
+/// peak is below 1e-9 of the largest peak of the same quantity in the case is physically zero
+/// (e.g. u_z on a rigid base); there both values must be below that level.
+fn check_groups(case: &str, groups: &[(String, Vec<(f64, f64)>)]) -> (f64, f64) {
+    let (mut worst_rel, mut worst_small) = (0.0f64, 0.0f64);
+    let quantity = |name: &str| name.rsplit('/').next().unwrap().to_string();
+    for (name, vals) in groups {
+        let peak = vals.iter().map(|v| v.1.abs()).fold(0.0, f64::max);
+        let scale = groups
+            .iter()
+            .filter(|g| quantity(&g.0) == quantity(name))
+            .flat_map(|g| g.1.iter().map(|v| v.1.abs()))
+            .fold(0.0, f64::max);
+        assert!(scale > 0.0, "{case}/{name}: zero quantity");
+        if peak < 1e-9 * scale {
+            for &(got, want) in vals {
+                assert!(got.abs() <= 1e-9 * scale && want.abs() <= 1e-9 * scale, "{case}/{name}: {got:e} {want:e}");
+            }
+            continue;
+        }
+        for &(got, want) in vals {
+            assert!(got.is_finite(), "{case}/{name}: non-finite");
+            if want.abs() >= 1e-3 * peak {
+                let rel = (got - want).abs() / want.abs();
+                worst_rel = worst_rel.max(rel);
+                assert!(rel <= 1e-4, "{case}/{name}: got {got:e}, want {want:e} (rel {rel:e})");
+            } else {
+                let e = (got - want).abs() / peak;
+                worst_small = worst_small.max(e);
+                assert!(e <= 1e-5, "{case}/{name}: got {got:e}, want {want:e} (err/peak {e:e})");
+            }
+        }
+    }
+    (worst_rel, worst_small)
+}
+
+#[test]
+fn lea_reference_cases_match_to_1e4() {
+    for name in [
+        "main_h1_0.125_E1_5000_a_0.135.json",
+        "main_h1_0.25_E1_15000_a_0.108.json",
+        "thin_stiff_2layer_h1_0.05_E1_20000_E2_50.json",
+    ] {
+        let d = data(name);
+        let input = &d["input"];
+        let s = structure_of(input);
+        let load = CircularLoad {
+            radius_m: input["load"]["radius_m"].as_f64().unwrap(),
+            pressure_mpa: input["load"]["pressure_mpa"].as_f64().unwrap(),
+        };
+        let pts: Vec<Point> = input["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| Point {
+                r_m: p["r_m"].as_f64().unwrap(),
+                z_m: p["z_m"].as_f64().unwrap(),
+                layer: p["layer"].as_u64().unwrap() as usize,
+            })
+            .collect();
+        let sol = s.solve(&load, &pts, &Quadrature::default()).unwrap();
+        let mut groups: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for (e, r) in d["expected"].as_array().unwrap().iter().zip(&sol.responses) {
+            let role = e["role"].as_str().unwrap();
+            for q in QUANTITIES {
+                if let Some(want) = e.get(q).and_then(Value::as_f64) {
+                    let key = format!("{role}/{q}");
+                    let got = value(r, q);
+                    match groups.iter_mut().find(|g| g.0 == key) {
+                        Some(g) => g.1.push((got, want)),
+                        None => groups.push((key, vec![(got, want)])),
+                    }
+                }
+            }
+        }
+        let (rel, small) = check_groups(name, &groups);
+        println!(
+            "{name}: worst rel {rel:.2e} (significant), worst err/peak {small:.2e} (small); {} wavenumbers, {} layer solves, {} Bessel evaluations",
+            sol.work.wavenumbers, sol.work.layer_solves, sol.work.bessel
+        );
+    }
+}
+
+/// The 60-point reference structure (10 offsets × 6 depths) — the bench case.
+fn bench_case() -> (Structure, CircularLoad, Vec<Point>) {
+    let d = data("main_h1_0.125_E1_5000_a_0.135.json");
+    let input = &d["input"];
+    let pts = input["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| Point {
+            r_m: p["r_m"].as_f64().unwrap(),
+            z_m: p["z_m"].as_f64().unwrap(),
+            layer: p["layer"].as_u64().unwrap() as usize,
+        })
+        .collect();
+    (structure_of(input), CircularLoad { radius_m: 0.135, pressure_mpa: 0.6986225211166872 }, pts)
+}
+
+/// Cost regression guard: the number of wavenumbers and layer solves of the 60-point case
+/// (pinned within ±10 % of the counts measured when this test was written).
+#[test]
+fn work_counter_of_sixty_point_case_is_pinned() {
+    let (s, load, pts) = bench_case();
+    let w = s.solve(&load, &pts, &Quadrature::default()).unwrap().work;
+    println!("60-point case: {} wavenumbers, {} layer solves, {} Bessel evaluations", w.wavenumbers, w.layer_solves, w.bessel);
+    let (wn, ls, nb) = (WAVENUMBERS_60, LAYER_SOLVES_60, BESSEL_60);
+    assert!(
+        (w.bessel as f64) <= 1.1 * nb as f64 && (w.bessel as f64) >= 0.9 * nb as f64,
+        "Bessel evaluations {} vs pinned {nb}",
+        w.bessel
+    );
+    assert!(
+        (w.wavenumbers as f64) <= 1.1 * wn as f64 && (w.wavenumbers as f64) >= 0.9 * wn as f64,
+        "wavenumbers {} vs pinned {wn}",
+        w.wavenumbers
+    );
+    assert!(
+        (w.layer_solves as f64) <= 1.1 * ls as f64 && (w.layer_solves as f64) >= 0.9 * ls as f64,
+        "layer solves {} vs pinned {ls}",
+        w.layer_solves
+    );
+}
+const WAVENUMBERS_60: usize = 7512;
+const BESSEL_60: usize = 15504;
+const LAYER_SOLVES_60: usize = 884;
+
+/// Compare the default quadrature with its 2× refinement on one structure and point set.
+fn self_converged(case: &str, s: &Structure, load: &CircularLoad, pts: &[Point], roles: &[&str]) {
+    let a = s.solve(load, pts, &Quadrature::default()).unwrap();
+    let b = s.solve(load, pts, &Quadrature::default().refined()).unwrap();
+    let mut groups: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+    for (i, (ra, rb)) in a.responses.iter().zip(&b.responses).enumerate() {
+        for q in QUANTITIES {
+            let key = format!("{}/{q}", roles[i % roles.len()]);
+            let pair = (value(ra, q), value(rb, q));
+            match groups.iter_mut().find(|g| g.0 == key) {
+                Some(g) => g.1.push(pair),
+                None => groups.push((key, vec![pair])),
+            }
+        }
+    }
+    let (rel, small) = check_groups(case, &groups);
+    println!(
+        "{case}: vs 2x refined: worst rel {rel:.2e}, worst err/peak {small:.2e}; {} vs {} wavenumbers",
+        a.work.wavenumbers, b.work.wavenumbers
+    );
+}
+
+fn grid(depths: &[(f64, usize)]) -> Vec<Point> {
+    let mut pts = Vec::new();
+    for r in [0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0] {
+        for &(z, layer) in depths {
+            pts.push(Point { r_m: r, z_m: z, layer });
+        }
+    }
+    pts
+}
+
+#[test]
+fn thin_very_stiff_over_very_soft_is_converged() {
+    // 30 mm at 30 GPa over 200 mm at 15 MPa over a 10 MPa subgrade: modular ratio 3000.
+    let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
+    let s = Structure::new(vec![l(0.03, 30000.0, 0.35), l(0.2, 15.0, 0.45)], Base::HalfSpace { modulus_mpa: 10.0, poisson: 0.5 })
+        .unwrap();
+    let depths = [(0.0, 0), (0.015, 0), (0.03, 0), (0.03, 1), (0.23, 1), (0.23, 2)];
+    let roles = ["surface", "mid0", "bot0", "top1", "bot1", "top2"];
+    self_converged("thin-stiff/soft", &s, &CircularLoad { radius_m: 0.15, pressure_mpa: 0.7 }, &grid(&depths), &roles);
+}
+
+#[test]
+fn structure_over_one_metre_thick_is_finite_and_converged() {
+    // 0.4 m asphalt, 0.6 m cemented, 0.8 m granular over subgrade: 1.8 m of layers.
+    let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
+    let s = Structure::new(
+        vec![l(0.4, 8000.0, 0.35), l(0.6, 3000.0, 0.25), l(0.8, 150.0, 0.35)],
+        Base::HalfSpace { modulus_mpa: 30.0, poisson: 0.45 },
+    )
+    .unwrap();
+    let depths = [(0.0, 0), (0.4, 0), (1.0, 1), (1.0, 2), (1.8, 2), (1.8, 3)];
+    let roles = ["surface", "bot0", "bot1", "top2", "bot2", "top3"];
+    self_converged("thick 1.8 m", &s, &CircularLoad { radius_m: 0.15, pressure_mpa: 0.7 }, &grid(&depths), &roles);
+}
+
+#[test]
+fn incompressible_layers_and_rigid_base_are_converged() {
+    let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
+    let s = Structure::new(vec![l(0.1, 4000.0, 0.5), l(0.3, 200.0, 0.5)], Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.5 })
+        .unwrap();
+    let depths = [(0.0, 0), (0.05, 0), (0.1, 0), (0.1, 1), (0.4, 1), (0.4, 2)];
+    let roles = ["surface", "mid0", "bot0", "top1", "bot1", "top2"];
+    self_converged("nu=0.5", &s, &CircularLoad { radius_m: 0.12, pressure_mpa: 0.8 }, &grid(&depths), &roles);
+    let r = Structure::new(vec![l(0.25, 2.0e6, 0.499)], Base::Rigid).unwrap();
+    self_converged(
+        "rigid base",
+        &r,
+        &CircularLoad { radius_m: 0.135, pressure_mpa: 0.86 },
+        &grid(&[(0.0, 0), (0.1, 0), (0.25, 0)]),
+        &["surface", "mid", "bottom"],
+    );
+}
+
+/// A rigid base is the limit of an ever stiffer half-space: independent check of the
+/// rigid-base boundary condition (its own code path) against the half-space code path.
+#[test]
+fn rigid_base_is_the_limit_of_a_stiff_half_space() {
+    let l = Layer { thickness_m: 0.2, modulus_mpa: 1000.0, poisson: 0.45 };
+    let rigid = Structure::new(vec![l], Base::Rigid).unwrap();
+    let stiff = Structure::new(vec![l], Base::HalfSpace { modulus_mpa: 1e9, poisson: 0.3 }).unwrap();
+    let load = CircularLoad { radius_m: 0.15, pressure_mpa: 0.7 };
+    let pts: Vec<Point> = [0.0, 0.1, 0.3].iter().flat_map(|&r| [0.0, 0.1].map(|z| Point { r_m: r, z_m: z, layer: 0 })).collect();
+    let q = Quadrature::default();
+    let (a, b) = (rigid.solve(&load, &pts, &q).unwrap(), stiff.solve(&load, &pts, &q).unwrap());
+    for (x, y) in a.responses.iter().zip(&b.responses) {
+        assert!((x.u_z - y.u_z).abs() < 1e-5 * a.responses[0].u_z, "{} vs {}", x.u_z, y.u_z);
+        assert!((x.sigma_r - y.sigma_r).abs() < 1e-5 * 0.7);
+        assert!((x.sigma_z - y.sigma_z).abs() < 1e-5 * 0.7);
+    }
+}
+
+// ------------------------------------------------------------------------------------------
+// Published tables
+// ------------------------------------------------------------------------------------------
+
+/// ELLEA1 (Levenberg 2016) via ALVA's validation script: 4 decimals, compression positive,
+/// mm. Tolerance 5e-4: ELLEA1 itself differs from a high-accuracy Burmister solution by up to
+/// 4e-4 in these tables (recorded in the data file, `max_abs_diff_after_rounding_own_to_4_decimals`,
+/// largest near the edge of the dual circles and at the surface), plus 5e-5 rounding. The
+/// surface row of the dual-depth table sits exactly on the edge of both circles, where the
+/// surface stresses jump; its stresses are left out (we return the mean of the one-sided
+/// limits there, a convention). The stronger check: the file's high-accuracy values ("own",
+/// not computed at z = 0) must agree to 2e-6 (MPa, mm).
+#[test]
+fn ellea1_published_tables_agree_to_their_four_decimals() {
+    let d = data("published_benchmarks.json");
+    let tables = &d["ellea1"]["tables"];
+    for (name, t) in tables.as_object().unwrap() {
+        let inp = &t["inputs"];
+        let f = |v: &Value| v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect::<Vec<_>>();
+        let (zi, e, nu) = (f(&inp["zi_mm"]), f(&inp["E_MPa"]), f(&inp["nu"]));
+        let (q, a) = (inp["q_MPa"].as_f64().unwrap(), inp["a_mm"].as_f64().unwrap() * 1e-3);
+        let layers = vec![
+            Layer { thickness_m: zi[0] * 1e-3, modulus_mpa: e[0], poisson: nu[0] },
+            Layer { thickness_m: (zi[1] - zi[0]) * 1e-3, modulus_mpa: e[1], poisson: nu[1] },
+        ];
+        let s = Structure::new(layers, Base::HalfSpace { modulus_mpa: e[2], poisson: nu[2] }).unwrap();
+        let loads: Vec<PlacedLoad> = inp["loads_xy_mm"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|xy| PlacedLoad {
+                x_m: xy[0].as_f64().unwrap() * 1e-3,
+                y_m: xy[1].as_f64().unwrap() * 1e-3,
+                radius_m: a,
+                pressure_mpa: q,
+            })
+            .collect();
+        let layer_of = |z: f64| if z <= zi[0] { 0 } else if z <= zi[1] { 1 } else { 2 };
+        let rows = t["points"].as_array().unwrap();
+        let pts: Vec<FieldPoint> = rows
+            .iter()
+            .map(|p| {
+                if let Some(x) = p.get("x_mm") {
+                    FieldPoint { x_m: x.as_f64().unwrap() * 1e-3, y_m: 0.0, z_m: 0.0, layer: 0 }
+                } else {
+                    let z = p["z_mm"].as_f64().unwrap();
+                    let xy = f(&inp["eval_xy_mm"]);
+                    FieldPoint { x_m: xy[0] * 1e-3, y_m: xy[1] * 1e-3, z_m: z * 1e-3, layer: layer_of(z) }
+                }
+            })
+            .collect();
+        let sol = s.solve_loads(&loads, &pts, &Quadrature::default()).unwrap();
+        let (mut worst, mut worst_own) = (0.0f64, 0.0f64);
+        for (p, r) in rows.iter().zip(&sol.responses) {
+            let edge = name == "dualdepth" && p.get("z_mm").and_then(Value::as_f64) == Some(0.0);
+            let ours = [("u_z", r.u_z * 1e3), ("sigma_x", -r.sigma_xx), ("sigma_y", -r.sigma_yy), ("sigma_z", -r.sigma_zz)];
+            for (k, v) in ours {
+                if let Some(want) = p.get(k).map(|x| x["ellea1"].as_f64().unwrap()) {
+                    if edge && k != "u_z" {
+                        continue;
+                    }
+                    let tol = 5e-4;
+                    let err = (v - want).abs();
+                    worst = worst.max(err);
+                    assert!(err <= tol, "ELLEA1 {name} {k} at {p}: ours {v}, ELLEA1 {want}");
+                    let own = p[k]["own"].as_f64().unwrap();
+                    if p.get("z_mm").and_then(Value::as_f64) != Some(0.0) {
+                        worst_own = worst_own.max((v - own).abs());
+                        assert!((v - own).abs() <= 2e-6, "{name} {k} at {p}: ours {v}, high-accuracy {own}");
+                    }
+                }
+            }
+        }
+        println!("ELLEA1 {name}: max |ours − published| = {worst:.2e}, max |ours − high-accuracy| = {worst_own:.2e}");
+    }
+}
+
+/// KENPAVE (4 significant figures, compression positive, in/psi) on the axis of a 3-layer
+/// structure. z = 0 is excluded (the file notes KENPAVE's surface values are not converged).
+/// Tolerance: 1e-3 of the column maximum (KENPAVE's printed precision and own error).
+#[test]
+fn kenpave_published_run_agrees_to_its_printed_precision() {
+    let d = data("published_benchmarks.json");
+    let k = &d["kenpave"];
+    let (inch, psi) = (0.0254, 0.006_894_757_293_168);
+    let layers = vec![
+        Layer { thickness_m: 6.0 * inch, modulus_mpa: 500000.0 * psi, poisson: 0.35 },
+        Layer { thickness_m: 10.0 * inch, modulus_mpa: 40000.0 * psi, poisson: 0.4 },
+    ];
+    let s = Structure::new(layers, Base::HalfSpace { modulus_mpa: 10000.0 * psi, poisson: 0.45 }).unwrap();
+    let load = CircularLoad { radius_m: 5.99 * inch, pressure_mpa: 100.0 * psi };
+    let rows: Vec<&Value> = k["points"].as_array().unwrap().iter().filter(|p| p["z_in"].as_f64().unwrap() > 0.0).collect();
+    let pts: Vec<Point> = rows
+        .iter()
+        .map(|p| Point { r_m: 0.0, z_m: p["z_in"].as_f64().unwrap() * inch, layer: p["layer"].as_u64().unwrap() as usize })
+        .collect();
+    let sol = s.solve(&load, &pts, &Quadrature::default()).unwrap();
+    type Getter = fn(&wlppm::response::AxisymmetricResponse) -> f64;
+    let cols: [(&str, Getter); 5] = [
+        ("Displacement", |r| r.u_z / 0.0254),
+        ("Vertical_Stress", |r| -r.sigma_z / 0.006_894_757_293_168),
+        ("Radial_stress", |r| -r.sigma_r / 0.006_894_757_293_168),
+        ("Vertical_strain", |r| -r.eps_z),
+        ("Radial_strain", |r| -r.eps_r),
+    ];
+    for (col, get) in cols {
+        let colmax = rows.iter().map(|p| p[col]["kenpave"].as_f64().unwrap().abs()).fold(0.0, f64::max);
+        let mut worst = 0.0f64;
+        for (p, r) in rows.iter().zip(&sol.responses) {
+            let want = p[col]["kenpave"].as_f64().unwrap();
+            let e = (get(r) - want).abs() / colmax;
+            worst = worst.max(e);
+            assert!(e <= 1e-3, "KENPAVE {col} at z={} in: ours {}, KENPAVE {want}", p["z_in"], get(r));
+        }
+        println!("KENPAVE {col}: max |ours − published|/column max = {worst:.2e}");
+    }
+}
+
+/// The surface values (half-space subtraction + closed-form add-back) are the limit z → 0⁺ of
+/// the plain interior integrals: cubic extrapolation from z = h, 2h, 3h (h = 0.1 mm) with no
+/// subtraction involved. Checks the closed forms and the subtraction off the axis too.
+#[test]
+fn surface_values_are_the_limit_of_interior_values() {
+    let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
+    let s = Structure::new(vec![l(0.15, 3000.0, 0.3), l(0.6, 200.0, 0.35)], Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.4 })
+        .unwrap();
+    let p = 1.1;
+    let load = CircularLoad { radius_m: 0.15, pressure_mpa: p };
+    let q = Quadrature { max_panels: 10_000_000, ..Quadrature::default() };
+    for r in [0.0, 0.1, 0.4] {
+        let f = |z: f64| s.solve(&load, &[Point { r_m: r, z_m: z, layer: 0 }], &q).unwrap().responses[0];
+        let h = 1e-4;
+        let (a, b, c, d) = (f(0.0), f(h), f(2.0 * h), f(3.0 * h));
+        type G = fn(&wlppm::response::AxisymmetricResponse) -> f64;
+        let getters: [(&str, G, f64); 4] = [
+            ("sigma_r", |x| x.sigma_r, 1e-6 * p),
+            ("sigma_t", |x| x.sigma_t, 1e-6 * p),
+            ("sigma_z", |x| x.sigma_z, 1e-6 * p),
+            ("u_z", |x| x.u_z, 1e-6 * a.u_z.abs()),
+        ];
+        for (name, g, tol) in getters {
+            let limit = 3.0 * g(&b) - 3.0 * g(&c) + g(&d);
+            assert!((g(&a) - limit).abs() <= tol, "r={r} {name}: surface {} vs limit {limit}", g(&a));
+        }
+    }
+}
