@@ -2,6 +2,7 @@
 
 pub mod key;
 pub mod plan;
+pub mod run;
 pub mod spec;
 
 pub use key::RealizationKey;
