@@ -527,3 +527,38 @@ fn pyarrow_reads_every_table_with_the_documented_schema() {
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("wlppm.table") && text.contains("columns"), "{text}");
 }
+
+#[test]
+fn profile_and_thickness_rows_from_simulation_types() {
+    use wlppm::profile::sections::quantize_levels;
+    use wlppm::simulation::Snapshot;
+    let k = key("3", 3.5, 2);
+    let snap = Snapshot {
+        passes: 4.8e5,
+        elevation_m: vec![0.001, -0.002, 0.0],
+        rut_asphalt_m: vec![0.004, 0.005, 0.006],
+        rut_subgrade_m: vec![0.001, 0.002, 0.003],
+        fatigue: vec![0.1, 0.2, 0.3],
+        thickness_m: vec![0.125, 0.125, 0.13],
+        modulus_ratio: vec![1.0, 0.9, 0.8],
+    };
+    let rows = ProfileRow::from_snapshot(&k, &snap, 0.1).unwrap();
+    assert_eq!(rows.len(), 3);
+    assert!((rows[2].x_m - 0.2).abs() < 1e-15);
+    assert!((rows[1].rut_mm - 7.0).abs() < 1e-12); // (5 + 2) mm
+    assert!((rows[1].rut_asphalt_mm - 5.0).abs() < 1e-12);
+    assert_eq!((rows[1].passes, rows[1].modulus_ratio, rows[1].replicate), (4.8e5, 0.9, 2));
+    let mut bad = snap.clone();
+    bad.fatigue.pop();
+    assert!(ProfileRow::from_snapshot(&k, &bad, 0.1).is_err());
+
+    // Three sub-section means, three levels: min, mid and max are the levels.
+    let means = [0.12, 0.14, 0.13];
+    let levels = quantize_levels(&means, 3).unwrap();
+    let rows = ThicknessRow::from_levels(&k, &means, &levels, 0.5).unwrap();
+    assert_eq!(rows.iter().map(|r| r.level).collect::<Vec<_>>(), [0, 2, 1]);
+    assert_eq!(rows.iter().map(|r| r.x_m).collect::<Vec<_>>(), [0.25, 0.75, 1.25]);
+    assert!((rows[2].level_thickness_m - 0.13).abs() < 1e-12);
+    assert_eq!(rows[1].thickness_m, 0.14);
+    assert!(ThicknessRow::from_levels(&k, &means[..2], &levels, 0.5).is_err());
+}

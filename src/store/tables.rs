@@ -4,7 +4,8 @@
 //! in sync.
 
 use crate::aggregate::{Criteria, Curve, GroupSummary, ReplicateMetrics, SummaryStats};
-use crate::simulation::{FailureMode, IncrementRecord};
+use crate::profile::sections::Levels;
+use crate::simulation::{FailureMode, IncrementRecord, Snapshot};
 use crate::study::RealizationKey;
 use crate::{Error, Result};
 
@@ -310,8 +311,9 @@ pub trait Keyed {
 
 macro_rules! keyed {
     ($($t:ty),*) => {$(
-        impl Keyed for $t {
-            fn key(&self) -> RealizationKey {
+        impl $t {
+            /// The realization key of this row.
+            pub fn key(&self) -> RealizationKey {
                 RealizationKey {
                     case: self.case.clone(),
                     l2: self.l2,
@@ -319,6 +321,11 @@ macro_rules! keyed {
                     fleet: self.fleet.clone(),
                     replicate: self.replicate,
                 }
+            }
+        }
+        impl Keyed for $t {
+            fn key(&self) -> RealizationKey {
+                <$t>::key(self)
             }
         }
     )*};
@@ -654,5 +661,80 @@ impl CurveRow {
                 })
             })
             .collect()
+    }
+}
+
+impl ProfileRow {
+    /// The rows of one snapshot: point i at x = i·`dx_m` from the section entrance;
+    /// `rut_mm` = asphalt + subgrade rut. Errors if the snapshot's per-point vectors differ in
+    /// length.
+    pub fn from_snapshot(key: &RealizationKey, snapshot: &Snapshot, dx_m: f64) -> Result<Vec<ProfileRow>> {
+        let n = snapshot.elevation_m.len();
+        let lens = [
+            snapshot.rut_asphalt_m.len(),
+            snapshot.rut_subgrade_m.len(),
+            snapshot.fatigue.len(),
+            snapshot.thickness_m.len(),
+            snapshot.modulus_ratio.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(Error::numerical(
+                "profiles table",
+                format!("{}: snapshot vectors differ in length ({n} elevations, others {lens:?})", key.id()),
+            ));
+        }
+        Ok((0..n)
+            .map(|i| ProfileRow {
+                case: key.case.clone(),
+                l2: key.l2,
+                l1_mm: key.l1_mm,
+                fleet: key.fleet.clone(),
+                replicate: key.replicate,
+                passes: snapshot.passes,
+                x_m: i as f64 * dx_m,
+                elevation_m: snapshot.elevation_m[i],
+                rut_mm: 1e3 * (snapshot.rut_asphalt_m[i] + snapshot.rut_subgrade_m[i]),
+                rut_asphalt_mm: 1e3 * snapshot.rut_asphalt_m[i],
+                rut_subgrade_mm: 1e3 * snapshot.rut_subgrade_m[i],
+                fatigue: snapshot.fatigue[i],
+                thickness_m: snapshot.thickness_m[i],
+                modulus_ratio: snapshot.modulus_ratio[i],
+            })
+            .collect())
+    }
+}
+
+impl ThicknessRow {
+    /// The rows of a thickness field: sub-section j (length `subsection_m`) at its nominal
+    /// centre (j + ½)·`subsection_m`, with its mean thickness `means[j]` (m) and its level.
+    /// Errors if `means` and the levels' sub-section count differ.
+    pub fn from_levels(
+        key: &RealizationKey,
+        means: &[f64],
+        levels: &Levels,
+        subsection_m: f64,
+    ) -> Result<Vec<ThicknessRow>> {
+        if levels.index.len() != means.len() {
+            return Err(Error::numerical(
+                "thickness table",
+                format!("{}: {} sub-section means but {} levels", key.id(), means.len(), levels.index.len()),
+            ));
+        }
+        Ok(means
+            .iter()
+            .zip(&levels.index)
+            .enumerate()
+            .map(|(j, (&mean, &level))| ThicknessRow {
+                case: key.case.clone(),
+                l2: key.l2,
+                l1_mm: key.l1_mm,
+                fleet: key.fleet.clone(),
+                replicate: key.replicate,
+                x_m: (j as f64 + 0.5) * subsection_m,
+                thickness_m: mean,
+                level: level as u32,
+                level_thickness_m: levels.values[level],
+            })
+            .collect())
     }
 }
