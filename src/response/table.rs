@@ -1,0 +1,502 @@
+//! Interpolated influence-function table on a (asphalt thickness × log10 asphalt modulus) grid.
+//!
+//! Once the lower layers, the asphalt ν, the tyre and the spacing are fixed, the influence
+//! functions depend only on the asphalt thickness h and modulus E (DESIGN.md §2), so a study
+//! builds one [`InfluenceTable`] and every realization looks functions up from it.
+//!
+//! * **Build** (once per study, parallel over grid nodes with rayon, results collected in node
+//!   order — deterministic for any thread count). Lengths are fixed per quantity for the whole
+//!   table: the decay-length rule of [`super::influence`] evaluated at the four grid corners at
+//!   the probe length, the maximum taken; every node's tail is then checked against the rule.
+//! * **Interpolation**: a bicubic spline per offset — tensor-product cubic Hermite patches whose
+//!   node derivatives ∂/∂h, ∂/∂log10E and the cross derivative come from not-a-knot cubic splines
+//!   along the grid lines. The interpolant is C¹ everywhere, C² along grid lines, reproduces
+//!   bicubic polynomials exactly and interpolates the node values.
+//! * **Viscous part**: with the rigid-base analogy λ·I_v depends on h only (exact 1/λ scaling of
+//!   one layer on a rigid base), so it is a 1-D spline over h; with the stress-integral method it
+//!   is a second 2-D surface. Lookups divide by the caller's λ_a.
+//! * **Lookup** fills caller buffers (no allocation), costs 16 multiply-adds per offset, and is
+//!   `&self` on a `Send + Sync` value: share the table across rayon threads with `Arc`.
+//!   Points outside the grid are an error (widen the grid), never extrapolated.
+
+use super::influence::{decay_length, InfluenceFunctions, InfluenceSetup, ViscousMethod};
+use super::solver::Work;
+use crate::{Error, Result};
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+
+const SOURCE: &str = "influence table";
+
+/// Grid definition of a table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableSpec {
+    /// Everything but the asphalt thickness and modulus.
+    pub setup: InfluenceSetup,
+    /// Asphalt thickness nodes (m), strictly increasing, at least 2.
+    pub thickness_m: Vec<f64>,
+    /// log10 of the asphalt modulus nodes (MPa), strictly increasing, at least 2.
+    pub log10_modulus: Vec<f64>,
+}
+
+impl TableSpec {
+    /// Equally spaced thickness nodes and log-equally spaced modulus nodes over the ranges.
+    pub fn uniform(setup: InfluenceSetup, h_m: (f64, f64), nh: usize, e_mpa: (f64, f64), ne: usize) -> Self {
+        let lin = |a: f64, b: f64, n: usize| -> Vec<f64> {
+            (0..n).map(|i| if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }).collect()
+        };
+        TableSpec { setup, thickness_m: lin(h_m.0, h_m.1, nh), log10_modulus: lin(e_mpa.0.log10(), e_mpa.1.log10(), ne) }
+    }
+
+    fn validate(&self) -> Result<()> {
+        self.setup.validate()?;
+        for (name, g) in [("thickness_m", &self.thickness_m), ("log10_modulus", &self.log10_modulus)] {
+            if g.len() < 2 {
+                return Err(Error::input(SOURCE, name, format!("needs at least 2 nodes, got {}", g.len()), None));
+            }
+            if g.iter().any(|v| !v.is_finite()) || g.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(Error::input(SOURCE, name, "nodes must be finite and strictly increasing", None));
+            }
+        }
+        if self.thickness_m[0] <= 0.0 {
+            return Err(Error::input(SOURCE, "thickness_m", "thicknesses must be > 0", None));
+        }
+        Ok(())
+    }
+}
+
+/// Node values and derivatives of one quantity on the 2-D grid, `len` offsets per node.
+#[derive(Debug, Clone)]
+struct Surface {
+    len: usize,
+    f: Vec<f64>,
+    fh: Vec<f64>,
+    fe: Vec<f64>,
+    fhe: Vec<f64>,
+}
+
+/// Node values and h-derivatives on the thickness axis only.
+#[derive(Debug, Clone)]
+struct Line {
+    len: usize,
+    f: Vec<f64>,
+    fh: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+enum Viscous {
+    OverThickness(Line),
+    Full(Surface),
+}
+
+/// Influence functions tabulated over asphalt thickness and log modulus (module docs).
+#[derive(Debug, Clone)]
+pub struct InfluenceTable {
+    setup: InfluenceSetup,
+    h: Vec<f64>,
+    le: Vec<f64>,
+    asphalt: Surface,
+    subgrade: Surface,
+    viscous: Viscous,
+    work: Work,
+}
+
+/// Slopes of the not-a-knot cubic spline through (x, y) as a linear map: row-major n×n matrix S
+/// with s = S·y (n = 2: chord; n = 3: the parabola).
+pub fn spline_slope_matrix(x: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let mut s = vec![0.0; n * n];
+    if n == 2 {
+        let d = 1.0 / (x[1] - x[0]);
+        s.copy_from_slice(&[-d, d, -d, d]);
+        return s;
+    }
+    if n == 3 {
+        // Derivatives of the Lagrange basis of the parabola at each node.
+        for i in 0..3 {
+            for j in 0..3 {
+                let mut v = 0.0;
+                for k in 0..3 {
+                    if k == j {
+                        continue;
+                    }
+                    let mut t = 1.0 / (x[j] - x[k]);
+                    for l in 0..3 {
+                        if l != j && l != k {
+                            t *= (x[i] - x[l]) / (x[j] - x[l]);
+                        }
+                    }
+                    v += t;
+                }
+                s[i * 3 + j] = v;
+            }
+        }
+        return s;
+    }
+    let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+    // A·s = B·y; δ_i = (y_{i+1} − y_i)/h_i is itself linear in y.
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    let mut b = DMatrix::<f64>::zeros(n, n);
+    let delta = |b: &mut DMatrix<f64>, row: usize, i: usize, c: f64| {
+        b[(row, i + 1)] += c / h[i];
+        b[(row, i)] -= c / h[i];
+    };
+    // Not-a-knot at x_1: (s0 + s1 − 2δ0)/h0² = (s1 + s2 − 2δ1)/h1².
+    let (q0, q1) = (1.0 / (h[0] * h[0]), 1.0 / (h[1] * h[1]));
+    a[(0, 0)] = q0;
+    a[(0, 1)] = q0 - q1;
+    a[(0, 2)] = -q1;
+    delta(&mut b, 0, 0, 2.0 * q0);
+    delta(&mut b, 0, 1, -2.0 * q1);
+    // C² at interior nodes.
+    for i in 1..n - 1 {
+        a[(i, i - 1)] = 1.0 / h[i - 1];
+        a[(i, i)] = 2.0 * (1.0 / h[i - 1] + 1.0 / h[i]);
+        a[(i, i + 1)] = 1.0 / h[i];
+        delta(&mut b, i, i - 1, 3.0 / h[i - 1]);
+        delta(&mut b, i, i, 3.0 / h[i]);
+    }
+    // Not-a-knot at x_{n−2}.
+    let (p0, p1) = (1.0 / (h[n - 3] * h[n - 3]), 1.0 / (h[n - 2] * h[n - 2]));
+    a[(n - 1, n - 3)] = p0;
+    a[(n - 1, n - 2)] = p0 - p1;
+    a[(n - 1, n - 1)] = -p1;
+    delta(&mut b, n - 1, n - 3, 2.0 * p0);
+    delta(&mut b, n - 1, n - 2, -2.0 * p1);
+    let m = a.lu().solve(&b).expect("spline system of distinct nodes is nonsingular");
+    for i in 0..n {
+        for j in 0..n {
+            s[i * n + j] = m[(i, j)];
+        }
+    }
+    s
+}
+
+/// Applies a slope matrix along one axis of `f` laid out as [outer][axis][inner].
+fn along(f: &[f64], s: &[f64], outer: usize, n: usize, inner: usize) -> Vec<f64> {
+    let mut out = vec![0.0; f.len()];
+    for o in 0..outer {
+        for i in 0..n {
+            let dst = (o * n + i) * inner;
+            for j in 0..n {
+                let w = s[i * n + j];
+                if w == 0.0 {
+                    continue;
+                }
+                let src = (o * n + j) * inner;
+                for k in 0..inner {
+                    out[dst + k] += w * f[src + k];
+                }
+            }
+        }
+    }
+    out
+}
+
+impl Surface {
+    fn new(f: Vec<f64>, len: usize, sh: &[f64], se: &[f64], nh: usize, ne: usize) -> Self {
+        let fh = along(&f, sh, 1, nh, ne * len);
+        let fe = along(&f, se, nh, ne, len);
+        let fhe = along(&fh, se, nh, ne, len);
+        Surface { len, f, fh, fe, fhe }
+    }
+}
+
+/// Cubic Hermite basis at u ∈ [0, 1]: (value weights at 0 and 1, slope weights at 0 and 1).
+#[inline]
+fn hermite(u: f64) -> ([f64; 2], [f64; 2]) {
+    let (u2, u3) = (u * u, u * u * u);
+    ([2.0 * u3 - 3.0 * u2 + 1.0, -2.0 * u3 + 3.0 * u2], [u3 - 2.0 * u2 + u, u3 - u2])
+}
+
+/// Cell index and local coordinate of x on a grid; error outside (with 1e-9 relative slack).
+fn locate(grid: &[f64], x: f64, field: &str) -> Result<(usize, f64, f64)> {
+    let (lo, hi) = (grid[0], grid[grid.len() - 1]);
+    let slack = 1e-9 * (hi - lo);
+    if !(x.is_finite() && x >= lo - slack && x <= hi + slack) {
+        return Err(Error::input(
+            SOURCE,
+            field,
+            format!("{x} is outside the table range [{lo}, {hi}]"),
+            Some("widen the table grid to cover every thickness and modulus the study reaches"),
+        ));
+    }
+    let x = x.clamp(lo, hi);
+    let i = grid.partition_point(|&g| g <= x).clamp(1, grid.len() - 1) - 1;
+    let d = grid[i + 1] - grid[i];
+    Ok((i, (x - grid[i]) / d, d))
+}
+
+impl InfluenceTable {
+    /// Builds the table (see the module documentation). Parallel over nodes with rayon.
+    pub fn build(spec: &TableSpec) -> Result<Self> {
+        spec.validate()?;
+        let setup = &spec.setup;
+        let (h, le) = (&spec.thickness_m, &spec.log10_modulus);
+        let (nh, ne) = (h.len(), le.len());
+        let thr = setup.decay_threshold;
+        let probe = setup.probe_len();
+        let by_h = setup.viscous_method == ViscousMethod::RigidBaseAnalogy;
+        // Pass 1: lengths from the four corners at the probe length.
+        let corners: Vec<(f64, f64)> = [(h[0], le[0]), (h[0], le[ne - 1]), (h[nh - 1], le[0]), (h[nh - 1], le[ne - 1])]
+            .into_iter()
+            .map(|(a, b)| (a, 10f64.powf(b)))
+            .collect();
+        let probes: Vec<Result<(usize, usize, usize, Work)>> = corners
+            .par_iter()
+            .map(|&(hh, e)| {
+                let (a, s, mut w) = setup.elastic_raw(hh, e, probe, probe)?;
+                let (v, wv) = setup.viscous_raw(hh, e, probe)?;
+                w += wv;
+                Ok((decay_length(&a, thr), decay_length(&s, thr), decay_length(&v, thr), w))
+            })
+            .collect();
+        let mut work = Work::default();
+        let (mut na, mut ns, mut nv) = (0, 0, 0);
+        for p in probes {
+            let (a, s, v, w) = p?;
+            na = na.max(a);
+            ns = ns.max(s);
+            nv = nv.max(v);
+            work += w;
+        }
+        // Pass 2: every node at the common lengths.
+        let nodes: Vec<(usize, usize)> = (0..nh).flat_map(|i| (0..ne).map(move |j| (i, j))).collect();
+        type Node = (Vec<f64>, Vec<f64>, Option<Vec<f64>>, Work);
+        let results: Vec<Result<Node>> = nodes
+            .par_iter()
+            .map(|&(i, j)| {
+                let e = 10f64.powf(le[j]);
+                let (a, s, mut w) = setup.elastic_raw(h[i], e, na, ns)?;
+                let v = if by_h {
+                    None
+                } else {
+                    let (v, wv) = setup.viscous_raw(h[i], e, nv)?;
+                    w += wv;
+                    Some(v)
+                };
+                Ok((a, s, v, w))
+            })
+            .collect();
+        let viscous_by_h: Vec<Result<(Vec<f64>, Work)>> = if by_h {
+            h.par_iter().map(|&hh| setup.viscous_raw(hh, 0.0, nv)).collect()
+        } else {
+            Vec::new()
+        };
+        let mut fa = Vec::with_capacity(nh * ne * na);
+        let mut fs = Vec::with_capacity(nh * ne * ns);
+        let mut fv = Vec::new();
+        let tail_ok = |v: &[f64], n: usize| decay_length(v, thr) <= n || v.len() < n;
+        for (&(i, j), r) in nodes.iter().zip(results) {
+            let (a, s, v, w) = r?;
+            work += w;
+            let e = 10f64.powf(le[j]);
+            for (name, vals, n) in [("asphalt strain", &a, na), ("subgrade strain", &s, ns)] {
+                if !tail_ok(vals, n) {
+                    return Err(Error::numerical(
+                        format!("influence table node h = {} m, E = {e:.0} MPa", h[i]),
+                        format!("{name} has not decayed within {n} offsets (corner lengths); raise max_length_m"),
+                    ));
+                }
+            }
+            fa.extend_from_slice(&a);
+            fs.extend_from_slice(&s);
+            if let Some(v) = v {
+                fv.extend_from_slice(&v);
+            }
+        }
+        let sh = spline_slope_matrix(h);
+        let se = spline_slope_matrix(le);
+        let viscous = if by_h {
+            for r in viscous_by_h {
+                let (v, w) = r?;
+                work += w;
+                fv.extend_from_slice(&v);
+            }
+            let fh = along(&fv, &sh, 1, nh, nv);
+            Viscous::OverThickness(Line { len: nv, f: fv, fh })
+        } else {
+            Viscous::Full(Surface::new(fv, nv, &sh, &se, nh, ne))
+        };
+        Ok(InfluenceTable {
+            setup: setup.clone(),
+            h: h.clone(),
+            le: le.clone(),
+            asphalt: Surface::new(fa, na, &sh, &se, nh, ne),
+            subgrade: Surface::new(fs, ns, &sh, &se, nh, ne),
+            viscous,
+            work,
+        })
+    }
+
+    /// The setup the table was built for.
+    pub fn setup(&self) -> &InfluenceSetup {
+        &self.setup
+    }
+
+    /// Offset spacing (m).
+    pub fn dx_m(&self) -> f64 {
+        self.setup.dx_m
+    }
+
+    /// Thickness range (m) covered.
+    pub fn thickness_range(&self) -> (f64, f64) {
+        (self.h[0], self.h[self.h.len() - 1])
+    }
+
+    /// Modulus range (MPa) covered.
+    pub fn modulus_range(&self) -> (f64, f64) {
+        (10f64.powf(self.le[0]), 10f64.powf(self.le[self.le.len() - 1]))
+    }
+
+    /// Lengths (number of offsets k = 0..len) of the asphalt-strain, subgrade-strain and
+    /// viscous functions.
+    pub fn lengths(&self) -> (usize, usize, usize) {
+        let nv = match &self.viscous {
+            Viscous::OverThickness(l) => l.len,
+            Viscous::Full(s) => s.len,
+        };
+        (self.asphalt.len, self.subgrade.len, nv)
+    }
+
+    /// Solver work spent building the table.
+    pub fn build_work(&self) -> Work {
+        self.work
+    }
+
+    fn interp(&self, s: &Surface, ih: (usize, f64, f64), ie: (usize, f64, f64), out: &mut [f64]) {
+        let ne = self.le.len();
+        let (i, u, dh) = ih;
+        let (j, v, de) = ie;
+        let (hu, gu) = hermite(u);
+        let (hv, gv) = hermite(v);
+        out.fill(0.0);
+        let len = s.len;
+        for a in 0..2 {
+            for b in 0..2 {
+                let base = ((i + a) * ne + (j + b)) * len;
+                let (w, wh, we, whe) = (hu[a] * hv[b], dh * gu[a] * hv[b], de * hu[a] * gv[b], dh * de * gu[a] * gv[b]);
+                let (f, fh, fe, fhe) =
+                    (&s.f[base..base + len], &s.fh[base..base + len], &s.fe[base..base + len], &s.fhe[base..base + len]);
+                for k in 0..len {
+                    out[k] += w * f[k] + wh * fh[k] + we * fe[k] + whe * fhe[k];
+                }
+            }
+        }
+    }
+
+    fn check_len(field: &str, got: usize, want: usize) -> Result<()> {
+        if got == want {
+            Ok(())
+        } else {
+            Err(Error::input(SOURCE, field, format!("buffer has {got} values, the table has {want}"), Some("size buffers with InfluenceTable::lengths()")))
+        }
+    }
+
+    /// Interpolated elastic influence functions at (h, E) into caller buffers of lengths
+    /// `lengths().0` and `lengths().1`: ε_xx at the asphalt bottom and the subgrade compressive
+    /// strain, per N.
+    pub fn elastic_into(&self, h_m: f64, e_mpa: f64, asphalt: &mut [f64], subgrade: &mut [f64]) -> Result<()> {
+        Self::check_len("asphalt buffer", asphalt.len(), self.asphalt.len)?;
+        Self::check_len("subgrade buffer", subgrade.len(), self.subgrade.len)?;
+        let ih = locate(&self.h, h_m, "asphalt thickness (m)")?;
+        let ie = locate(&self.le, e_mpa.log10(), "log10 asphalt modulus (MPa)")?;
+        self.interp(&self.asphalt, ih, ie, asphalt);
+        self.interp(&self.subgrade, ih, ie, subgrade);
+        Ok(())
+    }
+
+    /// Interpolated I_v (m/s per N) at (h, E) for the asphalt viscosity `lambda_mpa_s` into a
+    /// buffer of length `lengths().2`. E is used only by the stress-integral method.
+    pub fn viscous_into(&self, h_m: f64, e_mpa: f64, lambda_mpa_s: f64, out: &mut [f64]) -> Result<()> {
+        if !(lambda_mpa_s.is_finite() && lambda_mpa_s > 0.0) {
+            return Err(Error::input(SOURCE, "asphalt viscosity (MPa·s)", format!("must be > 0, got {lambda_mpa_s}"), None));
+        }
+        let ih = locate(&self.h, h_m, "asphalt thickness (m)")?;
+        match &self.viscous {
+            Viscous::OverThickness(l) => {
+                Self::check_len("viscous buffer", out.len(), l.len)?;
+                let (i, u, dh) = ih;
+                let (hu, gu) = hermite(u);
+                let len = l.len;
+                for (k, o) in out.iter_mut().enumerate() {
+                    let (a, b) = (i * len + k, (i + 1) * len + k);
+                    *o = (hu[0] * l.f[a] + hu[1] * l.f[b] + dh * (gu[0] * l.fh[a] + gu[1] * l.fh[b])) / lambda_mpa_s;
+                }
+            }
+            Viscous::Full(s) => {
+                Self::check_len("viscous buffer", out.len(), s.len)?;
+                let ie = locate(&self.le, e_mpa.log10(), "log10 asphalt modulus (MPa)")?;
+                self.interp(s, ih, ie, out);
+                out.iter_mut().for_each(|v| *v /= lambda_mpa_s);
+            }
+        }
+        Ok(())
+    }
+
+    /// Allocating convenience: all three functions at (h, E); `viscous` holds λ·I_v as in
+    /// [`InfluenceFunctions`] (divide by λ_a).
+    pub fn lookup(&self, h_m: f64, e_mpa: f64) -> Result<InfluenceFunctions> {
+        let (na, ns, nv) = self.lengths();
+        let (mut a, mut s, mut v) = (vec![0.0; na], vec![0.0; ns], vec![0.0; nv]);
+        self.elastic_into(h_m, e_mpa, &mut a, &mut s)?;
+        self.viscous_into(h_m, e_mpa, 1.0, &mut v)?;
+        Ok(InfluenceFunctions { dx_m: self.setup.dx_m, asphalt_strain: a, subgrade_strain: s, viscous: v, work: Work::default() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::Tyre;
+
+    #[test]
+    fn spline_slopes_are_exact_for_cubics() {
+        let x = [0.0, 0.3, 0.45, 1.0, 1.2, 2.0];
+        let s = spline_slope_matrix(&x);
+        let f = |t: f64| 1.0 - 2.0 * t + 0.7 * t * t - 0.4 * t * t * t;
+        let df = |t: f64| -2.0 + 1.4 * t - 1.2 * t * t;
+        for i in 0..x.len() {
+            let si: f64 = (0..x.len()).map(|j| s[i * x.len() + j] * f(x[j])).sum();
+            assert!((si - df(x[i])).abs() < 1e-11, "node {i}: {si} vs {}", df(x[i]));
+        }
+        let s3 = spline_slope_matrix(&x[..3]);
+        let q = |t: f64| 0.5 + t - 3.0 * t * t;
+        for i in 0..3 {
+            let si: f64 = (0..3).map(|j| s3[i * 3 + j] * q(x[j])).sum();
+            assert!((si - (1.0 - 6.0 * x[i])).abs() < 1e-12);
+        }
+    }
+
+    /// A small table interpolates its own nodes exactly, rejects out-of-range lookups, and is
+    /// identical whatever the rayon thread count.
+    #[test]
+    fn table_interpolates_nodes_and_is_thread_count_independent() {
+        let mut setup = InfluenceSetup::paper(40.0, Tyre::dual());
+        setup.max_length_m = 3.0;
+        let spec = TableSpec::uniform(setup.clone(), (0.1, 0.16), 3, (2000.0, 16000.0), 4);
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let t1 = one.install(|| InfluenceTable::build(&spec)).unwrap();
+        let t2 = InfluenceTable::build(&spec).unwrap();
+        let (na, ns, nv) = t1.lengths();
+        let (mut a1, mut s1, mut v1) = (vec![0.0; na], vec![0.0; ns], vec![0.0; nv]);
+        let (mut a2, mut s2, mut v2) = (vec![0.0; na], vec![0.0; ns], vec![0.0; nv]);
+        t1.elastic_into(0.13, 5000.0, &mut a1, &mut s1).unwrap();
+        t2.elastic_into(0.13, 5000.0, &mut a2, &mut s2).unwrap();
+        t1.viscous_into(0.13, 5000.0, 2e6, &mut v1).unwrap();
+        t2.viscous_into(0.13, 5000.0, 2e6, &mut v2).unwrap();
+        assert!(a1 == a2 && s1 == s2 && v1 == v2, "thread count changed the table");
+        // Node (h = 0.13, E = 4000): interpolant equals a direct solve.
+        let e = 10f64.powf(spec.log10_modulus[1]);
+        t1.elastic_into(0.13, e, &mut a1, &mut s1).unwrap();
+        let (a, s, _) = setup.elastic_raw(0.13, e, na, ns).unwrap();
+        for (x, y) in a1.iter().zip(&a).chain(s1.iter().zip(&s)) {
+            assert!((x - y).abs() <= 1e-12 * y.abs().max(1e-30) + 1e-22, "{x} vs {y}");
+        }
+        assert!(t1.elastic_into(0.09, 5000.0, &mut a1, &mut s1).is_err());
+        assert!(t1.elastic_into(0.13, 1000.0, &mut a1, &mut s1).is_err());
+        assert!(t1.elastic_into(0.13, f64::NAN, &mut a1, &mut s1).is_err());
+        assert!(t1.elastic_into(0.13, 5000.0, &mut a1[..na - 1], &mut s1).is_err());
+        fn is_send_sync<T: Send + Sync>() {}
+        is_send_sync::<InfluenceTable>();
+    }
+}
