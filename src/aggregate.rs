@@ -144,7 +144,8 @@ pub fn percentile_select(values: &mut [f64], percent: f64) -> Result<Option<f64>
         return Ok(Some(lo));
     }
     // The (j+1)-th order statistic is the smallest of the elements above position j.
-    let hi = upper.iter().copied().fold(f64::INFINITY, f64::min);
+    // total_cmp, like the sort, so that even the sign of a zero agrees with `percentile`.
+    let hi = upper.iter().copied().min_by(f64::total_cmp).unwrap_or(lo);
     Ok(Some(lerp_numpy(lo, hi, g)))
 }
 
@@ -1229,6 +1230,7 @@ mod tests {
             // Duplicates exercise ties between order statistics.
             let mut v = values.clone();
             for k in 0..dup.min(v.len()) { let x = v[k]; v.push(x); }
+            if dup == 3 { v.push(0.0); v.push(-0.0); }
             let sorted = percentile(&v, p).unwrap().unwrap();
             let mut w = v.clone();
             let selected = percentile_select(&mut w, p).unwrap().unwrap();
