@@ -60,7 +60,19 @@ fn same_seed_same_bytes_stdout_equals_file_other_seed_differs() {
     assert_ne!(a.stdout, c.stdout);
     // a finer grid with --dx-m
     let out2 = dir.path().join("fine.csv");
-    let o = wlppm(&["profile", "--iri", "1.5", "--length-m", "50", "--seed", "3", "--dx-m", "0.05", "--out", out2.to_str().unwrap()]);
+    let o = wlppm(&[
+        "profile",
+        "--iri",
+        "1.5",
+        "--length-m",
+        "50",
+        "--seed",
+        "3",
+        "--dx-m",
+        "0.05",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     assert_eq!(std::fs::read_to_string(&out2).unwrap().lines().count(), 1 + 1001);
     assert!((iri_json(&out2) - 1.5).abs() < 1e-9);

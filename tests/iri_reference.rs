@@ -46,7 +46,9 @@ fn iri_matches_every_reference_case() {
         let name = c["case"].as_str().unwrap();
         let expect = num(&c["iri_mm_per_m"]);
         let p = match c["kind"].as_str().unwrap() {
-            "sine" => sine_profile(num(&c["amplitude_m"]), num(&c["wavelength_m"]), num(&c["dx_m"]), num(&c["length_m"])),
+            "sine" => {
+                sine_profile(num(&c["amplitude_m"]), num(&c["wavelength_m"]), num(&c["dx_m"]), num(&c["length_m"]))
+            }
             "file" => io::read_profile_csv(&data_dir().join(c["profile"].as_str().unwrap())).unwrap(),
             k => panic!("unknown case kind {k}"),
         };
@@ -203,7 +205,9 @@ fn sine_iri_matches_discrete_steady_state_response() {
     // ψ = kB/2, θ = k dx; in steady state Z_i = Re(W e^{iθi}), W = (e^{iθ} I − ST)⁻¹ PR S e^{iψ},
     // and IRI = 1000/steps · Σ_i |Re((W1 − W3) e^{iθ(i+1)})|. The only approximation is the
     // start-up transient, which 5 km of profile dilutes below 0.5 %.
-    for &(dx, lambda) in &[(0.1, 1.0), (0.1, 2.0), (0.1, 3.7), (0.1, 10.0), (0.1, 25.0), (0.05, 2.0), (0.25, 8.0), (0.25, 40.0)] {
+    for &(dx, lambda) in
+        &[(0.1, 1.0), (0.1, 2.0), (0.1, 3.7), (0.1, 10.0), (0.1, 25.0), (0.05, 2.0), (0.25, 8.0), (0.25, 40.0)]
+    {
         let a = 1e-3;
         let length = 5000.0;
         let p = sine_profile(a, lambda, dx, length);
@@ -246,8 +250,7 @@ fn iri_is_invariant_to_offset_and_grade_added_to_a_rough_profile() {
     // Adding a constant grade changes neither the relative motion nor the initial state mismatch.
     let base = sine_profile(2e-3, 6.3, 0.1, 300.0);
     let v0 = iri(&base).unwrap();
-    let tilted: Vec<f64> =
-        base.elevation_m.iter().enumerate().map(|(i, y)| y + 10.0 - 0.04 * i as f64 * 0.1).collect();
+    let tilted: Vec<f64> = base.elevation_m.iter().enumerate().map(|(i, y)| y + 10.0 - 0.04 * i as f64 * 0.1).collect();
     let v1 = iri(&Profile::new(0.1, tilted).unwrap()).unwrap();
     assert!((v1 - v0).abs() < 1e-9 * v0, "{v0} vs {v1}");
 }

@@ -33,11 +33,10 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     let profile = io::read_profile(&args.file, args.channel)?;
-    let filter = IriFilter::new(profile.dx_m)
-        .with_context(|| format!("{}: cannot compute IRI", args.file.display()))?;
-    let iri = filter
-        .iri(&profile.elevation_m)
-        .with_context(|| format!("{}: cannot compute IRI", args.file.display()))?;
+    let filter =
+        IriFilter::new(profile.dx_m).with_context(|| format!("{}: cannot compute IRI", args.file.display()))?;
+    let iri =
+        filter.iri(&profile.elevation_m).with_context(|| format!("{}: cannot compute IRI", args.file.display()))?;
     if v == Verbosity::Verbose {
         eprintln!(
             "{}: {} points, dx = {} m, length {:.3} m, slope base K = {} points ({:.3} m)",

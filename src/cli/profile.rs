@@ -43,21 +43,29 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
-    let bad = |field: &str, problem: String, fix: &str| {
-        wlppm::Error::input("command line", field, problem, Some(fix))
-    };
+    let bad = |field: &str, problem: String, fix: &str| wlppm::Error::input("command line", field, problem, Some(fix));
     if !(args.iri.is_finite() && args.iri >= 0.0) {
-        return Err(bad("--iri", format!("must be finite and ≥ 0, got {}", args.iri), "e.g. --iri 2 for a new principal road").into());
+        return Err(bad(
+            "--iri",
+            format!("must be finite and ≥ 0, got {}", args.iri),
+            "e.g. --iri 2 for a new principal road",
+        )
+        .into());
     }
     if !(args.dx_m.is_finite() && args.dx_m > 0.0 && args.dx_m <= 1.0) {
-        return Err(bad("--dx-m", format!("must be in (0, 1] m, got {}", args.dx_m), "the paper uses --dx-m 0.1").into());
+        return Err(
+            bad("--dx-m", format!("must be in (0, 1] m, got {}", args.dx_m), "the paper uses --dx-m 0.1").into()
+        );
     }
     let filter = IriFilter::new(args.dx_m)?;
     let min_len = (filter.min_points() - 1) as f64 * args.dx_m;
     if !(args.length_m.is_finite() && args.length_m >= min_len - 1e-9) {
         return Err(bad(
             "--length-m",
-            format!("must be ≥ {min_len:.2} m (11 m IRI initialisation + slope base) at dx = {} m, got {}", args.dx_m, args.length_m),
+            format!(
+                "must be ≥ {min_len:.2} m (11 m IRI initialisation + slope base) at dx = {} m, got {}",
+                args.dx_m, args.length_m
+            ),
             "e.g. --length-m 100",
         )
         .into());

@@ -104,7 +104,14 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
                 Some("the first line must be exactly `distance_m,elevation_m`, distances and elevations in metres"),
             ))
         }
-        None => return Err(Error::input(source, "header", "file is empty", Some("write a `distance_m,elevation_m` header and data"))),
+        None => {
+            return Err(Error::input(
+                source,
+                "header",
+                "file is empty",
+                Some("write a `distance_m,elevation_m` header and data"),
+            ))
+        }
     }
     let mut x = Vec::new();
     let mut y = Vec::new();
@@ -126,7 +133,12 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
         let mut vals = [0.0; 2];
         for (k, name) in ["distance_m", "elevation_m"].iter().enumerate() {
             let v: f64 = fields[k].parse().map_err(|_| {
-                Error::input(source, format!("line {ln}, field `{name}`"), format!("`{}` is not a number", fields[k]), None)
+                Error::input(
+                    source,
+                    format!("line {ln}, field `{name}`"),
+                    format!("`{}` is not a number", fields[k]),
+                    None,
+                )
             })?;
             if !v.is_finite() {
                 return Err(Error::input(
@@ -145,12 +157,7 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
     }
     let n = x.len();
     if n < 2 {
-        return Err(Error::input(
-            source,
-            "data",
-            format!("a profile needs at least 2 samples, got {n}"),
-            None,
-        ));
+        return Err(Error::input(source, "data", format!("a profile needs at least 2 samples, got {n}"), None));
     }
     let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
     if dx.is_nan() || dx <= 0.0 {
@@ -268,17 +275,13 @@ fn length_unit(u: &str, allow_long: bool) -> Option<f64> {
 /// Splits a per-channel keyword value into `nchan` items: whitespace/comma separated, or
 /// 8-character columns when that is what gives `nchan` items.
 fn channel_items(value: &str, nchan: usize) -> Vec<String> {
-    let ws: Vec<String> =
-        value.split([',', ' ', '\t']).filter(|s| !s.is_empty()).map(str::to_owned).collect();
+    let ws: Vec<String> = value.split([',', ' ', '\t']).filter(|s| !s.is_empty()).map(str::to_owned).collect();
     if ws.len() == nchan {
         return ws;
     }
     let chars: Vec<char> = value.chars().collect();
-    let cols: Vec<String> = chars
-        .chunks(8)
-        .map(|c| c.iter().collect::<String>().trim().to_owned())
-        .filter(|s| !s.is_empty())
-        .collect();
+    let cols: Vec<String> =
+        chars.chunks(8).map(|c| c.iter().collect::<String>().trim().to_owned()).filter(|s| !s.is_empty()).collect();
     if cols.len() == nchan {
         cols
     } else {
@@ -295,9 +298,15 @@ pub fn parse_erd(text: &str, source: &str) -> Result<ErdFile> {
         .find(|(_, l)| !l.trim().is_empty())
         .ok_or_else(|| err("line 1".into(), "file is empty".into(), None))?;
     if !first.trim().to_ascii_uppercase().starts_with("ERDFILE") {
-        return Err(err(format!("line {ln1}"), format!("not an ERD file: first line is `{}`", first.trim()), Some("ERD files start with `ERDFILEV2.00`")));
+        return Err(err(
+            format!("line {ln1}"),
+            format!("not an ERD file: first line is `{}`", first.trim()),
+            Some("ERD files start with `ERDFILEV2.00`"),
+        ));
     }
-    let (ln2, fmt) = lines.next().ok_or_else(|| err("line 2".into(), "missing the format line (NCHAN, NPTS, …, DT, …)".into(), None))?;
+    let (ln2, fmt) = lines
+        .next()
+        .ok_or_else(|| err("line 2".into(), "missing the format line (NCHAN, NPTS, …, DT, …)".into(), None))?;
     let fields: Vec<&str> = fmt.split([',', ' ', '\t']).filter(|s| !s.is_empty()).collect();
     if fields.len() < 6 {
         return Err(err(
@@ -307,7 +316,9 @@ pub fn parse_erd(text: &str, source: &str) -> Result<ErdFile> {
         ));
     }
     let int = |k: usize, name: &str| -> Result<i64> {
-        fields[k].parse::<i64>().map_err(|_| err(format!("line {ln2}, field {name}"), format!("`{}` is not an integer", fields[k]), None))
+        fields[k]
+            .parse::<i64>()
+            .map_err(|_| err(format!("line {ln2}, field {name}"), format!("`{}` is not an integer", fields[k]), None))
     };
     let nchan = int(0, "NCHAN")?;
     let npts = int(1, "NPTS")?;
@@ -321,7 +332,11 @@ pub fn parse_erd(text: &str, source: &str) -> Result<ErdFile> {
         return Err(err(format!("line {ln2}, field NPTS"), format!("need ≥ 2 records, got {npts}"), None));
     }
     if !(dt.is_finite() && dt > 0.0) {
-        return Err(err(format!("line {ln2}, field DT"), format!("sample interval must be finite and > 0, got {dt}"), None));
+        return Err(err(
+            format!("line {ln2}, field DT"),
+            format!("sample interval must be finite and > 0, got {dt}"),
+            None,
+        ));
     }
     let (nchan, npts) = (nchan as usize, npts as usize);
 
@@ -347,30 +362,59 @@ pub fn parse_erd(text: &str, source: &str) -> Result<ErdFile> {
             _ => {}
         }
     }
-    let end_line = end_line.ok_or_else(|| err("header".into(), "no `END` line closes the header".into(), Some("the header must end with a line `END`")))?;
+    let end_line = end_line.ok_or_else(|| {
+        err("header".into(), "no `END` line closes the header".into(), Some("the header must end with a line `END`"))
+    })?;
 
-    let (xl, xu) = xunits.ok_or_else(|| err("XUNITS".into(), "missing: the unit of the sample interval DT is unknown".into(), Some("add a line `XUNITS  m` (or ft)")))?;
-    let xfac = length_unit(&xu, true)
-        .ok_or_else(|| err(format!("line {xl}, XUNITS"), format!("unknown distance unit `{xu}`"), Some("use m, mm, km, ft, in or mi")))?;
-    let (ul, units) = units.ok_or_else(|| err("UNITSNAM".into(), "missing: the elevation unit is unknown".into(), Some("add a line `UNITSNAMmm` with one unit per channel")))?;
+    let (xl, xu) = xunits.ok_or_else(|| {
+        err(
+            "XUNITS".into(),
+            "missing: the unit of the sample interval DT is unknown".into(),
+            Some("add a line `XUNITS  m` (or ft)"),
+        )
+    })?;
+    let xfac = length_unit(&xu, true).ok_or_else(|| {
+        err(format!("line {xl}, XUNITS"), format!("unknown distance unit `{xu}`"), Some("use m, mm, km, ft, in or mi"))
+    })?;
+    let (ul, units) = units.ok_or_else(|| {
+        err(
+            "UNITSNAM".into(),
+            "missing: the elevation unit is unknown".into(),
+            Some("add a line `UNITSNAMmm` with one unit per channel"),
+        )
+    })?;
     if units.len() != nchan {
         return Err(err(format!("line {ul}, UNITSNAM"), format!("{} units for {nchan} channels", units.len()), None));
     }
     let mut factor = Vec::with_capacity(nchan);
     for (c, u) in units.iter().enumerate() {
         let f = length_unit(u, false).ok_or_else(|| {
-            err(format!("line {ul}, UNITSNAM[{c}]"), format!("unknown elevation unit `{u}`"), Some("use m, mm, cm, in, mils or ft"))
+            err(
+                format!("line {ul}, UNITSNAM[{c}]"),
+                format!("unknown elevation unit `{u}`"),
+                Some("use m, mm, cm, in, mils or ft"),
+            )
         })?;
         factor.push(f);
     }
     if let Some((sl, sf)) = &scale {
         if sf.len() != nchan {
-            return Err(err(format!("line {sl}, SCALFACT"), format!("{} scale factors for {nchan} channels", sf.len()), None));
+            return Err(err(
+                format!("line {sl}, SCALFACT"),
+                format!("{} scale factors for {nchan} channels", sf.len()),
+                None,
+            ));
         }
         for (c, s) in sf.iter().enumerate() {
-            let v: f64 = s.parse().map_err(|_| err(format!("line {sl}, SCALFACT[{c}]"), format!("`{s}` is not a number"), None))?;
+            let v: f64 = s
+                .parse()
+                .map_err(|_| err(format!("line {sl}, SCALFACT[{c}]"), format!("`{s}` is not a number"), None))?;
             if !(v.is_finite() && v != 0.0) {
-                return Err(err(format!("line {sl}, SCALFACT[{c}]"), format!("scale factor must be finite and non-zero, got {v}"), None));
+                return Err(err(
+                    format!("line {sl}, SCALFACT[{c}]"),
+                    format!("scale factor must be finite and non-zero, got {v}"),
+                    None,
+                ));
             }
             factor[c] *= v;
         }
@@ -456,7 +500,8 @@ mod tests {
         assert!(e.contains("line 3") && e.contains("not a number"), "{e}");
         let e = parse_profile_csv("x,y\n0,0\n", "f.csv").unwrap_err().to_string();
         assert!(e.contains("line 1") && e.contains("header"), "{e}");
-        let e = parse_profile_csv("distance_m,elevation_m\n0,0\n0.1,0\n0.25,0\n0.3,0\n", "f.csv").unwrap_err().to_string();
+        let e =
+            parse_profile_csv("distance_m,elevation_m\n0,0\n0.1,0\n0.25,0\n0.3,0\n", "f.csv").unwrap_err().to_string();
         assert!(e.contains("line 4") && e.contains("equally spaced"), "{e}");
         let e = parse_profile_csv("distance_m,elevation_m\n0,0\n0.1,0,3\n", "f.csv").unwrap_err().to_string();
         assert!(e.contains("line 3") && e.contains("2 comma-separated"), "{e}");

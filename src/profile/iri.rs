@@ -55,12 +55,7 @@ pub const IRI_INIT_LENGTH_M: f64 = 11.0;
 /// Continuous-time golden-car system matrix `A` (state [z_s, ż_s, z_u, ż_u]).
 pub fn golden_car_a() -> [[f64; 4]; 4] {
     let (k1, k2, c, mu) = (GOLDEN_K1, GOLDEN_K2, GOLDEN_C, GOLDEN_MU);
-    [
-        [0.0, 1.0, 0.0, 0.0],
-        [-k2, -c, k2, c],
-        [0.0, 0.0, 0.0, 1.0],
-        [k2 / mu, c / mu, -(k1 + k2) / mu, -c / mu],
-    ]
+    [[0.0, 1.0, 0.0, 0.0], [-k2, -c, k2, c], [0.0, 0.0, 0.0, 1.0], [k2 / mu, c / mu, -(k1 + k2) / mu, -c / mu]]
 }
 
 /// Continuous-time golden-car input vector `B`.
@@ -103,9 +98,7 @@ fn mat_mul<const N: usize>(a: &[[f64; N]; N], b: &[[f64; N]; N]) -> [[f64; N]; N
 /// relative), then squared s times. For the golden car (‖A·dx/V‖₁ ≈ 24 at dx = 0.1 m) this agrees
 /// with a 50-digit reference to ~1e-15 relative.
 pub fn expm<const N: usize>(m: &[[f64; N]; N]) -> [[f64; N]; N] {
-    let norm = (0..N)
-        .map(|j| (0..N).map(|i| m[i][j].abs()).sum::<f64>())
-        .fold(0.0, f64::max);
+    let norm = (0..N).map(|j| (0..N).map(|i| m[i][j].abs()).sum::<f64>()).fold(0.0, f64::max);
     let mut s = 0u32;
     if norm > 0.25 {
         s = (norm / 0.25).log2().ceil() as u32;
@@ -141,9 +134,7 @@ fn solve4(a: &[[f64; 4]; 4], b: &[f64; 4]) -> [f64; 4] {
     let mut m = *a;
     let mut r = *b;
     for col in 0..4 {
-        let piv = (col..4)
-            .max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))
-            .unwrap_or(col);
+        let piv = (col..4).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs())).unwrap_or(col);
         m.swap(col, piv);
         r.swap(col, piv);
         for row in col + 1..4 {
@@ -233,13 +224,7 @@ impl IriFilter {
             ));
         }
         let (st, pr) = state_transition(dx_m);
-        Ok(IriFilter {
-            dx_m,
-            st,
-            pr,
-            k_points: base_points(dx_m),
-            init_index: init_index(dx_m),
-        })
+        Ok(IriFilter { dx_m, st, pr, k_points: base_points(dx_m), init_index: init_index(dx_m) })
     }
 
     /// Sample spacing (m).
@@ -336,12 +321,7 @@ pub fn iri_window(profile: &Profile, start_m: f64, length_m: f64) -> Result<f64>
 ///
 /// Errors if the target is negative or not finite, or if the window's IRI is zero (a smooth
 /// window cannot be scaled to a non-zero roughness).
-pub fn scale_to_iri_window(
-    profile: &mut Profile,
-    target_mm_per_m: f64,
-    start_m: f64,
-    length_m: f64,
-) -> Result<f64> {
+pub fn scale_to_iri_window(profile: &mut Profile, target_mm_per_m: f64, start_m: f64, length_m: f64) -> Result<f64> {
     check_target(target_mm_per_m)?;
     let realized = iri_window(profile, start_m, length_m)?;
     apply_scale(profile, target_mm_per_m, realized)

@@ -126,13 +126,8 @@ pub fn quantize_levels(means: &[f64], n_levels: usize) -> Result<Levels> {
         return Ok(Levels { values: vec![avg], index: vec![0; means.len()], means: means.to_vec() });
     }
     let step = (hi - lo) / (n_levels - 1) as f64;
-    let values: Vec<f64> = (0..n_levels)
-        .map(|l| if l == n_levels - 1 { hi } else { lo + l as f64 * step })
-        .collect();
-    let index = means
-        .iter()
-        .map(|&m| (((m - lo) / step).round() as usize).min(n_levels - 1))
-        .collect();
+    let values: Vec<f64> = (0..n_levels).map(|l| if l == n_levels - 1 { hi } else { lo + l as f64 * step }).collect();
+    let index = means.iter().map(|&m| (((m - lo) / step).round() as usize).min(n_levels - 1)).collect();
     Ok(Levels { values, index, means: means.to_vec() })
 }
 

@@ -196,12 +196,7 @@ pub fn surface_profile(c: f64, n: usize, dx_m: f64, rng: &mut StreamRng) -> Resu
 /// `target_iri_mm_per_m` (the spectrum's c only fixes the shape; the phases come from `rng`).
 /// To scale by the IRI of an evaluated section instead of the whole profile, use
 /// [`surface_profile`] with any c and then [`super::iri::scale_to_iri_window`].
-pub fn surface_profile_with_iri(
-    target_iri_mm_per_m: f64,
-    n: usize,
-    dx_m: f64,
-    rng: &mut StreamRng,
-) -> Result<Profile> {
+pub fn surface_profile_with_iri(target_iri_mm_per_m: f64, n: usize, dx_m: f64, rng: &mut StreamRng) -> Result<Profile> {
     // c from the expected-IRI relation, so the unscaled profile is already of the right size.
     let c = (target_iri_mm_per_m.max(1e-3) / 7.4e3).powi(2);
     let mut p = surface_profile(c, n, dx_m, rng)?;
@@ -273,14 +268,12 @@ mod tests {
             let plan = SpectralSynthesizer::new(n, 0.1, |g| spec.psd(g)).unwrap();
             let x = plan.generate(&mut stream_rng(9, "surface", &["t"]));
             let mut rng = stream_rng(9, "surface", &["t"]);
-            let phi: Vec<f64> =
-                (1..=plan.max_bin()).map(|_| std::f64::consts::TAU * uniform01(&mut rng)).collect();
+            let phi: Vec<f64> = (1..=plan.max_bin()).map(|_| std::f64::consts::TAU * uniform01(&mut rng)).collect();
             let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for i in [0, 1, 2, n / 3, n - 1] {
                 let direct: f64 = (1..=plan.max_bin())
                     .map(|k| {
-                        plan.amplitudes()[k]
-                            * (std::f64::consts::TAU * (k * i) as f64 / n as f64 + phi[k - 1]).cos()
+                        plan.amplitudes()[k] * (std::f64::consts::TAU * (k * i) as f64 / n as f64 + phi[k - 1]).cos()
                     })
                     .sum();
                 assert!((x[i] - direct).abs() < 1e-12 * scale, "n {n} i {i}");
@@ -325,8 +318,7 @@ mod tests {
         let (kl, kh) = (410usize, 2047usize); // 1 … 5 cycles/m (1 m … 0.2 m)
         let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
         FftPlanner::<f64>::new().plan_fft_forward(n).process(&mut buf);
-        let band: f64 =
-            (kl..=kh).map(|k| 2.0 * buf[k].norm_sqr() / (n as f64 * n as f64)).sum();
+        let band: f64 = (kl..=kh).map(|k| 2.0 * buf[k].norm_sqr() / (n as f64 * n as f64)).sum();
         let exact = spec.band_variance((kl as f64 - 0.5) * dg, (kh as f64 + 0.5) * dg);
         assert!((band / exact - 1.0).abs() < 1e-4, "{band} vs {exact}");
     }
@@ -340,17 +332,14 @@ mod tests {
         let spec = SurfaceSpectrum::new(1e-7).unwrap();
         let plan = SpectralSynthesizer::new(n, dx, |g| spec.psd(g)).unwrap();
         let fft = FftPlanner::<f64>::new().plan_fft_forward(seg);
-        let w: Vec<f64> = (0..seg)
-            .map(|i| 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / seg as f64).cos())
-            .collect();
+        let w: Vec<f64> = (0..seg).map(|i| 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / seg as f64).cos()).collect();
         let u = w.iter().map(|v| v * v).sum::<f64>() / seg as f64;
         let mut acc = vec![0.0; seg / 2];
         let mut count = 0usize;
         for s in 0..24u64 {
             let x = plan.generate(&mut stream_rng(s, "surface", &["welch"]));
             for c in x.chunks_exact(seg) {
-                let mut b: Vec<Complex<f64>> =
-                    c.iter().zip(&w).map(|(v, wi)| Complex::new(v * wi, 0.0)).collect();
+                let mut b: Vec<Complex<f64>> = c.iter().zip(&w).map(|(v, wi)| Complex::new(v * wi, 0.0)).collect();
                 fft.process(&mut b);
                 for k in 1..seg / 2 {
                     acc[k] += 2.0 * dx * b[k].norm_sqr() / (seg as f64 * u);
@@ -363,8 +352,7 @@ mod tests {
         while 2 * k0 <= seg / 2 {
             let bins = k0..2 * k0;
             let nb = bins.len() as f64;
-            let ratio: f64 =
-                bins.map(|k| acc[k] / count as f64 / spec.psd(k as f64 * dg)).sum::<f64>() / nb;
+            let ratio: f64 = bins.map(|k| acc[k] / count as f64 / spec.psd(k as f64 * dg)).sum::<f64>() / nb;
             // Hann bins are ~correlated in pairs: σ of the mean ≈ sqrt(2/(count·nb)).
             let sigma = (2.0 / (count as f64 * nb)).sqrt();
             assert!((ratio - 1.0).abs() < 4.0 * sigma + 0.03, "bins {k0}..{}: ratio {ratio}", 2 * k0);
@@ -378,12 +366,7 @@ mod tests {
         // 4096 × 0.1 m). A dependency bump that changes draws or FFT ordering fails here; the
         // tolerance allows FFT SIMD paths to differ in the last bits.
         let p = surface_profile(1e-7, 4096, 0.1, &mut stream_rng(42, "surface", &["0"])).unwrap();
-        let expect = [
-            0.025144738969245326,
-            0.025470045542601884,
-            0.0252181765386223,
-            0.025210718057959935,
-        ];
+        let expect = [0.025144738969245326, 0.025470045542601884, 0.0252181765386223, 0.025210718057959935];
         let scale = p.elevation_m.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (i, e) in expect.iter().enumerate() {
             assert!((p.elevation_m[i] - e).abs() <= 1e-12 * scale, "[{i}] {:.17e}", p.elevation_m[i]);
@@ -420,13 +403,8 @@ mod tests {
         let lead = iri::iri_window(&p, 0.0, 50.0).unwrap();
         assert!(lead > 1.0 && lead < 9.0, "{lead}");
         // the same stream gives the first 1501 points of the full synthesis, scaled
-        let full = surface_profile(
-            (3.0f64 / 7.4e3).powi(2),
-            4096,
-            0.1,
-            &mut stream_rng(4, "surface", &["sec"]),
-        )
-        .unwrap();
+        let full =
+            surface_profile((3.0f64 / 7.4e3).powi(2), 4096, 0.1, &mut stream_rng(4, "surface", &["sec"])).unwrap();
         let f = p.elevation_m[700] / full.elevation_m[700];
         assert!((p.elevation_m[3] / full.elevation_m[3] - f).abs() < 1e-12 * f.abs());
         assert!(surface_with_section_iri(3.0, -1.0, 100.0, 0.1, &mut rng).is_err());

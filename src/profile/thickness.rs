@@ -89,11 +89,7 @@ impl ThicknessSpectrum {
     /// mean.
     pub fn paper_for_mean(mean_m: f64) -> Result<Self> {
         check_mean(mean_m)?;
-        Ok(ThicknessSpectrum {
-            f: PAPER_F * (mean_m / PAPER_MEAN_M).powi(2),
-            gamma0: PAPER_GAMMA0,
-            h: PAPER_H,
-        })
+        Ok(ThicknessSpectrum { f: PAPER_F * (mean_m / PAPER_MEAN_M).powi(2), gamma0: PAPER_GAMMA0, h: PAPER_H })
     }
 
     /// The Eq 17 shape (γ0, H of the paper) with F chosen so that the variance over all
@@ -269,11 +265,8 @@ mod tests {
         let mut expect = 0.0;
         for (k, a) in plan.amplitudes().iter().enumerate().skip(1) {
             let th = PI * k as f64 * dg * dx; // half phase step
-            let d2 = if th.sin().abs() < 1e-300 {
-                1.0
-            } else {
-                ((nw as f64 * th).sin() / (nw as f64 * th.sin())).powi(2)
-            };
+            let d2 =
+                if th.sin().abs() < 1e-300 { 1.0 } else { ((nw as f64 * th).sin() / (nw as f64 * th.sin())).powi(2) };
             expect += 0.5 * a * a * (1.0 - d2);
         }
         let mut acc = 0.0;
