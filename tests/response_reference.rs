@@ -418,3 +418,175 @@ fn surface_values_are_the_limit_of_interior_values() {
         }
     }
 }
+
+// ------------------------------------------------------------------------------------------
+// Influence functions: consistency checks of the chain (DESIGN.md §2), truncation, table
+// ------------------------------------------------------------------------------------------
+
+use wlppm::materials::{Asphalt, MixDesign};
+use wlppm::response::{InfluenceFunctions, InfluenceSetup, InfluenceTable, TableSpec, ViscousMethod};
+use wlppm::vehicle::Tyre;
+
+/// The 250 mm reference pavement (simplified case study): asphalt E_m from air 10 °C through
+/// Eq 2 at 81 km/h (`wlppm::materials`), ν 0.4; granular 200 mm 100 MPa ν 0.3; subgrade
+/// 10·CBR 4 = 40 MPa ν 0.4; super-single r = 0.135 m, 49 050 N.
+///
+/// These are checks of the chain, not targets (nothing is tuned to them); the bands are
+/// generous. DESIGN.md expects a peak subgrade strain near 1.95e-4 (the value all three
+/// (L1, L2) pairs of Eq 15 correspond to) and an asphalt rut near 10 mm over 20.75 M passes,
+/// 20.75e6·(F/V)·Σ I_v·dx with V = 22.5 m/s and λ_a from Eq 13/14.
+#[test]
+fn reference_pavement_consistency_checks() {
+    let state = Asphalt::new(MixDesign::default(), None).state(10.0, 0.25, 22.5, 0.0);
+    let (e_m, lambda) = (state.mix_stiffness_mpa, state.mix_viscosity_mpa_s);
+    let f = 49_050.0;
+    let v = 22.5;
+    let mut setup = InfluenceSetup::paper(wlppm::materials::subgrade_modulus(4.0), Tyre::super_single());
+    let inf = setup.compute(0.25, e_m).unwrap();
+    let peak_sub = f * inf.subgrade_strain.iter().cloned().fold(f64::MIN, f64::max);
+    let peak_asp = f * inf.asphalt_strain.iter().cloned().fold(f64::MIN, f64::max);
+    let rut_mm = 1e3 * 20.75e6 * (f / v) * InfluenceFunctions::line_integral(inf.dx_m, &inf.viscous) / lambda;
+    setup.viscous_method = ViscousMethod::StressIntegral;
+    let alt = setup.compute(0.25, e_m).unwrap();
+    let rut_alt_mm = 1e3 * 20.75e6 * (f / v) * InfluenceFunctions::line_integral(alt.dx_m, &alt.viscous) / lambda;
+    println!("reference pavement: E_m = {e_m:.0} MPa, λ_a = {lambda:.4e} MPa·s");
+    println!("  peak subgrade compressive strain = {peak_sub:.4e} (DESIGN ≈ 1.95e-4)");
+    println!("  peak asphalt tensile strain      = {peak_asp:.4e}");
+    println!("  asphalt rut over 20.75 M passes  = {rut_mm:.2} mm (rigid-base analogy; DESIGN ≈ 10 mm)");
+    println!("  asphalt rut, stress-integral alt = {rut_alt_mm:.2} mm");
+    println!(
+        "  lengths (offsets at 0.1 m): asphalt {}, subgrade {}, viscous {}",
+        inf.asphalt_strain.len(),
+        inf.subgrade_strain.len(),
+        inf.viscous.len()
+    );
+    for (l1, l2) in [(2.47e-3, 1.0), (3.31e8, 4.0), (4.63e6, 3.5)] {
+        println!("  Eq 15 L1 = {l1:e}, L2 = {l2}: {:.3e} mm per pass", l1 * peak_sub.powf(l2));
+    }
+    assert!((1.5e-4..2.5e-4).contains(&peak_sub), "subgrade strain {peak_sub:e}");
+    assert!((5.0..20.0).contains(&rut_mm), "rut {rut_mm} mm");
+    assert!((3e-5..3e-4).contains(&peak_asp), "asphalt strain {peak_asp:e}");
+}
+
+/// The length rule (response::influence module doc) against the same functions computed to
+/// twice the cap: the viscous integral Σ I_v·dx (what the rut uses) and Σ|I_v| change by
+/// < 0.1 %; for the strains the extreme values (main lobe and opposite-sign lobe) change by
+/// < 0.1 % of the peak, and the peak response under a dynamic tyre force (what fatigue and
+/// subgrade rut use, `damage::peak_response`) is unchanged.
+#[test]
+fn influence_truncation_keeps_what_the_damage_laws_use() {
+    for (tyre, h, e) in [(Tyre::dual(), 0.16, 20000.0), (Tyre::super_single(), 0.25, 11800.0), (Tyre::single(), 0.09, 1000.0)] {
+        let setup = InfluenceSetup::paper(40.0, tyre);
+        let cut = setup.compute(h, e).unwrap();
+        let long = 2 * setup.probe_len();
+        let (a, s, _) = setup.elastic_raw(h, e, long, long).unwrap();
+        let (v, _) = setup.viscous_raw(h, e, long).unwrap();
+        let sum = |x: &[f64]| x[0] + 2.0 * x[1..].iter().sum::<f64>();
+        let abs_sum = |x: &[f64]| x[0].abs() + 2.0 * x[1..].iter().map(|v| v.abs()).sum::<f64>();
+        let dv = (sum(&v) - sum(&cut.viscous)).abs() / sum(&v).abs();
+        let dva = (abs_sum(&v) - abs_sum(&cut.viscous)).abs() / abs_sum(&v);
+        println!("{} h={h} E={e}: viscous length {} → ΣI change {dv:.2e}, Σ|I| change {dva:.2e}", tyre.name(), cut.viscous.len());
+        assert!(dv < 1e-3 && dva < 1e-3, "viscous {dv} {dva}");
+        assert!(cut.viscous.len() < setup.probe_len(), "viscous did not decay within the cap");
+        // A dynamic force history: 8 m body bounce ±30 % plus a 1.2 m wheel-hop ripple.
+        let n = 400;
+        let force: Vec<f64> = (0..n)
+            .map(|i| {
+                let x = i as f64 * setup.dx_m;
+                49_050.0 * (1.0 + 0.3 * (2.0 * std::f64::consts::PI * x / 8.0).sin() + 0.1 * (2.0 * std::f64::consts::PI * x / 1.2).sin())
+            })
+            .collect();
+        for (name, c, full) in [("asphalt", &cut.asphalt_strain, &a), ("subgrade", &cut.subgrade_strain, &s)] {
+            let (fmax, fmin) = full.iter().fold((f64::MIN, f64::MAX), |(hi, lo), &x| (hi.max(x), lo.min(x)));
+            let (cmax, cmin) = c.iter().fold((f64::MIN, f64::MAX), |(hi, lo), &x| (hi.max(x), lo.min(x)));
+            let de = ((fmax - cmax).abs().max((fmin - cmin).abs())) / fmax;
+            let mut dp = 0.0f64;
+            for j in (100..300).step_by(7) {
+                let (pf, pc) = (wlppm::damage::peak_response(&force, full, j), wlppm::damage::peak_response(&force, c, j));
+                dp = dp.max((pf - pc).abs() / pf.abs());
+            }
+            println!("  {name}: length {} (cap {}), extreme values change {de:.2e} of peak, dynamic peak change {dp:.1e}", c.len(), setup.probe_len());
+            assert!(de < 1e-3, "{name}: extremes {de}");
+            assert!(dp < 1e-9, "{name}: dynamic peak {dp}"); // quadrature noise only (different r_max)
+        }
+    }
+}
+
+/// The minor-road table of the study: 125 mm mean asphalt, CoV 6.7 % → ±4σ thickness; moduli
+/// from monthly E_m over air 11 ± 7 °C at 11.2–24.6 m/s times degradation 0.2–1; dual tyres;
+/// dx 0.1 m.
+pub fn minor_road_spec(nh: usize, ne: usize) -> (TableSpec, (f64, f64)) {
+    let sigma = 0.067 * 0.125;
+    let (h_lo, h_hi) = (0.125 - 4.0 * sigma, 0.125 + 4.0 * sigma);
+    let asphalt = Asphalt::new(MixDesign::default(), None);
+    let mut e_lo = f64::INFINITY;
+    let mut e_hi = 0.0f64;
+    for h in [h_lo, h_hi] {
+        for (t, v) in [(4.0, 11.2), (4.0, 24.6), (18.0, 11.2), (18.0, 24.6)] {
+            let e = asphalt.state(t, h, v, 0.0).mix_stiffness_mpa;
+            e_lo = e_lo.min(0.2 * e);
+            e_hi = e_hi.max(e);
+        }
+    }
+    let setup = InfluenceSetup::paper(wlppm::materials::subgrade_modulus(4.0), Tyre::dual());
+    (TableSpec::uniform(setup, (h_lo, h_hi), nh, (e_lo, e_hi), ne), (e_lo, e_hi))
+}
+
+/// Interpolation error of the minor-road table against direct solves at off-grid points (cell
+/// centres and a quarter point): max relative error on the peaks and on Σ|I|, per quantity.
+#[test]
+fn minor_road_table_interpolation_error_against_direct_solves() {
+    let (spec, (e_lo, e_hi)) = minor_road_spec(MINOR_NH, MINOR_NE);
+    let t0 = std::time::Instant::now();
+    let table = InfluenceTable::build(&spec).unwrap();
+    let build = t0.elapsed();
+    let (na, ns, nv) = table.lengths();
+    println!(
+        "minor-road table: h {:.4}–{:.4} m × {MINOR_NH}, E {e_lo:.0}–{e_hi:.0} MPa × {MINOR_NE}; lengths {na}/{ns}/{nv}; built in {:.2} s ({} wavenumbers, {} layer solves, {} Bessel)",
+        spec.thickness_m[0],
+        spec.thickness_m[MINOR_NH - 1],
+        build.as_secs_f64(),
+        table.build_work().wavenumbers,
+        table.build_work().layer_solves,
+        table.build_work().bessel
+    );
+    let (hg, lg) = (&spec.thickness_m, &spec.log10_modulus);
+    let mut probes = Vec::new();
+    for (i, j, fu, fv) in [(0, 0, 0.5, 0.5), (3, 6, 0.5, 0.5), (MINOR_NH - 2, MINOR_NE - 2, 0.5, 0.5), (2, 9, 0.25, 0.75), (5, 2, 0.7, 0.3)] {
+        let h = hg[i] + fu * (hg[i + 1] - hg[i]);
+        let e = 10f64.powf(lg[j] + fv * (lg[j + 1] - lg[j]));
+        probes.push((h, e));
+    }
+    let setup = table.setup().clone();
+    let (mut a, mut s, mut v) = (vec![0.0; na], vec![0.0; ns], vec![0.0; nv]);
+    let mut worst = [[0.0f64; 2]; 3];
+    for (h, e) in probes {
+        table.elastic_into(h, e, &mut a, &mut s).unwrap();
+        table.viscous_into(h, e, 1.0, &mut v).unwrap();
+        let (da, ds, _) = setup.elastic_raw(h, e, na, ns).unwrap();
+        let (dv, _) = setup.viscous_raw(h, e, nv).unwrap();
+        let peak = |x: &[f64]| x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let abs_sum = |x: &[f64]| x.iter().map(|v| v.abs()).sum::<f64>();
+        for (q, (got, want)) in [(&a, &da), (&s, &ds), (&v, &dv)].into_iter().enumerate() {
+            let ep = (peak(got) - peak(want)).abs() / peak(want);
+            let es = (abs_sum(got) - abs_sum(want)).abs() / abs_sum(want);
+            let emax = got.iter().zip(want.iter()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / peak(want);
+            worst[q][0] = worst[q][0].max(ep.max(emax));
+            worst[q][1] = worst[q][1].max(es);
+        }
+    }
+    for (q, name) in ["asphalt strain", "subgrade strain", "viscous"].iter().enumerate() {
+        println!("  {name}: max rel error on peak (and max |ΔI|/peak) {:.2e}, on Σ|I| {:.2e}", worst[q][0], worst[q][1]);
+        assert!(worst[q][0] < 2e-3 && worst[q][1] < 2e-3, "{name}: {:?}", worst[q]);
+    }
+    // Lookup cost, for the record (benches/response.rs measures it properly).
+    let t0 = std::time::Instant::now();
+    let n = 20_000;
+    for k in 0..n {
+        let h = hg[0] + (hg[MINOR_NH - 1] - hg[0]) * ((k * 37 % 1000) as f64 / 1000.0);
+        table.elastic_into(h, 5000.0, &mut a, &mut s).unwrap();
+    }
+    println!("  elastic lookup: {:.2} µs", t0.elapsed().as_secs_f64() * 1e6 / n as f64);
+}
+const MINOR_NH: usize = 9;
+const MINOR_NE: usize = 14;

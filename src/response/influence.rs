@@ -31,10 +31,18 @@
 //! circle sits beside the response line, not along it), so only the half k ≥ 0 is stored:
 //! `values[k]` is the response at s = ±k·dx.
 //!
-//! **Length rule.** Each quantity is computed out to `max_length_m` (default 6 m) and cut after
-//! the last offset whose |I| is at least `decay_threshold` (default 1e-4) of the peak |I|, plus two
-//! offsets (so the last two stored values are below the threshold). A test checks that the cut
-//! changes Σ|I| by < 0.1 %.
+//! **Length rule.** Each quantity is computed out to `max_length_m` (default 4 m) and cut after
+//! the last offset whose |I| is at least a threshold times the peak |I|, plus two offsets (so the
+//! last two stored values are below the threshold); if it never decays that far, the 4 m cap
+//! applies. Default threshold 1e-4 (`decay_threshold`). λ·I_v decays exponentially (one layer on
+//! a rigid base; cut at ≈ 2 m) and its integral Σ I_v·dx is what the rut uses — the cut changes
+//! it by < 0.1 % (tested). The two strains, whose peaks (and, for rainflow, ranges) are what the
+//! damage laws use, have long algebraic tails over a soft subgrade (on the 250 mm reference
+//! pavement ε_xx is −0.7 % of its peak at 6 m and still −0.1 % at 11 m; the subgrade strain turns
+//! tensile beyond ≈ 3.3 m, −0.66 % at 4 m, −0.04 % at 10 m), so for them the length cap applies.
+//! The cut keeps the main lobe and the opposite-sign lobe (the extreme values of I are unchanged
+//! to < 0.1 % of the peak, and peak responses under a dynamic force are unchanged — tested), but
+//! Σ|I| of the strains is *not* converged at 4 m, and nothing downstream should integrate them.
 
 use super::solver::{Base, FieldPoint, Layer, PlacedLoad, Quadrature, Structure, Work};
 use crate::vehicle::Tyre;
@@ -74,9 +82,9 @@ pub struct InfluenceSetup {
     pub dx_m: f64,
     /// Viscous method.
     pub viscous_method: ViscousMethod,
-    /// Longest influence function considered (m).
+    /// Longest influence function kept (m): the length cap.
     pub max_length_m: f64,
-    /// Relative level below which the tail is cut (see the module doc).
+    /// Relative level (of the peak |I|) below which tails are cut (see the module doc).
     pub decay_threshold: f64,
     /// Hankel quadrature settings.
     pub quadrature: Quadrature,
@@ -94,7 +102,7 @@ impl InfluenceSetup {
             tyre,
             dx_m: 0.1,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
-            max_length_m: 6.0,
+            max_length_m: 4.0,
             decay_threshold: 1e-4,
             quadrature: Quadrature::default(),
         }

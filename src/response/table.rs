@@ -233,7 +233,7 @@ impl InfluenceTable {
         let setup = &spec.setup;
         let (h, le) = (&spec.thickness_m, &spec.log10_modulus);
         let (nh, ne) = (h.len(), le.len());
-        let thr = setup.decay_threshold;
+        let (thr, thr_v) = (setup.decay_threshold, setup.decay_threshold);
         let probe = setup.probe_len();
         let by_h = setup.viscous_method == ViscousMethod::RigidBaseAnalogy;
         // Pass 1: lengths from the four corners at the probe length.
@@ -247,7 +247,7 @@ impl InfluenceTable {
                 let (a, s, mut w) = setup.elastic_raw(hh, e, probe, probe)?;
                 let (v, wv) = setup.viscous_raw(hh, e, probe)?;
                 w += wv;
-                Ok((decay_length(&a, thr), decay_length(&s, thr), decay_length(&v, thr), w))
+                Ok((decay_length(&a, thr), decay_length(&s, thr), decay_length(&v, thr_v), w))
             })
             .collect();
         let mut work = Work::default();
@@ -285,13 +285,19 @@ impl InfluenceTable {
         let mut fa = Vec::with_capacity(nh * ne * na);
         let mut fs = Vec::with_capacity(nh * ne * ns);
         let mut fv = Vec::new();
-        let tail_ok = |v: &[f64], n: usize| decay_length(v, thr) <= n || v.len() < n;
+        // A node's function must satisfy the length rule at the common length: its last two
+        // values below the threshold, unless the common length is the cap.
+        let tail_ok = |v: &[f64], t: f64| {
+            let peak = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            v.len() == probe || v.len() >= 2 && v[v.len() - 2..].iter().all(|x| x.abs() < t * peak)
+        };
         for (&(i, j), r) in nodes.iter().zip(results) {
             let (a, s, v, w) = r?;
             work += w;
             let e = 10f64.powf(le[j]);
-            for (name, vals, n) in [("asphalt strain", &a, na), ("subgrade strain", &s, ns)] {
-                if !tail_ok(vals, n) {
+            let vv: &[f64] = v.as_deref().unwrap_or(&[]);
+            for (name, vals, n, t) in [("asphalt strain", &a[..], na, thr), ("subgrade strain", &s[..], ns, thr), ("viscous rate", vv, nv, thr_v)] {
+                if !vals.is_empty() && !tail_ok(vals, t) {
                     return Err(Error::numerical(
                         format!("influence table node h = {} m, E = {e:.0} MPa", h[i]),
                         format!("{name} has not decayed within {n} offsets (corner lengths); raise max_length_m"),
@@ -307,9 +313,15 @@ impl InfluenceTable {
         let sh = spline_slope_matrix(h);
         let se = spline_slope_matrix(le);
         let viscous = if by_h {
-            for r in viscous_by_h {
+            for (&hh, r) in h.iter().zip(viscous_by_h) {
                 let (v, w) = r?;
                 work += w;
+                if !tail_ok(&v, thr_v) {
+                    return Err(Error::numerical(
+                        format!("influence table node h = {hh} m"),
+                        format!("viscous rate has not decayed within {nv} offsets (corner lengths); raise max_length_m"),
+                    ));
+                }
                 fv.extend_from_slice(&v);
             }
             let fh = along(&fv, &sh, 1, nh, nv);
