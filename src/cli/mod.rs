@@ -6,6 +6,7 @@ use clap::{Parser, Subcommand};
 mod iri;
 mod profile;
 mod response;
+mod simulate;
 
 /// Exit code: success.
 pub const EXIT_OK: i32 = 0;
@@ -35,6 +36,7 @@ enum Command {
     Response(response::Args),
     Iri(iri::Args),
     Profile(profile::Args),
+    Simulate(simulate::Args),
 }
 
 /// How chatty the commands should be.
@@ -69,6 +71,7 @@ pub fn run() -> i32 {
         Command::Response(a) => response::run(a, verbosity),
         Command::Iri(a) => iri::run(a, verbosity),
         Command::Profile(a) => profile::run(a, verbosity),
+        Command::Simulate(a) => simulate::run(a, verbosity),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,174 @@
+//! `wlppm simulate STUDY --out DIR` — one WLPPM instance of a study (DESIGN.md §5).
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use serde::Serialize;
+
+use super::{Verbosity, EXIT_OK};
+use wlppm::simulation::run_instance;
+use wlppm::store::{self, HistoryRow, TableMeta};
+use wlppm::study::influences::StudyInfluences;
+use wlppm::study::{plan, run as runner, spec};
+
+/// Arguments of `wlppm simulate`.
+#[derive(Debug, clap::Args)]
+#[command(
+    about = "Run one WLPPM instance of a study and write its summary, history and profiles",
+    after_help = "Examples:\n  wlppm simulate studies/simplified_case.toml --case 0 --l2 4 --out results/case0\n  \
+                  wlppm simulate studies/minor_road.toml --case 3 --l2 3.5 --replicate 7 --out results/mr-3-7\n\n\
+                  Writes DIR/summary.json, DIR/histories.parquet (one row per increment), \
+                  DIR/profiles.parquet (whole profiles at the study's output.snapshot_passes) and \
+                  DIR/thickness.parquet (sub-section thickness levels)."
+)]
+pub struct Args {
+    /// Study file (TOML, or JSON by extension).
+    pub study: PathBuf,
+    /// Case name (default: the study's first case).
+    #[arg(long)]
+    pub case: Option<String>,
+    /// Subgrade rut exponent L2 of Eq 15 (default: the study's first law).
+    #[arg(long)]
+    pub l2: Option<f64>,
+    /// Fleet name (default: the study's first fleet).
+    #[arg(long)]
+    pub fleet: Option<String>,
+    /// Replicate number (default 0).
+    #[arg(long, default_value_t = 0)]
+    pub replicate: u32,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The summary.json of one instance.
+#[derive(Debug, Serialize)]
+struct InstanceSummary {
+    study: String,
+    seed: u64,
+    case: String,
+    l2: f64,
+    l1_mm: f64,
+    fleet: String,
+    replicate: u32,
+    surface_seed: u64,
+    thickness_seed: u64,
+    passes: f64,
+    rut_mean_mm: f64,
+    rut_p95_mm: f64,
+    rut_max_mm: f64,
+    rut_asphalt_mean_mm: f64,
+    rut_subgrade_mean_mm: f64,
+    fatigue_p95: f64,
+    fatigue_max: f64,
+    iri_mm_per_m: f64,
+    liftoff_events: u64,
+    critical_passes: Option<f64>,
+    failure_passes: Option<f64>,
+    failure_mode: Option<&'static str>,
+    warnings: Vec<String>,
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
+    let plan = spec::load(&args.study)?;
+    let src = args.study.display().to_string();
+    let pick = |what: &str, ok: bool, options: String| -> anyhow::Result<()> {
+        if ok {
+            Ok(())
+        } else {
+            Err(wlppm::Error::input("command line", format!("--{what}"), format!("not in {src}"), Some(&format!("choose one of {options}"))).into())
+        }
+    };
+    let case = match &args.case {
+        Some(c) => plan.cases.iter().position(|x| &x.name == c),
+        None => Some(0),
+    };
+    pick("case", case.is_some(), format!("{:?}", plan.cases.iter().map(|c| &c.name).collect::<Vec<_>>()))?;
+    let law = match args.l2 {
+        Some(l2) => plan.laws.iter().position(|l| l.l2 == l2),
+        None => Some(0),
+    };
+    pick("l2", law.is_some(), format!("{:?}", plan.laws.iter().map(|l| l.l2).collect::<Vec<_>>()))?;
+    let fleet = match &args.fleet {
+        Some(f) => plan.fleets.iter().position(|x| &x.0 == f),
+        None => Some(0),
+    };
+    pick("fleet", fleet.is_some(), format!("{:?}", plan.fleets.iter().map(|f| &f.0).collect::<Vec<_>>()))?;
+    pick("replicate", args.replicate < plan.replicates, format!("0 … {}", plan.replicates - 1))?;
+    let (case, law, fleet) = (case.unwrap_or(0), law.unwrap_or(0), fleet.unwrap_or(0));
+
+    let reps = u64::from(plan.replicates);
+    let g = (law as u64 * plan.fleets.len() as u64 + fleet as u64) * reps + u64::from(args.replicate);
+    let group = plan::group(&plan, g);
+    let r = &group.realizations[case];
+    if v == Verbosity::Verbose {
+        eprintln!("realization {} (surface seed {}, thickness seed {})", r.key.id(), r.surface_seed, r.thickness_seed);
+    }
+
+    let t0 = std::time::Instant::now();
+    let influences = StudyInfluences::for_plan(&plan).context("building the influence tables")?;
+    if v == Verbosity::Verbose {
+        eprintln!("influence tables built in {:.2} s", t0.elapsed().as_secs_f64());
+    }
+    let rep = plan::replicate_inputs(&plan, r.surface_seed, r.thickness_seed)?;
+    let config = plan::instance_config(&plan, r);
+    let inputs = plan::case_inputs(&plan, &plan.cases[case], &rep);
+    let t1 = std::time::Instant::now();
+    let outcome = run_instance(&config, &inputs, &influences).with_context(|| format!("realization {}", r.key.id()))?;
+    if v == Verbosity::Verbose {
+        eprintln!("instance ran in {:.3} s ({} increments)", t1.elapsed().as_secs_f64(), outcome.history.len() - 1);
+    }
+
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let meta = TableMeta { study: plan.name.clone(), seed: plan.seed };
+    store::write_whole(&args.out, &HistoryRow::from_history(&r.key, &outcome.history), &meta)?;
+    store::write_whole(&args.out, &runner::profile_rows(&plan, &r.key, &outcome), &meta)?;
+    store::write_whole(&args.out, &runner::thickness_rows(&plan, &r.key, &inputs), &meta)?;
+    let last = outcome.last();
+    let first = outcome.failure.first();
+    let summary = InstanceSummary {
+        study: plan.name.clone(),
+        seed: plan.seed,
+        case: r.key.case.clone(),
+        l2: r.key.l2,
+        l1_mm: r.key.l1_mm,
+        fleet: r.key.fleet.clone(),
+        replicate: r.key.replicate,
+        surface_seed: r.surface_seed,
+        thickness_seed: r.thickness_seed,
+        passes: last.passes,
+        rut_mean_mm: last.rut_mean_mm,
+        rut_p95_mm: last.rut_p95_mm,
+        rut_max_mm: last.rut_max_mm,
+        rut_asphalt_mean_mm: last.rut_asphalt_mean_mm,
+        rut_subgrade_mean_mm: last.rut_subgrade_mean_mm,
+        fatigue_p95: last.fatigue_p95,
+        fatigue_max: last.fatigue_max,
+        iri_mm_per_m: last.iri_mm_per_m,
+        liftoff_events: outcome.history.iter().map(|h| h.liftoff_events).sum(),
+        critical_passes: outcome.critical.first().map(|(p, _)| p),
+        failure_passes: first.map(|(p, _)| p),
+        failure_mode: first.map(|(_, m)| m.as_str()),
+        warnings: outcome.warnings.clone(),
+    };
+    let mut text = serde_json::to_string_pretty(&summary)?;
+    text.push('\n');
+    store::write_atomic(&args.out.join(store::SUMMARY_FILE), text.as_bytes())?;
+    if v != Verbosity::Quiet {
+        println!(
+            "{}: after {:.4e} passes rut mean {:.2} mm (asphalt {:.2}, subgrade {:.2}), p95 {:.2} mm, max {:.2} mm; fatigue p95 {:.3e}; IRI {:.2} mm/m",
+            r.key.id(),
+            last.passes,
+            last.rut_mean_mm,
+            last.rut_asphalt_mean_mm,
+            last.rut_subgrade_mean_mm,
+            last.rut_p95_mm,
+            last.rut_max_mm,
+            last.fatigue_p95,
+            last.iri_mm_per_m
+        );
+        println!("wrote {}", args.out.display());
+    }
+    Ok(EXIT_OK)
+}

@@ -1,0 +1,186 @@
+//! Influence functions for a study: one interpolated [`InfluenceTable`] per tyre type, built once
+//! and shared read-only by every realization (and thread).
+//!
+//! The grid must cover every (thickness, modulus) a realization will ask for:
+//!
+//! * thickness: the nominal thickness ± 6 standard deviations of the thickness field
+//!   (σ = CoV·mean; a sub-section mean beyond 6σ has probability < 2e-9 per sub-section), or just
+//!   around the nominal thickness when no case has random thickness;
+//! * modulus: Eq 2, 4, 6–8 evaluated at the corners of (air temperature min/max of Eq 1, age 0 and
+//!   the horizon, every vehicle speed, the thickness range ends) — E0 is monotone in each — times
+//!   the lowest modulus level (E/E0)_c, with a 2 % margin in log E either side.
+//!
+//! A lookup outside the grid is an error of that realization (never an extrapolation).
+
+use crate::materials::Asphalt;
+use crate::response::influence::{InfluenceSetup, ViscousMethod as ResponseViscous};
+use crate::response::solver::{Layer, Quadrature};
+use crate::response::table::{InfluenceTable, TableSpec};
+use crate::simulation::{InfluenceSet, InfluenceSource, InstanceConfig, ViscousMethod};
+use crate::study::spec::{StudyPlan, ThicknessKind};
+use crate::vehicle::{Fleet, Tyre};
+use crate::{Error, Result};
+
+/// Longest influence function considered (m) and the relative tail cut (see `response::influence`).
+const MAX_LENGTH_M: f64 = 6.0;
+const DECAY_THRESHOLD: f64 = 1e-4;
+
+/// The influence setup (everything but asphalt thickness and modulus) of a configuration.
+pub fn setup_for(config: &InstanceConfig, tyre: Tyre) -> InfluenceSetup {
+    let lower = &config.lower;
+    let mut lower_layers = Vec::new();
+    if lower.granular_thickness_m > 0.0 {
+        lower_layers.push(Layer { thickness_m: lower.granular_thickness_m, modulus_mpa: lower.granular_modulus_mpa, poisson: lower.granular_poisson });
+    }
+    InfluenceSetup {
+        lower_layers,
+        subgrade_modulus_mpa: lower.subgrade_modulus_mpa,
+        subgrade_poisson: lower.subgrade_poisson,
+        asphalt_poisson: config.asphalt.poisson,
+        tyre,
+        dx_m: config.section.dx_m,
+        viscous_method: match config.damage.viscous_method {
+            ViscousMethod::ElasticViscousAnalogy => ResponseViscous::RigidBaseAnalogy,
+            ViscousMethod::DeviatorIntegral => ResponseViscous::StressIntegral,
+        },
+        max_length_m: MAX_LENGTH_M,
+        decay_threshold: DECAY_THRESHOLD,
+        quadrature: Quadrature::default(),
+    }
+}
+
+/// The distinct tyres of some fleets, in first-appearance order.
+pub fn tyres_of<'a>(fleets: impl IntoIterator<Item = &'a Fleet>) -> Vec<Tyre> {
+    let mut out: Vec<Tyre> = Vec::new();
+    for f in fleets {
+        for v in &f.vehicles {
+            if !out.contains(&v.tyre) {
+                out.push(v.tyre);
+            }
+        }
+    }
+    out
+}
+
+/// The modulus range (MPa) a configuration can ask for over thicknesses `h_range`, with all
+/// vehicles of `fleets`.
+pub fn modulus_range<'a>(config: &InstanceConfig, fleets: impl IntoIterator<Item = &'a Fleet>, h_range: (f64, f64)) -> (f64, f64) {
+    let asphalt = Asphalt::new(config.asphalt.mix, config.asphalt.ageing_lambda);
+    let horizon_hours = config.traffic.horizon_passes / config.traffic.passes_per_year * crate::climate::HOURS_PER_YEAR;
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let temps = [config.climate.air_min_c, config.climate.air_max_c];
+    for f in fleets {
+        for v in &f.vehicles {
+            for &t in &temps {
+                for hours in [0.0, horizon_hours] {
+                    for h in [h_range.0, h_range.1] {
+                        let e = asphalt.state(t, h, v.speed_m_per_s, hours).mix_stiffness_mpa;
+                        lo = lo.min(e);
+                        hi = hi.max(e);
+                    }
+                }
+            }
+        }
+    }
+    let margin = 10f64.powf(0.02 * (hi / lo).log10().max(0.5));
+    (lo * config.damage.degradation.residual_ratio / margin, hi * margin)
+}
+
+/// One table per tyre type.
+#[derive(Debug)]
+pub struct StudyInfluences {
+    tables: Vec<(Tyre, InfluenceTable)>,
+    dx_m: f64,
+}
+
+impl StudyInfluences {
+    /// Builds the tables for a configuration, the fleets it will run with, a thickness range and
+    /// grid resolution.
+    pub fn build<'a>(
+        config: &InstanceConfig,
+        fleets: impl IntoIterator<Item = &'a Fleet> + Clone,
+        h_range: (f64, f64),
+        thickness_nodes: usize,
+        modulus_nodes: usize,
+    ) -> Result<Self> {
+        let e_range = modulus_range(config, fleets.clone(), h_range);
+        let mut tables = Vec::new();
+        for tyre in tyres_of(fleets) {
+            let spec = TableSpec::uniform(setup_for(config, tyre), h_range, thickness_nodes, e_range, modulus_nodes);
+            tables.push((tyre, InfluenceTable::build(&spec)?));
+        }
+        Ok(StudyInfluences { tables, dx_m: config.section.dx_m })
+    }
+
+    /// The tables of a study plan (thickness range from its nominal thickness and CoV).
+    pub fn for_plan(plan: &StudyPlan) -> Result<Self> {
+        let h = plan.base.asphalt.thickness_m;
+        let random = plan.cases.iter().any(|c| c.thickness == ThicknessKind::Random);
+        let half_width = if random && plan.thickness.cov > 0.0 { 6.0 * plan.thickness.cov * h } else { 0.02 * h };
+        let h_range = ((h - half_width).max(0.2 * h), h + half_width);
+        let fleets: Vec<&Fleet> = plan.fleets.iter().map(|f| &f.1).collect();
+        Self::build(&plan.base, fleets.iter().copied(), h_range, plan.numerics.table_thickness_nodes, plan.numerics.table_modulus_nodes)
+    }
+
+    /// The tables, one per tyre.
+    pub fn tables(&self) -> &[(Tyre, InfluenceTable)] {
+        &self.tables
+    }
+}
+
+impl InfluenceSource for StudyInfluences {
+    fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+        let table = &self
+            .tables
+            .iter()
+            .find(|(t, _)| t == tyre)
+            .ok_or_else(|| Error::input("influence tables", "tyre", format!("no table for tyre {tyre:?}"), None))?
+            .1;
+        let (na, ns, nv) = table.lengths();
+        out.strain_bottom.resize(na, 0.0);
+        out.strain_subgrade.resize(ns, 0.0);
+        out.viscous_unit.resize(nv, 0.0);
+        table.elastic_into(h_m, e_mpa, &mut out.strain_bottom, &mut out.strain_subgrade)?;
+        table.viscous_into(h_m, e_mpa, 1.0, &mut out.viscous_unit)
+    }
+
+    fn dx_m(&self) -> f64 {
+        self.dx_m
+    }
+}
+
+/// Influence functions by a direct layered-elastic solve at every request (slow; the reference
+/// the tables are checked against, and the source for one-off checks).
+#[derive(Debug)]
+pub struct DirectInfluences {
+    setups: Vec<(Tyre, InfluenceSetup)>,
+    dx_m: f64,
+}
+
+impl DirectInfluences {
+    /// Direct solves for a configuration and the tyres of `fleets`.
+    pub fn new<'a>(config: &InstanceConfig, fleets: impl IntoIterator<Item = &'a Fleet>) -> Self {
+        let setups = tyres_of(fleets).into_iter().map(|t| (t, setup_for(config, t))).collect();
+        DirectInfluences { setups, dx_m: config.section.dx_m }
+    }
+}
+
+impl InfluenceSource for DirectInfluences {
+    fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+        let setup = &self
+            .setups
+            .iter()
+            .find(|(t, _)| t == tyre)
+            .ok_or_else(|| Error::input("influence functions", "tyre", format!("no setup for tyre {tyre:?}"), None))?
+            .1;
+        let f = setup.compute(h_m, e_mpa)?;
+        out.strain_bottom = f.asphalt_strain;
+        out.strain_subgrade = f.subgrade_strain;
+        out.viscous_unit = f.viscous;
+        Ok(())
+    }
+
+    fn dx_m(&self) -> f64 {
+        self.dx_m
+    }
+}
