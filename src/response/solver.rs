@@ -103,7 +103,7 @@ fn check_poisson(field: String, nu: f64) -> Result<()> {
     if nu.is_finite() && nu > 0.0 && nu <= 0.5 {
         Ok(())
     } else {
-        Err(Error::input(SOURCE, field, format!("must be in (0, 0.5], got {nu}"), Some("0.5 (incompressible) is allowed")))
+        Err(Error::input(SOURCE, field, format!("must be in (0, 0.5], got {nu}"), Some("use a value in (0, 0.5]; 0.5 itself (incompressible) is allowed")))
     }
 }
 
@@ -670,14 +670,15 @@ impl Structure {
                 Some(i) => i,
                 None => {
                     let (surface, cutoff, decay) = match it.depth {
-                        DepthKind::Field { z, .. } if z == 0.0 => {
-                            if h0.is_finite() {
+                        DepthKind::Field { z, .. } => {
+                            if z > 0.0 {
+                                (false, quad.depth_cutoff / z, z)
+                            } else if h0.is_finite() {
                                 (true, quad.surface_cutoff / (2.0 * h0), 2.0 * h0)
                             } else {
                                 (true, 0.0, 0.0)
                             }
                         }
-                        DepthKind::Field { z, .. } => (false, quad.depth_cutoff / z, z),
                         DepthKind::TopLayerDeviator => {
                             if h0.is_finite() {
                                 (false, quad.depth_cutoff / h0, h0)
