@@ -249,6 +249,22 @@ pub struct Criteria {
     /// The case F₃ and N₃f of Eq 19 are taken from (paper: "3", random, random, dynamic).
     #[serde(default = "default_reference_case")]
     pub reference_case: String,
+    /// Model-validity stop (mm; proposal: 40, twice the failure depth). Once the
+    /// 95th-percentile rut reaches it (or the largest rut reaches [`STOP_RUT_MAX_MM`]), a
+    /// realization stops accumulating damage: a linear quarter-car on a road rutted that deep is
+    /// outside its validity, and the profile–load feedback runs away (rut ∝ F^L2 with impact
+    /// forces after lift-off). Later history rows hold the state at the stop; the realizations
+    /// table records `stopped_passes`.
+    #[serde(default = "default_stop_rut_mm")]
+    pub stop_rut_mm: f64,
+}
+
+/// Largest rut at any point (mm) beyond which a realization always stops (numerical safeguard:
+/// deeper than any pavement layer the model describes).
+pub const STOP_RUT_MAX_MM: f64 = 500.0;
+
+fn default_stop_rut_mm() -> f64 {
+    40.0
 }
 
 impl Default for Criteria {
@@ -261,6 +277,7 @@ impl Default for Criteria {
             failure_fatigue: default_failure_fatigue(),
             baseline_case: default_baseline_case(),
             reference_case: default_reference_case(),
+            stop_rut_mm: default_stop_rut_mm(),
         }
     }
 }
@@ -324,6 +341,14 @@ impl Criteria {
                 ));
             }
         }
+        if !(self.stop_rut_mm.is_finite() && self.stop_rut_mm >= self.failure_rut_mm) {
+            problems.push(Error::input(
+                source,
+                field("stop_rut_mm"),
+                format!("must be ≥ failure_rut_mm ({}), got {}", self.failure_rut_mm, self.stop_rut_mm),
+                Some("the stop only ends realizations well past failure; 40 mm is twice the paper's failure depth"),
+            ));
+        }
         for (name, v) in [("baseline_case", &self.baseline_case), ("reference_case", &self.reference_case)] {
             if v.is_empty() {
                 problems.push(Error::input(source, field(name), "must not be empty", None));
@@ -347,6 +372,16 @@ impl Criteria {
                 fatigue: first_crossing(passes, fatigue, self.failure_fatigue),
             },
         }
+    }
+
+    /// True when a history row reaches the model-validity stop (see [`Criteria::stop_rut_mm`]).
+    pub fn stops(&self, row: &IncrementRecord) -> bool {
+        row.rut_p95_mm >= self.stop_rut_mm || row.rut_max_mm >= STOP_RUT_MAX_MM || !row.rut_max_mm.is_finite()
+    }
+
+    /// The pass count of the first history row that reached the stop, if any.
+    pub fn stop_passes(&self, history: &[IncrementRecord]) -> Option<f64> {
+        history.iter().find(|r| self.stops(r)).map(|r| r.passes)
     }
 
     /// Critical and failure pass counts of a history (rows in increment order, row 0 the

@@ -59,6 +59,23 @@ impl Climate {
         (first_month..first_month + n).map(|k| self.air_temperature(k)).sum::<f64>() / n as f64
     }
 
+    /// Time-weighted mean air temperature over months [t0, t1) of the simulation (fractional
+    /// months allowed; each calendar month contributes its Eq 1 value for the time it covers).
+    pub fn mean_air_temperature_between(&self, t0_months: f64, t1_months: f64) -> f64 {
+        if !(t1_months > t0_months) {
+            return self.air_temperature(t0_months.max(0.0).floor() as u64);
+        }
+        let mut sum = 0.0;
+        let mut t = t0_months;
+        while t < t1_months - 1e-12 {
+            let month = t.floor();
+            let end = (month + 1.0).min(t1_months);
+            sum += self.air_temperature(month as u64) * (end - t);
+            t = end;
+        }
+        sum / (t1_months - t0_months)
+    }
+
     /// Checks the fields; returns (field, problem) pairs for every violation.
     pub fn problems(&self) -> Vec<(&'static str, String)> {
         let mut out = Vec::new();
@@ -119,6 +136,15 @@ mod tests {
         // A two-month increment averages June and July: (18 + 11 + 7·cos(π/6))/2.
         let expect = 0.5 * (18.0 + 11.0 + 7.0 * (std::f64::consts::PI / 6.0).cos());
         assert_abs_diff_eq!(c.mean_air_temperature(5, 2), expect, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn fractional_month_means_weight_by_time() {
+        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7 };
+        // Half of January (4 °C) and a whole February.
+        let feb = c.air_temperature(1);
+        assert_abs_diff_eq!(c.mean_air_temperature_between(0.5, 2.0), (0.5 * 4.0 + feb) / 1.5, epsilon = 1e-12);
+        assert_abs_diff_eq!(c.mean_air_temperature_between(0.0, 12.0), 11.0, epsilon = 1e-12);
     }
 
     #[test]

@@ -528,11 +528,12 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
     let mut inc_fat = vec![0.0; n];
 
     let mut passes_done = 0.0;
+    let mut stopped = false;
     for k in 1..=n_inc {
         let passes = passes_per_inc.min(config.traffic.horizon_passes - passes_done).max(0.0);
         let t0 = passes_done * months_per_pass;
         let t1 = (passes_done + passes) * months_per_pass;
-        let slices = slices(config, t0, t1, passes);
+        let slices = slices(config, t0, t1, if stopped { 0.0 } else { passes });
         inc_rut_a.iter_mut().for_each(|v| *v = 0.0);
         inc_rut_s.iter_mut().for_each(|v| *v = 0.0);
         inc_fat.iter_mut().for_each(|v| *v = 0.0);
@@ -544,7 +545,9 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
             present[levels.index[s] * n_m + mod_level[s]] = true;
         }
 
-        for (veh, sim) in config.fleet.vehicles.iter().zip(&sims) {
+        // After the model-validity stop the state is held (see `Criteria::stop_rut_mm`).
+        let vehicles = if stopped { &config.fleet.vehicles[..0] } else { &config.fleet.vehicles[..] };
+        for (veh, sim) in vehicles.iter().zip(&sims) {
             let stats = sim.forces(config.loads, &road, &mut forces)?;
             liftoffs += stats.liftoff_events as u64;
             if forces.iter().any(|f| !f.is_finite()) {
@@ -612,9 +615,11 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
         }
         passes_done += passes;
         let years = passes_done / config.traffic.passes_per_year;
-        let air = slices.iter().map(|s| s.air_c * s.passes).sum::<f64>() / passes.max(f64::MIN_POSITIVE);
+        let air = config.climate.mean_air_temperature_between(t0, t1);
         let iri = iri_filter.iri(&section_road(&road))?;
-        history.push(record(k, passes_done, years, air, &rut_a, &rut_s, &fat, &mod_level, &config.damage.degradation, &config.criteria, iri, liftoffs, &mut scratch)?);
+        let row = record(k, passes_done, years, air, &rut_a, &rut_s, &fat, &mod_level, &config.damage.degradation, &config.criteria, iri, liftoffs, &mut scratch)?;
+        stopped = stopped || config.criteria.stops(&row);
+        history.push(row);
         while let Some(&p) = pending.first() {
             if passes_done + 1e-9 * passes_done.max(1.0) >= p {
                 snapshots.push(snapshot(passes_done, &road[i0..i0 + n], &rut_a, &rut_s, &fat, &point_thickness, &blend, &mod_level, &config.damage.degradation));
@@ -849,7 +854,7 @@ mod tests {
             }).collect();
             out.viscous_unit = (0..n).map(|k| {
                 let u = s(k) / 0.4;
-                1.0e-3 * (-u * u).exp() * h / 0.25
+                1.0e-6 * (-u * u).exp() * h / 0.25
             }).collect();
             Ok(())
         }
@@ -936,8 +941,8 @@ mod tests {
         let mut c = config(LoadMode::Dynamic, 3, 3e5, true);
         c.fleet = Fleet { vehicles: vec![Vehicle { name: "fast".into(), suspension: QuarterCar::steel(), speed_m_per_s: 26.8, share: 1.0, tyre: Tyre::super_single() }] };
         let mut inputs = random_thickness(&c);
-        // A harsh road: 30 mm bumps every 3.7 m make the wheel leave the ground.
-        inputs.road_m = (0..c.section.road_points()).map(|i| 0.03 * ((i as f64 * 0.1 / 3.7) * std::f64::consts::TAU).sin()).collect();
+        // A harsh road: 20 mm waves of 1.7 m excite wheel hop (≈ 15.8 Hz at 26.8 m/s): lift-off.
+        inputs.road_m = (0..c.section.road_points()).map(|i| 0.02 * ((i as f64 * 0.1 / 1.7) * std::f64::consts::TAU).sin()).collect();
         let out = run_instance(&c, &inputs, &Bells { dx: 0.1 }).unwrap();
         assert!(out.history.iter().map(|r| r.liftoff_events).sum::<u64>() > 0, "the wheel should leave the ground");
         for r in &out.history {

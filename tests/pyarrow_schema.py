@@ -76,6 +76,7 @@ TABLES = {
         ("fatigue_max", F, True, ""),
         ("iri_mm_per_m", F, True, "mm/m"),
         ("liftoff_events", U64, True, ""),
+        ("stopped_passes", F, True, "passes"),
     ],
     "histories": KEY
     + [

@@ -5,8 +5,10 @@ use clap::{Parser, Subcommand};
 
 mod iri;
 mod profile;
+mod report;
 mod response;
 mod simulate;
+mod study;
 
 /// Exit code: success.
 pub const EXIT_OK: i32 = 0;
@@ -37,6 +39,10 @@ enum Command {
     Iri(iri::Args),
     Profile(profile::Args),
     Simulate(simulate::Args),
+    Plan(study::PlanArgs),
+    Run(study::RunArgs),
+    Merge(study::MergeArgs),
+    Report(report::Args),
 }
 
 /// How chatty the commands should be.
@@ -72,6 +78,10 @@ pub fn run() -> i32 {
         Command::Iri(a) => iri::run(a, verbosity),
         Command::Profile(a) => profile::run(a, verbosity),
         Command::Simulate(a) => simulate::run(a, verbosity),
+        Command::Plan(a) => study::plan(a, verbosity),
+        Command::Run(a) => study::run(a, verbosity),
+        Command::Merge(a) => study::merge(a, verbosity),
+        Command::Report(a) => report::run(a, verbosity),
     };
     match result {
         Ok(code) => code,

@@ -81,6 +81,7 @@
 //! | `fatigue_max` | Float64 | yes | – | Final largest Miner fatigue damage. |
 //! | `iri_mm_per_m` | Float64 | yes | mm/m | Final IRI of the profile. |
 //! | `liftoff_events` | UInt64 | yes | – | Wheel lift-off events summed over the history. |
+//! | `stopped_passes` | Float64 | yes | passes | Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon. |
 //!
 //! ### `histories` — `DIR/histories/part-NNNNNN.parquet`
 //!

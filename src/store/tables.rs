@@ -66,6 +66,8 @@ table! {
         iri_mm_per_m: Option<f64> ["mm/m"],
         /// Wheel lift-off events summed over the history.
         liftoff_events: Option<u64> [""],
+        /// Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon.
+        stopped_passes: Option<f64> ["passes"],
     }
 }
 
@@ -383,6 +385,7 @@ impl RealizationRow {
             fatigue_max: Some(last.fatigue_max),
             iri_mm_per_m: Some(last.iri_mm_per_m),
             liftoff_events: Some(history.iter().map(|r| r.liftoff_events).sum()),
+            stopped_passes: criteria.stop_passes(history),
         })
     }
 
@@ -421,6 +424,7 @@ impl RealizationRow {
             fatigue_max: None,
             iri_mm_per_m: None,
             liftoff_events: None,
+            stopped_passes: None,
         }
     }
 

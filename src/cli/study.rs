@@ -1,0 +1,238 @@
+//! `wlppm plan`, `wlppm run`, `wlppm merge` — the study engine's front end (DESIGN.md §4–5).
+
+use std::io::IsTerminal as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::{Verbosity, EXIT_ERROR, EXIT_OK};
+use wlppm::store::Shard;
+use wlppm::study::influences::StudyInfluences;
+use wlppm::study::run::{self as runner, RunOptions};
+use wlppm::study::{plan, spec};
+
+/// A copy of the study file kept in every results directory (`study.toml`, or `study.json` for a
+/// JSON study), so `merge` and `report` know the study without being told.
+pub fn study_copy_name(study: &Path) -> &'static str {
+    if study.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+        "study.json"
+    } else {
+        "study.toml"
+    }
+}
+
+/// Arguments of `wlppm plan`.
+#[derive(Debug, clap::Args)]
+#[command(
+    about = "Print a study's realizations (keys and seeds) without running them",
+    after_help = "Examples:\n  wlppm plan studies/minor_road.toml\n  wlppm plan studies/minor_road.toml --json | head"
+)]
+pub struct PlanArgs {
+    /// Study file (TOML, or JSON by extension).
+    pub study: PathBuf,
+    /// One JSON object per realization (JSON lines) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `wlppm run`.
+#[derive(Debug, clap::Args)]
+#[command(
+    about = "Run a study: every realization in parallel, results streamed to Parquet, then aggregated",
+    after_help = "Examples:\n  wlppm run studies/minor_road.toml                       # → results/minor_road/\n  \
+                  wlppm run studies/smoke.toml --out /tmp/smoke --threads 2\n  \
+                  wlppm run studies/minor_road.toml --resume              # continue after a crash\n  \
+                  wlppm run studies/minor_road.toml --shard 3/8           # shard 3 of 8, then `wlppm merge DIR`\n  \
+                  sbatch --array=0-7 ... wlppm run STUDY --shard 8        # index from SLURM_ARRAY_TASK_ID\n\n\
+                  Exit codes: 0 all realizations finished; 2 bad input, a runtime error, or some \
+                  realizations failed (they are listed and recorded with status \"error\")."
+)]
+pub struct RunArgs {
+    /// Study file (TOML, or JSON by extension).
+    pub study: PathBuf,
+    /// Results directory (default: the study's output.dir, else results/<study name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run one shard: `i/n` (0-based i), or `n` alone to take i from SLURM_ARRAY_TASK_ID or
+    /// JOB_COMPLETION_INDEX (Kubernetes Indexed Jobs).
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<String>,
+    /// Continue an interrupted run: finished, intact groups are kept, the rest recomputed.
+    #[arg(long)]
+    pub resume: bool,
+    /// Replicates (from 0) whose whole profiles are kept when the study lists snapshot passes.
+    #[arg(long, default_value_t = 1)]
+    pub profile_replicates: u32,
+    /// Do not draw figures and report.md after a complete run.
+    #[arg(long)]
+    pub no_report: bool,
+}
+
+/// Arguments of `wlppm merge`.
+#[derive(Debug, clap::Args)]
+#[command(
+    about = "Aggregate the shards of a sharded run into the same tables and summary as a whole run",
+    after_help = "Example:\n  wlppm merge results/minor_road     # after every `wlppm run … --shard i/n --out results/minor_road`"
+)]
+pub struct MergeArgs {
+    /// The shared results directory of the shards.
+    pub dir: PathBuf,
+    /// The study file (default: the copy `wlppm run` left in DIR; pass the original when the
+    /// study refers to files by relative paths).
+    #[arg(long)]
+    pub study: Option<PathBuf>,
+    /// Do not draw figures and report.md after merging.
+    #[arg(long)]
+    pub no_report: bool,
+}
+
+/// Runs `wlppm plan`.
+pub fn plan(args: PlanArgs, _v: Verbosity) -> anyhow::Result<i32> {
+    let p = spec::load(&args.study)?;
+    if args.json {
+        for r in plan::realizations(&p) {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "index": r.index, "id": r.key.id(), "case": r.key.case, "l2": r.key.l2, "l1_mm": r.key.l1_mm,
+                    "fleet": r.key.fleet, "replicate": r.key.replicate,
+                    "surface_seed": r.surface_seed, "thickness_seed": r.thickness_seed,
+                })
+            );
+        }
+        return Ok(EXIT_OK);
+    }
+    println!(
+        "study {} (seed {}): {} realizations = {} subgrade laws × {} fleets × {} replicates × {} cases, in {} groups",
+        p.name,
+        p.seed,
+        plan::realization_count(&p),
+        p.laws.len(),
+        p.fleets.len(),
+        p.replicates,
+        p.cases.len(),
+        plan::group_count(&p)
+    );
+    println!("{:>8}  {:<48}  {:>20}  {:>20}", "index", "key", "surface_seed", "thickness_seed");
+    for r in plan::realizations(&p) {
+        println!("{:>8}  {:<48}  {:>20}  {:>20}", r.index, r.key.id(), r.surface_seed, r.thickness_seed);
+    }
+    Ok(EXIT_OK)
+}
+
+/// Parses `--shard`: `i/n`, or `n` with the index from the scheduler's environment.
+pub fn parse_shard(s: &str) -> anyhow::Result<Shard> {
+    let bad = |why: String| -> anyhow::Error {
+        wlppm::Error::input("command line", "--shard", why, Some("use --shard i/n (0 ≤ i < n), or --shard n inside a Slurm array or Kubernetes Indexed Job")).into()
+    };
+    let (index, count) = match s.split_once('/') {
+        Some((i, n)) => (
+            i.trim().parse::<u32>().map_err(|_| bad(format!("bad shard index {i:?}")))?,
+            n.trim().parse::<u32>().map_err(|_| bad(format!("bad shard count {n:?}")))?,
+        ),
+        None => {
+            let n = s.trim().parse::<u32>().map_err(|_| bad(format!("{s:?} is neither i/n nor a count")))?;
+            let env = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"].iter().find_map(|k| std::env::var(k).ok().map(|v| (k, v)));
+            match env {
+                Some((k, v)) => (v.trim().parse::<u32>().map_err(|_| bad(format!("{k}={v:?} is not an index")))?, n),
+                None => return Err(bad(format!("--shard {n} needs SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX to be set"))),
+            }
+        }
+    };
+    if count == 0 || index >= count {
+        return Err(bad(format!("shard {index}/{count} does not exist")));
+    }
+    Ok(Shard { index, count })
+}
+
+fn progress_bar(total: u64, v: Verbosity) -> ProgressBar {
+    let bar = ProgressBar::new(total);
+    if v == Verbosity::Quiet || !std::io::stderr().is_terminal() {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} realizations  {per_sec}  ETA {eta}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// Runs `wlppm run`.
+pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
+    let bytes = std::fs::read(&args.study).with_context(|| format!("reading {}", args.study.display()))?;
+    let p = spec::load(&args.study)?;
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if args.threads == Some(0) {
+        return Err(wlppm::Error::input("command line", "--threads", "must be ≥ 1", None).into());
+    }
+    let out = args.out.clone().unwrap_or_else(|| p.output_dir.clone());
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
+
+    let t0 = Instant::now();
+    let influences = StudyInfluences::for_plan(&p).context("building the influence tables")?;
+    if v == Verbosity::Verbose {
+        eprintln!("influence tables built in {:.2} s", t0.elapsed().as_secs_f64());
+    }
+    let total = runner::shard_groups(&p, shard).len() as u64 * p.cases.len() as u64;
+    let bar = progress_bar(total, v);
+    let opts = RunOptions { out_dir: out.clone(), threads: args.threads, shard, resume: args.resume, profile_replicates: args.profile_replicates };
+    let t1 = Instant::now();
+    let report = runner::run_study(&p, &bytes, &influences, &opts, &|n| bar.inc(n))?;
+    bar.finish_and_clear();
+    let secs = t1.elapsed().as_secs_f64();
+    let computed = report.groups_run * p.cases.len() as u64;
+    if v != Verbosity::Quiet {
+        eprintln!(
+            "{}: {} realizations ({} computed, {} reused) in {:.1} s — {:.1} realizations/s; results in {}",
+            p.name,
+            report.realizations,
+            computed,
+            report.groups_skipped * p.cases.len() as u64,
+            secs,
+            computed as f64 / secs.max(1e-9),
+            out.display()
+        );
+    }
+    for (id, msg) in &report.failed {
+        eprintln!("error: realization {id} failed: {msg}");
+    }
+    if report.aggregated && !args.no_report {
+        super::report::render(&out, v)?;
+    }
+    if shard.is_some() && v != Verbosity::Quiet {
+        eprintln!("shard done; when every shard has finished, run `wlppm merge {}`", out.display());
+    }
+    Ok(if report.failed.is_empty() { EXIT_OK } else { EXIT_ERROR })
+}
+
+/// Loads the study of a results directory: `explicit` if given, else the copy `run` left there.
+pub fn study_of(dir: &Path, explicit: Option<&Path>) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
+    let path = match explicit {
+        Some(p) => p.to_path_buf(),
+        None => ["study.toml", "study.json"].iter().map(|n| dir.join(n)).find(|p| p.exists()).unwrap_or_else(|| dir.join("study.toml")),
+    };
+    let bytes = std::fs::read(&path).map_err(|e| wlppm::Error::input(path.display().to_string(), "(file)", format!("cannot read the study copy: {e}"), Some("point at a directory written by `wlppm run`")))?;
+    let plan = spec::load(&path)?;
+    Ok((plan, bytes))
+}
+
+/// Runs `wlppm merge`.
+pub fn merge(args: MergeArgs, v: Verbosity) -> anyhow::Result<i32> {
+    let (p, bytes) = study_of(&args.dir, args.study.as_deref())?;
+    let summary = runner::merge(&p, &bytes, &args.dir)?;
+    let failed: u32 = summary.groups.iter().map(|g| g.failed_realizations).sum();
+    if v != Verbosity::Quiet {
+        eprintln!("merged {} realizations of {} into {}", summary.realizations, p.name, args.dir.display());
+    }
+    if !args.no_report {
+        super::report::render(&args.dir, v)?;
+    }
+    Ok(if failed == 0 { EXIT_OK } else { EXIT_ERROR })
+}
