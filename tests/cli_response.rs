@@ -16,7 +16,8 @@ fn run_path(path: &str) -> (i32, String, String) {
     (out.status.code().unwrap_or(-1), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
 }
 
-const KEYS: [&str; 10] = ["r_m", "z_m", "layer", "u_z_m", "sigma_z_mpa", "sigma_r_mpa", "sigma_t_mpa", "eps_z", "eps_r", "eps_t"];
+const KEYS: [&str; 10] =
+    ["r_m", "z_m", "layer", "u_z_m", "sigma_z_mpa", "sigma_r_mpa", "sigma_t_mpa", "eps_z", "eps_r", "eps_t"];
 
 /// Every shared reference case through the binary: output keys exactly the contract's, points in
 /// request order, values within the acceptance rule (≤ 1e-4 relative where ≥ 1e-3 of the group

@@ -30,7 +30,10 @@ fn structure_of(input: &Value) -> Structure {
     let last = &layers[n - 1];
     Structure::new(
         finite,
-        Base::HalfSpace { modulus_mpa: last["modulus_mpa"].as_f64().unwrap(), poisson: last["poisson"].as_f64().unwrap() },
+        Base::HalfSpace {
+            modulus_mpa: last["modulus_mpa"].as_f64().unwrap(),
+            poisson: last["poisson"].as_f64().unwrap(),
+        },
     )
     .unwrap()
 }
@@ -157,7 +160,10 @@ fn bench_case() -> (Structure, CircularLoad, Vec<Point>) {
 fn work_counter_of_sixty_point_case_is_pinned() {
     let (s, load, pts) = bench_case();
     let w = s.solve(&load, &pts, &Quadrature::default()).unwrap().work;
-    println!("60-point case: {} wavenumbers, {} layer solves, {} Bessel evaluations", w.wavenumbers, w.layer_solves, w.bessel);
+    println!(
+        "60-point case: {} wavenumbers, {} layer solves, {} Bessel evaluations",
+        w.wavenumbers, w.layer_solves, w.bessel
+    );
     let (wn, ls, nb) = (WAVENUMBERS_60, LAYER_SOLVES_60, BESSEL_60);
     assert!(
         (w.bessel as f64) <= 1.1 * nb as f64 && (w.bessel as f64) >= 0.9 * nb as f64,
@@ -215,8 +221,11 @@ fn grid(depths: &[(f64, usize)]) -> Vec<Point> {
 fn thin_very_stiff_over_very_soft_is_converged() {
     // 30 mm at 30 GPa over 200 mm at 15 MPa over a 10 MPa subgrade: modular ratio 3000.
     let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
-    let s = Structure::new(vec![l(0.03, 30000.0, 0.35), l(0.2, 15.0, 0.45)], Base::HalfSpace { modulus_mpa: 10.0, poisson: 0.5 })
-        .unwrap();
+    let s = Structure::new(
+        vec![l(0.03, 30000.0, 0.35), l(0.2, 15.0, 0.45)],
+        Base::HalfSpace { modulus_mpa: 10.0, poisson: 0.5 },
+    )
+    .unwrap();
     let depths = [(0.0, 0), (0.015, 0), (0.03, 0), (0.03, 1), (0.23, 1), (0.23, 2)];
     let roles = ["surface", "mid0", "bot0", "top1", "bot1", "top2"];
     self_converged("thin-stiff/soft", &s, &CircularLoad { radius_m: 0.15, pressure_mpa: 0.7 }, &grid(&depths), &roles);
@@ -239,8 +248,11 @@ fn structure_over_one_metre_thick_is_finite_and_converged() {
 #[test]
 fn incompressible_layers_and_rigid_base_are_converged() {
     let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
-    let s = Structure::new(vec![l(0.1, 4000.0, 0.5), l(0.3, 200.0, 0.5)], Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.5 })
-        .unwrap();
+    let s = Structure::new(
+        vec![l(0.1, 4000.0, 0.5), l(0.3, 200.0, 0.5)],
+        Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.5 },
+    )
+    .unwrap();
     let depths = [(0.0, 0), (0.05, 0), (0.1, 0), (0.1, 1), (0.4, 1), (0.4, 2)];
     let roles = ["surface", "mid0", "bot0", "top1", "bot1", "top2"];
     self_converged("nu=0.5", &s, &CircularLoad { radius_m: 0.12, pressure_mpa: 0.8 }, &grid(&depths), &roles);
@@ -262,7 +274,8 @@ fn rigid_base_is_the_limit_of_a_stiff_half_space() {
     let rigid = Structure::new(vec![l], Base::Rigid).unwrap();
     let stiff = Structure::new(vec![l], Base::HalfSpace { modulus_mpa: 1e9, poisson: 0.3 }).unwrap();
     let load = CircularLoad { radius_m: 0.15, pressure_mpa: 0.7 };
-    let pts: Vec<Point> = [0.0, 0.1, 0.3].iter().flat_map(|&r| [0.0, 0.1].map(|z| Point { r_m: r, z_m: z, layer: 0 })).collect();
+    let pts: Vec<Point> =
+        [0.0, 0.1, 0.3].iter().flat_map(|&r| [0.0, 0.1].map(|z| Point { r_m: r, z_m: z, layer: 0 })).collect();
     let q = Quadrature::default();
     let (a, b) = (rigid.solve(&load, &pts, &q).unwrap(), stiff.solve(&load, &pts, &q).unwrap());
     for (x, y) in a.responses.iter().zip(&b.responses) {
@@ -309,7 +322,15 @@ fn ellea1_published_tables_agree_to_their_four_decimals() {
                 pressure_mpa: q,
             })
             .collect();
-        let layer_of = |z: f64| if z <= zi[0] { 0 } else if z <= zi[1] { 1 } else { 2 };
+        let layer_of = |z: f64| {
+            if z <= zi[0] {
+                0
+            } else if z <= zi[1] {
+                1
+            } else {
+                2
+            }
+        };
         let rows = t["points"].as_array().unwrap();
         let pts: Vec<FieldPoint> = rows
             .iter()
@@ -327,7 +348,8 @@ fn ellea1_published_tables_agree_to_their_four_decimals() {
         let (mut worst, mut worst_own) = (0.0f64, 0.0f64);
         for (p, r) in rows.iter().zip(&sol.responses) {
             let edge = name == "dualdepth" && p.get("z_mm").and_then(Value::as_f64) == Some(0.0);
-            let ours = [("u_z", r.u_z * 1e3), ("sigma_x", -r.sigma_xx), ("sigma_y", -r.sigma_yy), ("sigma_z", -r.sigma_zz)];
+            let ours =
+                [("u_z", r.u_z * 1e3), ("sigma_x", -r.sigma_xx), ("sigma_y", -r.sigma_yy), ("sigma_z", -r.sigma_zz)];
             for (k, v) in ours {
                 if let Some(want) = p.get(k).map(|x| x["ellea1"].as_f64().unwrap()) {
                     if edge && k != "u_z" {
@@ -363,10 +385,15 @@ fn kenpave_published_run_agrees_to_its_printed_precision() {
     ];
     let s = Structure::new(layers, Base::HalfSpace { modulus_mpa: 10000.0 * psi, poisson: 0.45 }).unwrap();
     let load = CircularLoad { radius_m: 5.99 * inch, pressure_mpa: 100.0 * psi };
-    let rows: Vec<&Value> = k["points"].as_array().unwrap().iter().filter(|p| p["z_in"].as_f64().unwrap() > 0.0).collect();
+    let rows: Vec<&Value> =
+        k["points"].as_array().unwrap().iter().filter(|p| p["z_in"].as_f64().unwrap() > 0.0).collect();
     let pts: Vec<Point> = rows
         .iter()
-        .map(|p| Point { r_m: 0.0, z_m: p["z_in"].as_f64().unwrap() * inch, layer: p["layer"].as_u64().unwrap() as usize })
+        .map(|p| Point {
+            r_m: 0.0,
+            z_m: p["z_in"].as_f64().unwrap() * inch,
+            layer: p["layer"].as_u64().unwrap() as usize,
+        })
         .collect();
     let sol = s.solve(&load, &pts, &Quadrature::default()).unwrap();
     type Getter = fn(&wlppm::response::AxisymmetricResponse) -> f64;
@@ -396,8 +423,11 @@ fn kenpave_published_run_agrees_to_its_printed_precision() {
 #[test]
 fn surface_values_are_the_limit_of_interior_values() {
     let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
-    let s = Structure::new(vec![l(0.15, 3000.0, 0.3), l(0.6, 200.0, 0.35)], Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.4 })
-        .unwrap();
+    let s = Structure::new(
+        vec![l(0.15, 3000.0, 0.3), l(0.6, 200.0, 0.35)],
+        Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.4 },
+    )
+    .unwrap();
     let p = 1.1;
     let load = CircularLoad { radius_m: 0.15, pressure_mpa: p };
     let q = Quadrature { max_panels: 10_000_000, ..Quadrature::default() };
@@ -475,7 +505,9 @@ fn reference_pavement_consistency_checks() {
 /// subgrade rut use, `damage::peak_response`) is unchanged.
 #[test]
 fn influence_truncation_keeps_what_the_damage_laws_use() {
-    for (tyre, h, e) in [(Tyre::dual(), 0.16, 20000.0), (Tyre::super_single(), 0.25, 11800.0), (Tyre::single(), 0.09, 1000.0)] {
+    for (tyre, h, e) in
+        [(Tyre::dual(), 0.16, 20000.0), (Tyre::super_single(), 0.25, 11800.0), (Tyre::single(), 0.09, 1000.0)]
+    {
         let setup = InfluenceSetup::paper(40.0, tyre);
         let cut = setup.compute(h, e).unwrap();
         let long = 2 * setup.probe_len();
@@ -485,7 +517,11 @@ fn influence_truncation_keeps_what_the_damage_laws_use() {
         let abs_sum = |x: &[f64]| x[0].abs() + 2.0 * x[1..].iter().map(|v| v.abs()).sum::<f64>();
         let dv = (sum(&v) - sum(&cut.viscous)).abs() / sum(&v).abs();
         let dva = (abs_sum(&v) - abs_sum(&cut.viscous)).abs() / abs_sum(&v);
-        println!("{} h={h} E={e}: viscous length {} → ΣI change {dv:.2e}, Σ|I| change {dva:.2e}", tyre.name(), cut.viscous.len());
+        println!(
+            "{} h={h} E={e}: viscous length {} → ΣI change {dv:.2e}, Σ|I| change {dva:.2e}",
+            tyre.name(),
+            cut.viscous.len()
+        );
         assert!(dv < 1e-3 && dva < 1e-3, "viscous {dv} {dva}");
         assert!(cut.viscous.len() < setup.probe_len(), "viscous did not decay within the cap");
         // A dynamic force history: 8 m body bounce ±30 % plus a 1.2 m wheel-hop ripple.
@@ -493,7 +529,10 @@ fn influence_truncation_keeps_what_the_damage_laws_use() {
         let force: Vec<f64> = (0..n)
             .map(|i| {
                 let x = i as f64 * setup.dx_m;
-                49_050.0 * (1.0 + 0.3 * (2.0 * std::f64::consts::PI * x / 8.0).sin() + 0.1 * (2.0 * std::f64::consts::PI * x / 1.2).sin())
+                49_050.0
+                    * (1.0
+                        + 0.3 * (2.0 * std::f64::consts::PI * x / 8.0).sin()
+                        + 0.1 * (2.0 * std::f64::consts::PI * x / 1.2).sin())
             })
             .collect();
         for (name, c, full) in [("asphalt", &cut.asphalt_strain, &a), ("subgrade", &cut.subgrade_strain, &s)] {
@@ -502,10 +541,15 @@ fn influence_truncation_keeps_what_the_damage_laws_use() {
             let de = ((fmax - cmax).abs().max((fmin - cmin).abs())) / fmax;
             let mut dp = 0.0f64;
             for j in (100..300).step_by(7) {
-                let (pf, pc) = (wlppm::damage::peak_response(&force, full, j), wlppm::damage::peak_response(&force, c, j));
+                let (pf, pc) =
+                    (wlppm::damage::peak_response(&force, full, j), wlppm::damage::peak_response(&force, c, j));
                 dp = dp.max((pf - pc).abs() / pf.abs());
             }
-            println!("  {name}: length {} (cap {}), extreme values change {de:.2e} of peak, dynamic peak change {dp:.1e}", c.len(), setup.probe_len());
+            println!(
+                "  {name}: length {} (cap {}), extreme values change {de:.2e} of peak, dynamic peak change {dp:.1e}",
+                c.len(),
+                setup.probe_len()
+            );
             assert!(de < 1e-3, "{name}: extremes {de}");
             assert!(dp < 1e-9, "{name}: dynamic peak {dp}"); // quadrature noise only (different r_max)
         }
@@ -552,7 +596,13 @@ fn minor_road_table_interpolation_error_against_direct_solves() {
     );
     let (hg, lg) = (&spec.thickness_m, &spec.log10_modulus);
     let mut probes = Vec::new();
-    for (i, j, fu, fv) in [(0, 0, 0.5, 0.5), (3, 6, 0.5, 0.5), (MINOR_NH - 2, MINOR_NE - 2, 0.5, 0.5), (2, 9, 0.25, 0.75), (5, 2, 0.7, 0.3)] {
+    for (i, j, fu, fv) in [
+        (0, 0, 0.5, 0.5),
+        (3, 6, 0.5, 0.5),
+        (MINOR_NH - 2, MINOR_NE - 2, 0.5, 0.5),
+        (2, 9, 0.25, 0.75),
+        (5, 2, 0.7, 0.3),
+    ] {
         let h = hg[i] + fu * (hg[i + 1] - hg[i]);
         let e = 10f64.powf(lg[j] + fv * (lg[j + 1] - lg[j]));
         probes.push((h, e));
@@ -576,7 +626,10 @@ fn minor_road_table_interpolation_error_against_direct_solves() {
         }
     }
     for (q, name) in ["asphalt strain", "subgrade strain", "viscous"].iter().enumerate() {
-        println!("  {name}: max rel error on peak (and max |ΔI|/peak) {:.2e}, on Σ|I| {:.2e}", worst[q][0], worst[q][1]);
+        println!(
+            "  {name}: max rel error on peak (and max |ΔI|/peak) {:.2e}, on Σ|I| {:.2e}",
+            worst[q][0], worst[q][1]
+        );
         assert!(worst[q][0] < 2e-3 && worst[q][1] < 2e-3, "{name}: {:?}", worst[q]);
     }
     // Lookup cost, for the record (benches/response.rs measures it properly).

@@ -115,10 +115,20 @@ impl InfluenceSetup {
             return Err(Error::input(SOURCE, "dx_m", format!("must be > 0, got {}", self.dx_m), None));
         }
         if !(self.max_length_m.is_finite() && self.max_length_m >= self.dx_m) {
-            return Err(Error::input(SOURCE, "max_length_m", format!("must be ≥ dx_m, got {}", self.max_length_m), None));
+            return Err(Error::input(
+                SOURCE,
+                "max_length_m",
+                format!("must be ≥ dx_m, got {}", self.max_length_m),
+                None,
+            ));
         }
         if !(self.decay_threshold > 0.0 && self.decay_threshold < 1.0) {
-            return Err(Error::input(SOURCE, "decay_threshold", format!("must be in (0, 1), got {}", self.decay_threshold), None));
+            return Err(Error::input(
+                SOURCE,
+                "decay_threshold",
+                format!("must be in (0, 1), got {}", self.decay_threshold),
+                None,
+            ));
         }
         Ok(())
     }
@@ -132,7 +142,10 @@ impl InfluenceSetup {
     pub fn elastic_structure(&self, h_m: f64, e_mpa: f64) -> Result<Structure> {
         let mut layers = vec![Layer { thickness_m: h_m, modulus_mpa: e_mpa, poisson: self.asphalt_poisson }];
         layers.extend_from_slice(&self.lower_layers);
-        Structure::new(layers, Base::HalfSpace { modulus_mpa: self.subgrade_modulus_mpa, poisson: self.subgrade_poisson })
+        Structure::new(
+            layers,
+            Base::HalfSpace { modulus_mpa: self.subgrade_modulus_mpa, poisson: self.subgrade_poisson },
+        )
     }
 
     /// The viscous-analogy structure: one layer of "modulus" 1 MPa·s, ν = 0.499, on a rigid base.
@@ -230,7 +243,7 @@ pub struct InfluenceFunctions {
 }
 
 impl InfluenceFunctions {
-    /// Σ over the full (two-sided) line: I[0] + 2 Σ_{k≥1} I[k], times dx — the integral ∫I ds.
+    /// Σ over the full (two-sided) line, `dx·(half[0] + 2 Σ_{k≥1} half[k])` — the integral ∫I ds.
     pub fn line_integral(dx: f64, half: &[f64]) -> f64 {
         dx * (half.first().copied().unwrap_or(0.0) + 2.0 * half.iter().skip(1).sum::<f64>())
     }
@@ -280,9 +293,13 @@ mod tests {
         let setup = InfluenceSetup::paper(40.0, Tyre::super_single());
         let (v1, _) = setup.viscous_raw(0.25, 0.0, 5).unwrap();
         let lambda = 2.0e6;
-        let s = Structure::new(vec![Layer { thickness_m: 0.25, modulus_mpa: lambda, poisson: VISCOUS_POISSON }], Base::Rigid)
-            .unwrap();
-        let pts: Vec<FieldPoint> = (0..5).map(|k| FieldPoint { x_m: 0.1 * k as f64, y_m: 0.0, z_m: 0.0, layer: 0 }).collect();
+        let s = Structure::new(
+            vec![Layer { thickness_m: 0.25, modulus_mpa: lambda, poisson: VISCOUS_POISSON }],
+            Base::Rigid,
+        )
+        .unwrap();
+        let pts: Vec<FieldPoint> =
+            (0..5).map(|k| FieldPoint { x_m: 0.1 * k as f64, y_m: 0.0, z_m: 0.0, layer: 0 }).collect();
         let r = s.solve_loads(&setup.unit_loads(), &pts, &setup.quadrature).unwrap().responses;
         for (a, b) in v1.iter().zip(&r) {
             assert!((a / lambda - b.u_z).abs() <= 1e-12 * b.u_z.abs(), "{} vs {}", a / lambda, b.u_z);

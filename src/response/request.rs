@@ -179,11 +179,7 @@ impl Request {
     pub fn from_json(text: &str, source: &str) -> Result<Self> {
         let ctx = Ctx { source };
         let value: Value = serde_json::from_str(&quote_non_finite_tokens(text)).map_err(|e| {
-            ctx.err(
-                "(document)",
-                format!("malformed JSON: {e}"),
-                Some("see DESIGN.md §5 for the request format"),
-            )
+            ctx.err("(document)", format!("malformed JSON: {e}"), Some("see DESIGN.md §5 for the request format"))
         })?;
         let root = ctx.object(&value, "", &["layers", "load", "points"])?;
         let layers = ctx.array(root, "layers")?;
@@ -234,7 +230,13 @@ impl Request {
                     let r_m = ctx.number(obj, &field, "r_m")?;
                     let z_m = ctx.number(obj, &field, "z_m")?;
                     let layer = match obj.get("layer") {
-                        None => return Err(ctx.err(format!("{field}.layer"), "is missing", Some("give the 0-based layer index"))),
+                        None => {
+                            return Err(ctx.err(
+                                format!("{field}.layer"),
+                                "is missing",
+                                Some("give the 0-based layer index"),
+                            ))
+                        }
                         Some(v) => v.as_u64().ok_or_else(|| {
                             ctx.err(format!("{field}.layer"), format!("must be a non-negative integer, got {v}"), None)
                         })? as usize,
@@ -253,7 +255,8 @@ impl Request {
 
     /// Solves the request with the default quadrature.
     pub fn solve(&self, source: &str) -> Result<(Output, Work)> {
-        let sol = self.structure.solve(&self.load, &self.points, &Quadrature::default()).map_err(|e| sourced(e, source))?;
+        let sol =
+            self.structure.solve(&self.load, &self.points, &Quadrature::default()).map_err(|e| sourced(e, source))?;
         let points = sol
             .responses
             .iter()
@@ -304,7 +307,10 @@ mod tests {
         assert_eq!(field_of(&GOOD.replace("\"z_m\":0.1,\"layer\":1", "\"z_m\":0.05,\"layer\":1")), "points[0].z_m");
         assert_eq!(field_of(&GOOD.replace("\"layer\":1", "\"layer\":2")), "points[0].layer");
         assert_eq!(field_of(&GOOD.replace("\"radius_m\":0.15", "\"radius_m\":Infinity")), "load.radius_m");
-        assert_eq!(field_of(&GOOD.replace("{\"modulus_mpa\":50", "{\"thickness_m\":1,\"modulus_mpa\":50")), "layers[1].thickness_m");
+        assert_eq!(
+            field_of(&GOOD.replace("{\"modulus_mpa\":50", "{\"thickness_m\":1,\"modulus_mpa\":50")),
+            "layers[1].thickness_m"
+        );
         assert_eq!(field_of(&GOOD.replace("\"r_m\":0", "\"r_m\":0,\"x\":1")), "points[0].x");
         assert_eq!(field_of(r#"{"layers":[],"load":{},"points":[]}"#), "layers");
         assert_eq!(field_of("{\"layers\": [ "), "(document)");
@@ -312,7 +318,10 @@ mod tests {
 
     #[test]
     fn non_finite_tokens_are_quoted_only_outside_strings() {
-        assert_eq!(quote_non_finite_tokens(r#"{"a": NaN, "b": "NaN x", "c": -Infinity}"#), r#"{"a": "NaN", "b": "NaN x", "c": "-Infinity"}"#);
+        assert_eq!(
+            quote_non_finite_tokens(r#"{"a": NaN, "b": "NaN x", "c": -Infinity}"#),
+            r#"{"a": "NaN", "b": "NaN x", "c": "-Infinity"}"#
+        );
         assert_eq!(quote_non_finite_tokens(r#"{"NaNa": 1}"#), r#"{"NaNa": 1}"#);
     }
 }

@@ -103,7 +103,12 @@ fn check_poisson(field: String, nu: f64) -> Result<()> {
     if nu.is_finite() && nu > 0.0 && nu <= 0.5 {
         Ok(())
     } else {
-        Err(Error::input(SOURCE, field, format!("must be in (0, 0.5], got {nu}"), Some("use a value in (0, 0.5]; 0.5 itself (incompressible) is allowed")))
+        Err(Error::input(
+            SOURCE,
+            field,
+            format!("must be in (0, 0.5], got {nu}"),
+            Some("use a value in (0, 0.5]; 0.5 itself (incompressible) is allowed"),
+        ))
     }
 }
 
@@ -203,7 +208,12 @@ impl Structure {
     /// `field` is the error path prefix, e.g. `points[3]`.
     pub fn check_depth(&self, field: &str, z: f64, layer: usize) -> Result<f64> {
         if !(z.is_finite() && z >= 0.0) {
-            return Err(Error::input(SOURCE, format!("{field}.z_m"), format!("must be a finite depth ≥ 0, got {z}"), None));
+            return Err(Error::input(
+                SOURCE,
+                format!("{field}.z_m"),
+                format!("must be a finite depth ≥ 0, got {z}"),
+                None,
+            ));
         }
         if layer >= self.layer_count() {
             return Err(Error::input(
@@ -621,15 +631,8 @@ impl Structure {
                 let nu = self.poisson[layer];
                 let st = state(&d, nu);
                 let g2m = 2.0 * self.shear_of(layer) * m;
-                let mut k = [
-                    st[0] / g2m,
-                    st[1] / g2m,
-                    st[2],
-                    st[3],
-                    nu * d[3] + (1.0 - nu) * d[1],
-                    nu * (d[3] - d[1]),
-                    -d[1],
-                ];
+                let mut k =
+                    [st[0] / g2m, st[1] / g2m, st[2], st[3], nu * d[3] + (1.0 - nu) * d[1], nu * (d[3] - d[1]), -d[1]];
                 if surface {
                     let h = half_space_surface(nu, self.shear_of(0));
                     k[0] -= h[0] / m;
@@ -736,7 +739,11 @@ impl Structure {
                 }
                 _ => {}
             }
-            if !(raw.uz.is_finite() && raw.ur.is_finite() && raw.sz.is_finite() && raw.sr.is_finite() && raw.st.is_finite())
+            if !(raw.uz.is_finite()
+                && raw.ur.is_finite()
+                && raw.sz.is_finite()
+                && raw.sr.is_finite()
+                && raw.st.is_finite())
             {
                 return Err(Error::numerical("layered-elastic integration", "non-finite response"));
             }
@@ -864,7 +871,10 @@ impl Structure {
                 return Err(Error::input(
                     SOURCE,
                     "points",
-                    format!("a point is too close to the surface for the quadrature (needs m up to {:.3e} 1/m)", dcut[0]),
+                    format!(
+                        "a point is too close to the surface for the quadrature (needs m up to {:.3e} 1/m)",
+                        dcut[0]
+                    ),
                     Some("use z = 0 for surface responses, or a depth of at least ~1e-4 m"),
                 ));
             }
@@ -931,26 +941,37 @@ impl Structure {
     }
 
     /// Solves one axisymmetric load case at the given points.
-    pub fn solve(&self, load: &CircularLoad, points: &[Point], quad: &Quadrature) -> Result<Solution<AxisymmetricResponse>> {
+    pub fn solve(
+        &self,
+        load: &CircularLoad,
+        points: &[Point],
+        quad: &Quadrature,
+    ) -> Result<Solution<AxisymmetricResponse>> {
         check_positive("load.radius_m".into(), load.radius_m, "radius")?;
         if !load.pressure_mpa.is_finite() {
-            return Err(Error::input(SOURCE, "load.pressure_mpa", format!("must be finite, got {}", load.pressure_mpa), None));
+            return Err(Error::input(
+                SOURCE,
+                "load.pressure_mpa",
+                format!("must be finite, got {}", load.pressure_mpa),
+                None,
+            ));
         }
         let mut items = Vec::with_capacity(points.len());
         for (i, p) in points.iter().enumerate() {
             let field = format!("points[{i}]");
             if !(p.r_m.is_finite() && p.r_m >= 0.0) {
-                return Err(Error::input(SOURCE, format!("{field}.r_m"), format!("must be a finite distance ≥ 0, got {}", p.r_m), None));
+                return Err(Error::input(
+                    SOURCE,
+                    format!("{field}.r_m"),
+                    format!("must be a finite distance ≥ 0, got {}", p.r_m),
+                    None,
+                ));
             }
             let z = self.check_depth(&field, p.z_m, p.layer)?;
             items.push(Item { radius: load.radius_m, r: p.r_m, depth: DepthKind::Field { layer: p.layer, z } });
         }
         let (raw, work) = self.integrate(&items, quad)?;
-        let responses = raw
-            .iter()
-            .zip(points)
-            .map(|(r, p)| self.axisymmetric(r, load.pressure_mpa, p.layer))
-            .collect();
+        let responses = raw.iter().zip(points).map(|(r, p)| self.axisymmetric(r, load.pressure_mpa, p.layer)).collect();
         Ok(Solution { responses, work })
     }
 
@@ -979,7 +1000,12 @@ impl Structure {
             check_positive(format!("loads[{i}].radius_m"), l.radius_m, "radius")?;
             for (name, v) in [("x_m", l.x_m), ("y_m", l.y_m), ("pressure_mpa", l.pressure_mpa)] {
                 if !v.is_finite() {
-                    return Err(Error::input(SOURCE, format!("loads[{i}].{name}"), format!("must be finite, got {v}"), None));
+                    return Err(Error::input(
+                        SOURCE,
+                        format!("loads[{i}].{name}"),
+                        format!("must be finite, got {v}"),
+                        None,
+                    ));
                 }
             }
         }
@@ -1001,7 +1027,12 @@ impl Structure {
             let field = format!("points[{i}]");
             for (name, v) in [("x_m", p.x_m), ("y_m", p.y_m)] {
                 if !v.is_finite() {
-                    return Err(Error::input(SOURCE, format!("{field}.{name}"), format!("must be finite, got {v}"), None));
+                    return Err(Error::input(
+                        SOURCE,
+                        format!("{field}.{name}"),
+                        format!("must be finite, got {v}"),
+                        None,
+                    ));
                 }
             }
             let z = self.check_depth(&field, p.z_m, p.layer)?;
@@ -1061,7 +1092,11 @@ impl Structure {
         let mut items = Vec::with_capacity(xy.len() * loads.len());
         for &(x, y) in xy {
             for l in loads {
-                items.push(Item { radius: l.radius_m, r: (x - l.x_m).hypot(y - l.y_m), depth: DepthKind::TopLayerDeviator });
+                items.push(Item {
+                    radius: l.radius_m,
+                    r: (x - l.x_m).hypot(y - l.y_m),
+                    depth: DepthKind::TopLayerDeviator,
+                });
             }
         }
         let (raw, work) = self.integrate(&items, quad)?;
@@ -1151,7 +1186,10 @@ mod tests {
         assert_eq!(err(Structure::new(vec![Layer { poisson: 0.0, ..l }], hs)), "layers[0].poisson");
         assert_eq!(err(Structure::new(vec![Layer { poisson: 0.51, ..l }], hs)), "layers[0].poisson");
         assert_eq!(err(Structure::new(vec![Layer { modulus_mpa: f64::NAN, ..l }], hs)), "layers[0].modulus_mpa");
-        assert_eq!(err(Structure::new(vec![l], Base::HalfSpace { modulus_mpa: 50.0, poisson: 0.6 })), "layers[1].poisson");
+        assert_eq!(
+            err(Structure::new(vec![l], Base::HalfSpace { modulus_mpa: 50.0, poisson: 0.6 })),
+            "layers[1].poisson"
+        );
         assert_eq!(err(Structure::new(vec![], Base::Rigid)), "layers");
         assert!(Structure::new(vec![Layer { poisson: 0.5, ..l }], hs).is_ok());
         let s = Structure::new(vec![l], hs).unwrap();

@@ -44,7 +44,11 @@ impl TableSpec {
         let lin = |a: f64, b: f64, n: usize| -> Vec<f64> {
             (0..n).map(|i| if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }).collect()
         };
-        TableSpec { setup, thickness_m: lin(h_m.0, h_m.1, nh), log10_modulus: lin(e_mpa.0.log10(), e_mpa.1.log10(), ne) }
+        TableSpec {
+            setup,
+            thickness_m: lin(h_m.0, h_m.1, nh),
+            log10_modulus: lin(e_mpa.0.log10(), e_mpa.1.log10(), ne),
+        }
     }
 
     fn validate(&self) -> Result<()> {
@@ -277,11 +281,8 @@ impl InfluenceTable {
                 Ok((a, s, v, w))
             })
             .collect();
-        let viscous_by_h: Vec<Result<(Vec<f64>, Work)>> = if by_h {
-            h.par_iter().map(|&hh| setup.viscous_raw(hh, 0.0, nv)).collect()
-        } else {
-            Vec::new()
-        };
+        let viscous_by_h: Vec<Result<(Vec<f64>, Work)>> =
+            if by_h { h.par_iter().map(|&hh| setup.viscous_raw(hh, 0.0, nv)).collect() } else { Vec::new() };
         let mut fa = Vec::with_capacity(nh * ne * na);
         let mut fs = Vec::with_capacity(nh * ne * ns);
         let mut fv = Vec::new();
@@ -296,7 +297,11 @@ impl InfluenceTable {
             work += w;
             let e = 10f64.powf(le[j]);
             let vv: &[f64] = v.as_deref().unwrap_or(&[]);
-            for (name, vals, n, t) in [("asphalt strain", &a[..], na, thr), ("subgrade strain", &s[..], ns, thr), ("viscous rate", vv, nv, thr_v)] {
+            for (name, vals, n, t) in [
+                ("asphalt strain", &a[..], na, thr),
+                ("subgrade strain", &s[..], ns, thr),
+                ("viscous rate", vv, nv, thr_v),
+            ] {
                 if !vals.is_empty() && !tail_ok(vals, t) {
                     return Err(Error::numerical(
                         format!("influence table node h = {} m, E = {e:.0} MPa", h[i]),
@@ -319,7 +324,9 @@ impl InfluenceTable {
                 if !tail_ok(&v, thr_v) {
                     return Err(Error::numerical(
                         format!("influence table node h = {hh} m"),
-                        format!("viscous rate has not decayed within {nv} offsets (corner lengths); raise max_length_m"),
+                        format!(
+                            "viscous rate has not decayed within {nv} offsets (corner lengths); raise max_length_m"
+                        ),
                     ));
                 }
                 fv.extend_from_slice(&v);
@@ -387,8 +394,12 @@ impl InfluenceTable {
             for b in 0..2 {
                 let base = ((i + a) * ne + (j + b)) * len;
                 let (w, wh, we, whe) = (hu[a] * hv[b], dh * gu[a] * hv[b], de * hu[a] * gv[b], dh * de * gu[a] * gv[b]);
-                let (f, fh, fe, fhe) =
-                    (&s.f[base..base + len], &s.fh[base..base + len], &s.fe[base..base + len], &s.fhe[base..base + len]);
+                let (f, fh, fe, fhe) = (
+                    &s.f[base..base + len],
+                    &s.fh[base..base + len],
+                    &s.fe[base..base + len],
+                    &s.fhe[base..base + len],
+                );
                 for k in 0..len {
                     out[k] += w * f[k] + wh * fh[k] + we * fe[k] + whe * fhe[k];
                 }
@@ -400,7 +411,12 @@ impl InfluenceTable {
         if got == want {
             Ok(())
         } else {
-            Err(Error::input(SOURCE, field, format!("buffer has {got} values, the table has {want}"), Some("size buffers with InfluenceTable::lengths()")))
+            Err(Error::input(
+                SOURCE,
+                field,
+                format!("buffer has {got} values, the table has {want}"),
+                Some("size buffers with InfluenceTable::lengths()"),
+            ))
         }
     }
 
@@ -421,7 +437,12 @@ impl InfluenceTable {
     /// buffer of length `lengths().2`. E is used only by the stress-integral method.
     pub fn viscous_into(&self, h_m: f64, e_mpa: f64, lambda_mpa_s: f64, out: &mut [f64]) -> Result<()> {
         if !(lambda_mpa_s.is_finite() && lambda_mpa_s > 0.0) {
-            return Err(Error::input(SOURCE, "asphalt viscosity (MPa·s)", format!("must be > 0, got {lambda_mpa_s}"), None));
+            return Err(Error::input(
+                SOURCE,
+                "asphalt viscosity (MPa·s)",
+                format!("must be > 0, got {lambda_mpa_s}"),
+                None,
+            ));
         }
         let ih = locate(&self.h, h_m, "asphalt thickness (m)")?;
         match &self.viscous {
@@ -452,7 +473,13 @@ impl InfluenceTable {
         let (mut a, mut s, mut v) = (vec![0.0; na], vec![0.0; ns], vec![0.0; nv]);
         self.elastic_into(h_m, e_mpa, &mut a, &mut s)?;
         self.viscous_into(h_m, e_mpa, 1.0, &mut v)?;
-        Ok(InfluenceFunctions { dx_m: self.setup.dx_m, asphalt_strain: a, subgrade_strain: s, viscous: v, work: Work::default() })
+        Ok(InfluenceFunctions {
+            dx_m: self.setup.dx_m,
+            asphalt_strain: a,
+            subgrade_strain: s,
+            viscous: v,
+            work: Work::default(),
+        })
     }
 }
 
