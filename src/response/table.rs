@@ -538,4 +538,27 @@ mod tests {
         fn is_send_sync<T: Send + Sync>() {}
         is_send_sync::<InfluenceTable>();
     }
+
+    /// With the stress-integral method the viscous part is a 2-D surface: it interpolates the
+    /// node values of direct solves and scales as 1/λ.
+    #[test]
+    fn stress_integral_viscous_table_matches_direct_solves_at_nodes() {
+        let mut setup = InfluenceSetup::paper(40.0, Tyre::super_single());
+        setup.viscous_method = ViscousMethod::StressIntegral;
+        setup.max_length_m = 2.0;
+        let spec = TableSpec::uniform(setup.clone(), (0.2, 0.3), 3, (4000.0, 16000.0), 3);
+        let t = InfluenceTable::build(&spec).unwrap();
+        let nv = t.lengths().2;
+        let (mut v1, mut v2) = (vec![0.0; nv], vec![0.0; nv]);
+        t.viscous_into(0.25, 8000.0, 1.0, &mut v1).unwrap();
+        t.viscous_into(0.25, 8000.0, 2.0e6, &mut v2).unwrap();
+        let (direct, _) = setup.viscous_raw(0.25, 8000.0, nv).unwrap();
+        for ((a, b), d) in v1.iter().zip(&v2).zip(&direct) {
+            assert!((a - d).abs() <= 1e-10 * direct[0].abs(), "{a} vs {d}");
+            assert!((b * 2.0e6 - a).abs() <= 1e-12 * a.abs().max(1e-30));
+        }
+        // E matters for this method (it does not for the rigid-base analogy).
+        t.viscous_into(0.25, 4000.0, 1.0, &mut v2).unwrap();
+        assert!((v2[0] - v1[0]).abs() > 1e-3 * v1[0].abs());
+    }
 }
