@@ -30,26 +30,35 @@
 //! Hankel integral p·a ∫₀^∞ J1(ma)·kernel(m, z)·{J0, J1}(mr) dm.
 //!
 //! **Quadrature** (DESIGN.md §2). 8-point Gauss–Legendre panels of width
-//! W = 2π/√((a + r_max)² + d_max²) — one oscillation of J1(ma)·J0(mr), and at most one 2π
-//! e-folding of the e^{−m d} depth decay, per panel, re-evaluated as points drop out (d the
-//! decay length of the deepest still-active point); the first panel [0, W] is graded geometrically toward m = 0 (sub-panels
-//! [Wq^{k+1}, Wq^k], q = ¼, down to 1e-6 W) because stiff-over-soft kernels vary at
-//! m ≈ 0.01–0.5 1/m. A point at depth z > 0 is integrated up to m ≈ 30/z (the kernel decays like
-//! e^{−mz}). At z = 0 the half-space kernel of the top layer (its surface values are constants:
-//! 2Gm·u_z → 2(1−ν), σ_z → −1, …) is subtracted, which leaves a kernel decaying like e^{−2mh₀}
-//! (integrated to 30/(2h₀)), and the half-space surface solution is added back in closed form
-//! (Lipschitz–Hankel integrals, [`super::special::surface_integrals`]). Once only top-layer
-//! points (deepest z_top) are still active and m(2h₀ − z_top) ≥ 46, the waves reflected from
-//! the first interface are below 1e-20 there and the top layer's half-space coefficients are
-//! used without solving a system. Interface points are evaluated with an explicit
-//! layer index (top or bottom of that layer's own solution), never at z ± ε.
+//! W = 2π/√((a + r)² + d²) over the still-active points — one oscillation of J1(ma)·J0(mr) and
+//! at most one 2π e-folding of the e^{−md} depth decay per panel (d the decay length of the
+//! deepest active point), re-evaluated as points drop out. The first panel [0, W] is graded
+//! geometrically toward m = 0 (sub-panels [Wq^{k+1}, Wq^k], q = ¼, down to 1e-6 W) because
+//! stiff-over-soft kernels vary at m ≈ 0.01–0.5 1/m. A point at depth z > 0 is integrated up to
+//! m ≈ 30/z (its kernel decays like e^{−mz}). At z = 0 the half-space kernel of the top layer (its
+//! surface values are constants: 2Gm·u_z → 2(1−ν), σ_z → −1, …) is subtracted, which leaves a
+//! kernel decaying like e^{−2mh₀} (integrated to 30/(2h₀)), and the half-space surface solution is
+//! added back in closed form (Lipschitz–Hankel integrals, [`super::special::surface_integrals`];
+//! at r = a exactly the surface stresses take the mean of their one-sided limits). Interface
+//! points are evaluated with an explicit layer index (top or bottom of that layer's own
+//! solution), never at z ± ε.
+//!
+//! **Cost.** One sweep over m serves all points with one layer solve per m. Once only top-layer
+//! points (deepest z_top) remain and m(2h₀ − z_top) ≥ 46, the waves reflected from the first
+//! interface are below 1e-20 there: the top layer's half-space coefficients are exact, no system
+//! is solved, and each remaining distance r is finished in its own sweep with panels sized for
+//! that r alone (shallow points near the load need m up to 30/z but not the narrow panels of the
+//! far points). Bessel functions come from [`super::special::j0_j1_j1x`] (libm below 25, Hankel's
+//! expansion with one shared sincos above). Because panel widths depend on the set of requested
+//! points, a value can change in the ~8th digit when other points are added (well inside the
+//! accuracy; identical inputs always give identical output).
 //!
 //! Strains follow from the stresses by Hooke's law of the point's layer:
 //! ε_z = (σ_z − ν(σ_r + σ_θ))/E, ε_r = (σ_r − ν(σ_θ + σ_z))/E, ε_θ = (σ_θ − ν(σ_r + σ_z))/E,
 //! ε_rz = τ_rz/(2G).
 //!
-//! **Work counter.** Every solve reports [`Work`]: the number of wavenumbers evaluated and the
-//! number of layer systems factorised, so that a cost regression shows in tests.
+//! **Work counter.** Every solve reports [`Work`]: wavenumbers evaluated, layer systems
+//! factorised and Bessel evaluations, so that a cost regression shows in tests.
 
 use super::special::{self, GL8_W, GL8_X};
 use crate::{Error, Result};
