@@ -52,7 +52,9 @@ impl SubgradeRutLaw {
         if strain <= 0.0 {
             0.0
         } else {
-            1e-3 * self.l1_mm * strain.powf(self.l2)
+            // ε^L2 as exp(L2·ln ε) (faster than powf; relative error ~1e-15·L2·|ln ε|).
+            let p = if self.l2 == 1.0 { strain } else { (self.l2 * strain.ln()).exp() };
+            1e-3 * self.l1_mm * p
         }
     }
 }

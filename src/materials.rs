@@ -206,8 +206,9 @@ impl FatigueLaw {
         if strain <= 0.0 {
             0.0
         } else {
-            // 1/Nf = ε_µ^k2 / k1 = 10^(k2·log10(1e6 ε) − log10 k1)
-            10f64.powf(self.k2 * (1e6 * strain).log10() - self.log10_k1)
+            // 1/Nf = ε_µ^k2 / k1 = exp(k2·ln(1e6 ε) − ln 10·log10 k1): one ln and one exp
+            // (this runs once per point, vehicle and increment).
+            (self.k2 * (1e6 * strain).ln() - std::f64::consts::LN_10 * self.log10_k1).exp()
         }
     }
 }

@@ -230,6 +230,9 @@ pub trait InfluenceSource: Sync {
     fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()>;
     /// Profile spacing the functions are sampled at (m).
     fn dx_m(&self) -> f64;
+    /// The most offsets (k = 0..n) any function of this source has: how far before the section
+    /// the forces are needed.
+    fn max_len(&self) -> usize;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -522,7 +525,13 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
 
     // Per-(thickness level, modulus level) influence functions for the current vehicle/slice.
     let mut table: Vec<Option<InfluenceSet>> = vec![None; n_t * n_m];
+    let mut positive: Vec<(usize, usize)> = vec![(1, 1); n_t * n_m];
     let mut forces: Vec<f64> = Vec::with_capacity(road.len());
+    let mut full_forces: Vec<f64> = Vec::with_capacity(road.len());
+    // Forces are needed from `reach` samples before the section (the influence functions' reach).
+    let reach = influences.max_len() + 2;
+    let i_cap = i0.saturating_sub(reach);
+    let mut lead_in_state: Vec<Option<crate::vehicle::VehicleState>> = vec![None; sims.len()];
     let mut inc_rut_a = vec![0.0; n];
     let mut inc_rut_s = vec![0.0; n];
     let mut inc_fat = vec![0.0; n];
@@ -547,8 +556,23 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
 
         // After the model-validity stop the state is held (see `Criteria::stop_rut_mm`).
         let vehicles = if stopped { &config.fleet.vehicles[..0] } else { &config.fleet.vehicles[..] };
-        for (veh, sim) in vehicles.iter().zip(&sims) {
-            let stats = sim.forces(config.loads, &road, &mut forces)?;
+        for (v, (veh, sim)) in vehicles.iter().zip(&sims).enumerate() {
+            // The lead-in only ever moves by a constant (the entrance rut), which leaves the
+            // quarter-car's trajectory unchanged (translation invariance): simulate it once,
+            // then resume every later increment at `i_cap`, just before the section.
+            let stats = match config.loads {
+                LoadMode::Static => sim.forces(LoadMode::Static, &road[i_cap..], &mut forces)?,
+                LoadMode::Dynamic => match &lead_in_state[v] {
+                    Some(state) => sim.tyre_forces_resumable(Some(state), &road[i_cap..], None, &mut forces)?.0,
+                    None => {
+                        let (stats, state) = sim.tyre_forces_resumable(None, &road, Some(i_cap), &mut full_forces)?;
+                        lead_in_state[v] = state;
+                        forces.clear();
+                        forces.extend_from_slice(&full_forces[i_cap..]);
+                        stats
+                    }
+                },
+            };
             liftoffs += stats.liftoff_events as u64;
             if forces.iter().any(|f| !f.is_finite()) {
                 return Err(Error::numerical("quarter-car", format!("non-finite tyre force for vehicle `{}`", veh.name)));
@@ -578,16 +602,21 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
                         let e = st.mix_stiffness_mpa * config.damage.degradation.level_ratio(m);
                         let set = table[idx].get_or_insert_with(InfluenceSet::default);
                         influences.influence(&veh.tyre, h, e, set)?;
+                        if set.strain_bottom.is_empty() || set.strain_subgrade.is_empty() || set.viscous_unit.is_empty() {
+                            return Err(Error::numerical("influence functions", format!("empty influence function at h = {h} m, E = {e} MPa")));
+                        }
+                        positive[idx] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
                     }
                 }
                 accumulate(
                     &forces,
-                    i0,
+                    i0 - i_cap,
                     &blend,
                     &levels.index,
                     &mod_level,
                     n_m,
                     &table,
+                    &positive,
                     &lambda_by_t,
                     dx / veh.speed_m_per_s,
                     weight,
@@ -658,6 +687,7 @@ fn accumulate(
     mod_level: &[usize],
     n_m: usize,
     table: &[Option<InfluenceSet>],
+    positive: &[(usize, usize)],
     lambda_by_t: &[f64],
     dt: f64,
     weight: f64,
@@ -668,36 +698,40 @@ fn accumulate(
     rut_a: &mut [f64],
     scratch: &mut Scratch,
 ) {
-    let get = |s: usize| -> (&InfluenceSet, usize) {
+    let get = |s: usize| -> (&InfluenceSet, usize, (usize, usize)) {
         let t = thick_level[s];
-        let set = table[t * n_m + mod_level[s]].as_ref().expect("influence functions of every present level pair are filled");
-        (set, t)
+        let idx = t * n_m + mod_level[s];
+        let set = table[idx].as_ref().expect("influence functions of every present level pair are filled");
+        (set, t, positive[idx])
     };
     let law = damage_model.subgrade;
     for (j, b) in blend.iter().enumerate() {
         let i = i0 + j;
-        let (own, t_own) = get(b.own);
-        let (other, t_other) = get(b.other);
+        let (own, t_own, p_own) = get(b.own);
+        let (other, t_other, p_other) = get(b.other);
         let same = std::ptr::eq(own, other) || b.w_own >= 1.0;
-        // Peak-type responses need the blended influence functions themselves.
-        let (bottom, subgrade): (&[f64], &[f64]) = if same {
-            (&own.strain_bottom, &own.strain_subgrade)
+        // Peak-type responses need the blended influence functions themselves — but only up to
+        // the last positive value of either (see `positive_len`); rainflow needs them whole.
+        let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
+        let (nb, ns) = if rainflow {
+            (own.strain_bottom.len().max(other.strain_bottom.len()), p_own.1.max(p_other.1))
         } else {
-            blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own);
-            blend_into(&mut scratch.b, &own.strain_subgrade, &other.strain_subgrade, b.w_own);
+            (p_own.0.max(p_other.0), p_own.1.max(p_other.1))
+        };
+        let (bottom, subgrade): (&[f64], &[f64]) = if same {
+            (&own.strain_bottom[..nb.min(own.strain_bottom.len())], &own.strain_subgrade[..ns.min(own.strain_subgrade.len())])
+        } else {
+            blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own, nb);
+            blend_into(&mut scratch.b, &own.strain_subgrade, &other.strain_subgrade, b.w_own, ns);
             (&scratch.a, &scratch.b)
         };
-        let d_fat = match damage_model.cycle_counting {
-            CycleCounting::Peak => {
-                let peak = damage::peak_response(forces, positive_part(bottom), i);
-                fatigue_law.damage_per_cycle(peak)
-            }
-            CycleCounting::Rainflow => {
-                damage::response_history(forces, bottom, i, &mut scratch.hist);
-                damage::miner_damage_of_history(&scratch.hist, CycleCounting::Rainflow, |e| fatigue_law.damage_per_cycle(e), &mut scratch.cycles)
-            }
+        let d_fat = if rainflow {
+            damage::response_history(forces, bottom, i, &mut scratch.hist);
+            damage::miner_damage_of_history(&scratch.hist, CycleCounting::Rainflow, |e| fatigue_law.damage_per_cycle(e), &mut scratch.cycles)
+        } else {
+            fatigue_law.damage_per_cycle(damage::peak_response(forces, bottom, i))
         };
-        let peak_sub = damage::peak_response(forces, positive_part(subgrade), i);
+        let peak_sub = damage::peak_response(forces, subgrade, i);
         let d_sub = law.rut_per_pass_m(peak_sub);
         // The convolution is linear in I_v: blend the results (identical, and cheaper).
         let mut conv = damage::convolve_at(forces, &own.viscous_unit, i) / lambda_by_t[t_own];
@@ -711,21 +745,18 @@ fn accumulate(
     }
 }
 
-/// `out = w·a + (1 − w)·b`, the shorter function padded with zeros.
-fn blend_into(out: &mut Vec<f64>, a: &[f64], b: &[f64], w: f64) {
+/// `out = w·a + (1 − w)·b` over the first `n` offsets, a shorter function padded with zeros.
+fn blend_into(out: &mut Vec<f64>, a: &[f64], b: &[f64], w: f64, n: usize) {
     out.clear();
-    let n = a.len().max(b.len());
     out.extend((0..n).map(|k| w * a.get(k).copied().unwrap_or(0.0) + (1.0 - w) * b.get(k).copied().unwrap_or(0.0)));
 }
 
-/// The prefix of a half influence function up to its last positive value. With non-negative
-/// forces, offsets beyond it give F·I ≤ 0 and cannot raise a positive peak (a non-positive peak
-/// does no damage either way), so peak searches can stop there.
-fn positive_part(half: &[f64]) -> &[f64] {
-    match half.iter().rposition(|&v| v > 0.0) {
-        Some(k) => &half[..=k],
-        None => &half[..1.min(half.len())],
-    }
+/// Length of the prefix of a half influence function up to its last positive value (at least 1).
+/// With non-negative forces, offsets beyond it give F·I ≤ 0 and cannot raise a positive peak (a
+/// non-positive peak does no damage either way), so peak searches stop there; a blend of two
+/// functions is ≤ 0 beyond both prefixes.
+fn positive_len(half: &[f64]) -> usize {
+    half.iter().rposition(|&v| v > 0.0).map_or(1, |k| k + 1).min(half.len().max(1))
 }
 
 /// Section profile = initial − rut; lead-in and lead-out follow the rut at the section's ends.
@@ -860,6 +891,9 @@ mod tests {
         }
         fn dx_m(&self) -> f64 {
             self.dx
+        }
+        fn max_len(&self) -> usize {
+            31
         }
     }
 

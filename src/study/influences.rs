@@ -147,6 +147,13 @@ impl InfluenceSource for StudyInfluences {
     fn dx_m(&self) -> f64 {
         self.dx_m
     }
+
+    fn max_len(&self) -> usize {
+        self.tables.iter().map(|(_, t)| {
+            let (a, s, v) = t.lengths();
+            a.max(s).max(v)
+        }).max().unwrap_or(0)
+    }
 }
 
 /// Influence functions by a direct layered-elastic solve at every request (slow; the reference
@@ -182,5 +189,9 @@ impl InfluenceSource for DirectInfluences {
 
     fn dx_m(&self) -> f64 {
         self.dx_m
+    }
+
+    fn max_len(&self) -> usize {
+        self.setups.iter().map(|(_, s)| s.probe_len()).max().unwrap_or(0)
     }
 }

@@ -24,5 +24,5 @@ pub mod tyre;
 
 pub use fleet::{Fleet, Vehicle};
 pub use quarter_car::{FrequencyResponse, NaturalMode, NaturalModes, QuarterCar, GRAVITY_M_PER_S2};
-pub use simulate::{LoadMode, QuarterCarSim, RunStats, Trace};
+pub use simulate::{LoadMode, QuarterCarSim, RunStats, Trace, VehicleState};
 pub use tyre::{ContactCircle, Tyre};

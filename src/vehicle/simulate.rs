@@ -82,6 +82,26 @@ pub enum LoadMode {
     Static,
 }
 
+/// The state of a quarter-car at one profile point, for resuming a run
+/// ([`QuarterCarSim::tyre_forces_resumable`]). Positions are relative to the road elevation at
+/// that point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleState {
+    /// [z_s, ż_s, z_u, ż_u] (m, m/s; positions relative to the road there, from equilibrium).
+    pub x: [f64; 4],
+    /// Whether the wheel is in the air.
+    pub airborne: bool,
+    /// Tyre deflection δ (m).
+    pub tyre_deflection_m: f64,
+}
+
+impl VehicleState {
+    /// Static equilibrium on the road.
+    fn equilibrium(static_deflection: f64) -> Self {
+        VehicleState { x: [0.0; 4], airborne: false, tyre_deflection_m: static_deflection }
+    }
+}
+
 /// Counters of one run (work and lift-off), in the spirit of "assert the work counters".
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RunStats {
@@ -317,6 +337,37 @@ impl QuarterCarSim {
         })
     }
 
+    /// Like [`Self::tyre_forces`], but starting from `start` (a state captured by an earlier run,
+    /// positions relative to `road_m[0]`; `None` = static equilibrium), and capturing the state
+    /// at point `capture` (relative to `road_m[capture]`) for a later resumed run.
+    ///
+    /// The model is translation invariant (forces depend on road − axle only), so a run resumed
+    /// from a captured state over a road that differs before the capture point only by a
+    /// constant offset reproduces the full run's forces after it: the whole-life loop simulates
+    /// its long lead-in once and resumes at the section on every later increment.
+    pub fn tyre_forces_resumable(
+        &self,
+        start: Option<&VehicleState>,
+        road_m: &[f64],
+        capture: Option<usize>,
+        out: &mut Vec<f64>,
+    ) -> Result<(RunStats, Option<VehicleState>)> {
+        out.clear();
+        out.resize(road_m.len(), 0.0);
+        let kt = self.kt;
+        let eq = VehicleState::equilibrium(self.static_deflection);
+        let mut captured = None;
+        let y0 = road_m.first().copied().unwrap_or(0.0);
+        let stats = self.run_from(start.unwrap_or(&eq), road_m, |i, x, air, delta| {
+            out[i] = if air { 0.0 } else { kt * delta.max(0.0) };
+            if Some(i) == capture {
+                let shift = y0 - road_m[i];
+                captured = Some(VehicleState { x: [x[0] + shift, x[1], x[2] + shift, x[3]], airborne: air, tyre_deflection_m: delta });
+            }
+        })?;
+        Ok((stats, captured))
+    }
+
     /// Tyre forces in the given [`LoadMode`]: the simulation for `Dynamic`, the constant static
     /// load W at every point for `Static` (then all counters but `points` are 0).
     pub fn forces(&self, mode: LoadMode, road_m: &[f64], out: &mut Vec<f64>) -> Result<RunStats> {
@@ -353,7 +404,12 @@ impl QuarterCarSim {
     /// The integration loop. States are kept relative to the first road elevation `y_ref` (the
     /// model is translation invariant) so absolute elevations cost no precision.
     /// `sink(i, x, air, δ)` receives the relative state and the tyre deflection at every point.
-    fn run<F: FnMut(usize, &[f64; 4], bool, f64)>(&self, road_m: &[f64], mut sink: F) -> Result<RunStats> {
+    fn run<F: FnMut(usize, &[f64; 4], bool, f64)>(&self, road_m: &[f64], sink: F) -> Result<RunStats> {
+        self.run_from(&VehicleState::equilibrium(self.static_deflection), road_m, sink)
+    }
+
+    /// [`Self::run`] from a given state (positions relative to `road_m[0]`).
+    fn run_from<F: FnMut(usize, &[f64; 4], bool, f64)>(&self, start: &VehicleState, road_m: &[f64], mut sink: F) -> Result<RunStats> {
         let mut stats = RunStats { points: road_m.len(), ..RunStats::default() };
         let Some(&y_ref) = road_m.first() else {
             return Ok(stats);
@@ -361,9 +417,9 @@ impl QuarterCarSim {
         if !y_ref.is_finite() {
             return Err(non_finite_road(road_m));
         }
-        let mut x = [0.0; 4];
-        let mut air = false;
-        let mut delta = self.static_deflection;
+        let mut x = start.x;
+        let mut air = start.airborne;
+        let mut delta = start.tyre_deflection_m;
         sink(0, &x, air, delta);
         let inv_dt = 1.0 / self.dt;
         let inv_sub = 1.0 / self.substeps as f64;
@@ -610,6 +666,36 @@ fn non_finite_road(road_m: &[f64]) -> Error {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resumed_run_reproduces_the_full_run_after_a_shifted_lead_in() {
+        // A rough road with lift-off; the lead-in (before the capture point) is then lowered by
+        // 12 mm, as the whole-life loop does with the rut at the section entrance.
+        let sim = QuarterCarSim::new(&QuarterCar::steel(), 26.8, 0.1, 1).unwrap();
+        let road: Vec<f64> = (0..3000).map(|i| 0.02 * (i as f64 * 0.1 / 1.7 * std::f64::consts::TAU).sin() + 1e-3 * (i as f64 * 0.37).cos()).collect();
+        let cap = 2000;
+        let mut full = Vec::new();
+        let (stats, state) = sim.tyre_forces_resumable(None, &road, Some(cap), &mut full).unwrap();
+        assert!(stats.liftoff_events > 0);
+        let mut shifted = road.clone();
+        for v in &mut shifted[..=cap] {
+            *v -= 0.012;
+        }
+        // The tail after the capture point changes too (a new rut), but the state at the capture
+        // point only depends on the road before it.
+        for (k, v) in shifted[cap + 1..].iter_mut().enumerate() {
+            *v += 1e-4 * k as f64 / 1000.0 - 0.012;
+        }
+        let mut reference = Vec::new();
+        sim.tyre_forces(&shifted, &mut reference).unwrap();
+        let mut resumed = Vec::new();
+        sim.tyre_forces_resumable(state.as_ref(), &shifted[cap..], None, &mut resumed).unwrap();
+        for (k, (a, b)) in resumed.iter().zip(&reference[cap..]).enumerate() {
+            assert!((a - b).abs() <= 1e-6 * sim.static_load_n(), "point {k}: {a} vs {b}");
+        }
+        // At the capture point itself the resumed run starts with the full run's force.
+        assert!((resumed[0] - full[cap]).abs() <= 1e-9 * sim.static_load_n());
+    }
 
     /// Slow, obviously-correct reference: RK4 on the nonlinear ODE with F = k_t·max(0, δ), the
     /// road linear between samples, `n` RK4 steps per profile interval.
