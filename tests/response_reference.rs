@@ -483,7 +483,10 @@ fn reference_pavement_consistency_checks() {
     println!("  peak subgrade compressive strain = {peak_sub:.4e} (DESIGN ≈ 1.95e-4)");
     println!("  peak asphalt tensile strain      = {peak_asp:.4e}");
     println!("  asphalt rut over 20.75 M passes  = {rut_mm:.2} mm (rigid-base analogy; DESIGN ≈ 10 mm)");
-    println!("  asphalt rut, stress-integral alt = {rut_alt_mm:.2} mm");
+    println!(
+        "  asphalt rut, stress-integral alt = {rut_alt_mm:.2} mm (length {} offsets; depends on the cap, see response::influence)",
+        alt.viscous.len()
+    );
     println!(
         "  lengths (offsets at 0.1 m): asphalt {}, subgrade {}, viscous {}",
         inf.asphalt_strain.len(),

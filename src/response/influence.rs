@@ -23,7 +23,13 @@
 //!   - `StressIntegral`: I_v = −(1/λ)∫₀^h [σ_z − ½(σ_r + σ_θ)] dz under the elastic stresses of the
 //!     real structure (h, E over the lower layers), i.e. the vertical strain rate of an
 //!     incompressible Newtonian asphalt (Trouton viscosity λ) integrated over its depth; the depth
-//!     integral is analytic in the transformed domain. λ·I_v then depends on h and E.
+//!     integral is analytic in the transformed domain (checked against a depth quadrature of the
+//!     field stresses). λ·I_v then depends on h and E. **Caveat:** over an elastic half-space this
+//!     function has a slowly decaying negative tail (≈ −1/s: on the 250 mm reference pavement
+//!     −0.24 % of its peak at 4 m, −0.085 % at 10 m, −0.037 % at 20 m), so Σ I_v·dx keeps falling
+//!     with the length (logarithmically): the rut of this option depends on the length cap
+//!     (reference pavement, 20.75 M passes: 7.6 mm at 4 m, 7.3 mm at 6 m). The default analogy
+//!     has no such tail.
 //!
 //! The viscous rut of one pass at speed V is Δw(x) = (1/V)·Σ_ξ F(ξ)·I_v(x − ξ)·dx (damage.rs).
 //!
@@ -61,7 +67,8 @@ pub enum ViscousMethod {
     /// Asphalt with modulus λ_a and ν = 0.499 on a rigid base (default).
     #[default]
     RigidBaseAnalogy,
-    /// Depth integral of [σ_z − ½(σ_r+σ_θ)]/λ_a under the elastic stresses.
+    /// Depth integral of [σ_z − ½(σ_r+σ_θ)]/λ_a under the elastic stresses (its line integral
+    /// depends on the length cap; see the module documentation).
     StressIntegral,
 }
 
