@@ -646,3 +646,39 @@ fn minor_road_table_interpolation_error_against_direct_solves() {
 }
 const MINOR_NH: usize = 9;
 const MINOR_NE: usize = 14;
+
+/// The analytic depth integral ∫₀^h [σ_z − ½(σ_r+σ_θ)] dz of the stress-integral option against
+/// a 32-point Gauss–Legendre depth quadrature of the field solver's stresses (independent code
+/// path: no surface subtraction, no closed-form add-back), on the layered reference pavement,
+/// near and far from the load.
+#[test]
+fn deviator_depth_integral_matches_depth_quadrature_of_field_stresses() {
+    use wlppm::response::special::{GL8_W, GL8_X};
+    let l = |h, e, nu| Layer { thickness_m: h, modulus_mpa: e, poisson: nu };
+    let s = Structure::new(
+        vec![l(0.25, 11824.0, 0.4), l(0.2, 100.0, 0.3)],
+        Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.4 },
+    )
+    .unwrap();
+    let load = PlacedLoad { x_m: 0.0, y_m: 0.0, radius_m: 0.135, pressure_mpa: 1.0 };
+    let q = Quadrature::default();
+    let xs = [0.5, 1.0, 2.0, 5.0, 10.0];
+    let d = s.top_layer_deviator_integral(&[load], &xs.iter().map(|&x| (x, 0.0)).collect::<Vec<_>>(), &q).unwrap();
+    for (i, &x) in xs.iter().enumerate() {
+        let (mut pts, mut ws) = (Vec::new(), Vec::new());
+        for p in 0..4 {
+            let (z0, z1) = (0.25 * p as f64 / 4.0, 0.25 * (p + 1) as f64 / 4.0);
+            for k in 0..8 {
+                pts.push(FieldPoint { x_m: x, y_m: 0.0, z_m: 0.5 * (z0 + z1) + 0.5 * (z1 - z0) * GL8_X[k], layer: 0 });
+                ws.push(0.5 * (z1 - z0) * GL8_W[k]);
+            }
+        }
+        let r = s.solve_loads(&[load], &pts, &q).unwrap().responses;
+        let dq: f64 = r.iter().zip(&ws).map(|(r, w)| w * (r.sigma_zz - 0.5 * (r.sigma_xx + r.sigma_yy))).sum();
+        assert!(
+            (d.responses[i] - dq).abs() <= 1e-6 * dq.abs(),
+            "x = {x}: analytic {} vs depth quadrature {dq}",
+            d.responses[i]
+        );
+    }
+}
