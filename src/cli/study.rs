@@ -46,6 +46,10 @@ pub struct PlanArgs {
                   wlppm run studies/minor_road.toml --resume              # continue after a crash\n  \
                   wlppm run studies/minor_road.toml --shard 3/8           # shard 3 of 8, then `wlppm merge DIR`\n  \
                   sbatch --array=0-7 ... wlppm run STUDY --shard 8        # index from SLURM_ARRAY_TASK_ID\n\n\
+                  The study file and the flags are checked before anything is written. Results are \
+                  written atomically group by group; after a crash or kill, rerun the same command \
+                  with --resume: intact finished groups are kept, the rest (and groups with failed \
+                  realizations) recomputed, with the same bytes as an uninterrupted run.\n\n\
                   Exit codes: 0 all realizations finished; 2 bad input, a runtime error, or some \
                   realizations failed (they are listed and recorded with status \"error\")."
 )]
@@ -55,7 +59,7 @@ pub struct RunArgs {
     /// Results directory (default: the study's output.dir, else results/<study name>).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: SLURM_CPUS_PER_TASK inside a Slurm job, else all cores).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Run one shard: `i/n` (0-based i), or `n` alone to take i from SLURM_ARRAY_TASK_ID or
@@ -91,9 +95,33 @@ pub struct MergeArgs {
     pub no_report: bool,
 }
 
+/// Reads and validates a study file. Several problems are printed one per line (each names the
+/// file, the field, the problem and the fix) and summarised in the returned error.
+fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
+    let bytes = std::fs::read(path).map_err(|e| wlppm::Error::io(path, e))?;
+    let text = std::str::from_utf8(&bytes).map_err(|_| {
+        wlppm::Error::input(path.display().to_string(), "(file)", "is not UTF-8 text", Some("save the study file as UTF-8"))
+    })?;
+    match spec::from_text(text, path) {
+        Ok(plan) => Ok((plan, bytes)),
+        Err(wlppm::Error::Inputs(problems)) => {
+            for e in &problems {
+                eprintln!("error: {}", e.to_string().replace('\n', " "));
+            }
+            Err(anyhow::anyhow!("{} problems in {} (listed above); nothing was written", problems.len(), path.display()))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Worker threads: `--threads`, else the CPUs Slurm gave the task (`SLURM_CPUS_PER_TASK`).
+fn threads_from(arg: Option<usize>) -> Option<usize> {
+    arg.or_else(|| std::env::var("SLURM_CPUS_PER_TASK").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1))
+}
+
 /// Runs `wlppm plan`.
 pub fn plan(args: PlanArgs, _v: Verbosity) -> anyhow::Result<i32> {
-    let p = spec::load(&args.study)?;
+    let (p, _) = load_study(&args.study)?;
     if args.json {
         for r in plan::realizations(&p) {
             println!(
@@ -128,7 +156,13 @@ pub fn plan(args: PlanArgs, _v: Verbosity) -> anyhow::Result<i32> {
 /// Parses `--shard`: `i/n`, or `n` with the index from the scheduler's environment.
 pub fn parse_shard(s: &str) -> anyhow::Result<Shard> {
     let bad = |why: String| -> anyhow::Error {
-        wlppm::Error::input("command line", "--shard", why, Some("use --shard i/n (0 ≤ i < n), or --shard n inside a Slurm array or Kubernetes Indexed Job")).into()
+        wlppm::Error::input(
+            "command line",
+            "--shard",
+            why,
+            Some("use --shard i/n (0 ≤ i < n), or --shard n inside a Slurm job array numbered 0…n−1 (sbatch --array=0-<n−1>) or a Kubernetes Indexed Job with completions = n"),
+        )
+        .into()
     };
     let (index, count) = match s.split_once('/') {
         Some((i, n)) => (
@@ -163,26 +197,33 @@ fn progress_bar(total: u64, v: Verbosity) -> ProgressBar {
     bar
 }
 
-/// Runs `wlppm run`.
+/// Runs `wlppm run`. Everything is checked (study file, flags, the output directory) before the
+/// first byte is written.
 pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
-    let bytes = std::fs::read(&args.study).with_context(|| format!("reading {}", args.study.display()))?;
-    let p = spec::load(&args.study)?;
+    let (p, bytes) = load_study(&args.study)?;
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     if args.threads == Some(0) {
         return Err(wlppm::Error::input("command line", "--threads", "must be ≥ 1", None).into());
     }
     let out = args.out.clone().unwrap_or_else(|| p.output_dir.clone());
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
+    let opts = RunOptions {
+        out_dir: out.clone(),
+        threads: threads_from(args.threads),
+        shard,
+        resume: args.resume,
+        profile_replicates: args.profile_replicates,
+    };
+    runner::check_out_dir(&p, &bytes, &opts)?;
 
     let t0 = Instant::now();
     let influences = StudyInfluences::for_plan(&p).context("building the influence tables")?;
     if v == Verbosity::Verbose {
         eprintln!("influence tables built in {:.2} s", t0.elapsed().as_secs_f64());
     }
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
     let total = runner::shard_groups(&p, shard).len() as u64 * p.cases.len() as u64;
     let bar = progress_bar(total, v);
-    let opts = RunOptions { out_dir: out.clone(), threads: args.threads, shard, resume: args.resume, profile_replicates: args.profile_replicates };
     let t1 = Instant::now();
     let report = runner::run_study(&p, &bytes, &influences, &opts, &|n| bar.inc(n))?;
     bar.finish_and_clear();
@@ -203,6 +244,15 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     for (id, msg) in &report.failed {
         eprintln!("error: realization {id} failed: {msg}");
     }
+    if !report.failed.is_empty() {
+        eprintln!(
+            "error: {} of {} realizations failed; they are recorded with status \"error\" in {}; \
+             the others finished (exit code 2)",
+            report.failed.len(),
+            report.realizations,
+            out.join("realizations").display()
+        );
+    }
     if report.aggregated && !args.no_report {
         super::report::render(&out, v)?;
     }
@@ -218,9 +268,16 @@ pub fn study_of(dir: &Path, explicit: Option<&Path>) -> anyhow::Result<(spec::St
         Some(p) => p.to_path_buf(),
         None => ["study.toml", "study.json"].iter().map(|n| dir.join(n)).find(|p| p.exists()).unwrap_or_else(|| dir.join("study.toml")),
     };
-    let bytes = std::fs::read(&path).map_err(|e| wlppm::Error::input(path.display().to_string(), "(file)", format!("cannot read the study copy: {e}"), Some("point at a directory written by `wlppm run`")))?;
-    let plan = spec::load(&path)?;
-    Ok((plan, bytes))
+    if !path.exists() {
+        return Err(wlppm::Error::input(
+            path.display().to_string(),
+            "(file)",
+            "cannot read the study copy: it does not exist",
+            Some("point at a directory written by `wlppm run`, or pass the study file with --study"),
+        )
+        .into());
+    }
+    load_study(&path)
 }
 
 /// Runs `wlppm merge`.
@@ -230,6 +287,13 @@ pub fn merge(args: MergeArgs, v: Verbosity) -> anyhow::Result<i32> {
     let failed: u32 = summary.groups.iter().map(|g| g.failed_realizations).sum();
     if v != Verbosity::Quiet {
         eprintln!("merged {} realizations of {} into {}", summary.realizations, p.name, args.dir.display());
+    }
+    if failed > 0 {
+        eprintln!(
+            "error: {failed} of {} realizations failed (status \"error\" in {}); rerun their shards with --resume to retry them",
+            summary.realizations,
+            args.dir.join("realizations").display()
+        );
     }
     if !args.no_report {
         super::report::render(&args.dir, v)?;

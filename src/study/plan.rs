@@ -171,6 +171,10 @@ pub fn replicate_inputs(plan: &StudyPlan, surface_seed: u64, thickness_seed: u64
             p.elevation_m
         }
     };
+    // A measured thickness (spec: `thickness.thickness_file`) is shared by every replicate.
+    if let Some(m) = &plan.measured_thickness {
+        return Ok(ReplicateInputs { road_m, thickness: m.levels.clone() });
+    }
     let mean = plan.base.asphalt.thickness_m;
     let spectrum = ThicknessSpectrum::from_cov(mean, plan.thickness.cov)?;
     let mut rng = rng_from_seed(thickness_seed);

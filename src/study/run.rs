@@ -18,11 +18,35 @@
 //! into the shared directory. `merge` checks that the shards belong to one study run, that every
 //! group is present and intact, and aggregates.
 //!
+//! ## Crash safety and resume
+//!
+//! Every file is written to a temporary name, fsynced and renamed over its final name, so a
+//! reader (or a resumed run) sees either the old file or the complete new one. The manifest is
+//! rewritten (atomically) only *after* all part files of a chunk are in place, so it never lists
+//! a chunk whose files are missing. After `kill -9` at any moment, `--resume`:
+//!
+//! * keeps the chunks the manifest lists whose files still match their recorded size and
+//!   FNV-1a hash (they are not recomputed), and recomputes the rest — chunks written but not yet
+//!   listed, and listed chunks whose files are truncated, corrupted or missing (never aggregated);
+//! * recomputes chunks holding failed realizations (a resume finishes what is not finished);
+//! * takes finished chunks from any manifest of the same study run in the directory (a whole
+//!   run can resume the chunks of shards and vice versa), and removes the stale temporary files
+//!   of its own chunks;
+//! * refuses a different study file (by hash), study name or wlppm version, with the fix.
+//!
+//! Since every chunk depends only on the plan and its number, a resumed run's tables and
+//! summary.json are byte-identical to an uninterrupted run's.
+//!
+//! Before anything is written, [`check_out_dir`] checks the request against the directory:
+//! shard bounds, results of another study, a non-results directory, a resume of another study
+//! file. Nothing is created or removed when it fails.
+//!
 //! ## Failures
 //!
-//! A realization that returns an error or panics is recorded in the `realizations` table with
-//! status "error" and its message; the other realizations go on. The report counts them, the
-//! summary lists `failed_realizations` per group and the CLI exits with code 2.
+//! A realization that returns an error or panics (anywhere: replicate inputs, the instance, its
+//! rows) is recorded in the `realizations` table with status "error" and its message; the other
+//! realizations go on. The report counts them, the summary lists `failed_realizations` per group
+//! and the CLI exits with code 2.
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
@@ -94,21 +118,9 @@ fn table_meta(plan: &StudyPlan) -> TableMeta {
     TableMeta { study: plan.name.clone(), seed: plan.seed }
 }
 
-/// Runs one realization, turning a panic into an error.
-fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influences: &dyn InfluenceSource, snapshots: bool) -> Result<(Outcome, crate::simulation::InstanceInputs)> {
-    let id = r.key.id();
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        if std::env::var(INJECT_FAILURE_ENV).is_ok_and(|v| v == id) {
-            panic!("failure injected by {INJECT_FAILURE_ENV}");
-        }
-        let mut config = plan::instance_config(plan, r);
-        if !snapshots {
-            config.snapshot_passes.clear();
-        }
-        let inputs = plan::case_inputs(plan, &plan.cases[r.case], rep);
-        run_instance(&config, &inputs, influences).map(|o| (o, inputs))
-    }));
-    match result {
+/// Runs `f`, turning a panic into an [`Error::Numerical`] naming `context`.
+fn guarded<T>(context: impl FnOnce() -> String, f: impl FnOnce() -> Result<T>) -> Result<T> {
+    match catch_unwind(AssertUnwindSafe(f)) {
         Ok(r) => r,
         Err(panic) => {
             let msg = panic
@@ -116,33 +128,64 @@ fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influ
                 .map(|s| s.to_string())
                 .or_else(|| panic.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".into());
-            Err(Error::numerical(format!("realization {id}"), format!("worker panicked: {msg}")))
+            Err(Error::numerical(context(), format!("worker panicked: {msg}")))
         }
     }
 }
 
+/// The rows of one finished realization.
+type RealizationRows = (RealizationRow, Vec<HistoryRow>, Vec<ThicknessRow>, Vec<ProfileRow>);
+
+/// Runs one realization and builds its rows; a panic anywhere in it becomes its error.
+fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influences: &dyn InfluenceSource, snapshots: bool) -> Result<RealizationRows> {
+    let id = r.key.id();
+    guarded(
+        || format!("realization {id}"),
+        || {
+            if std::env::var(INJECT_FAILURE_ENV).is_ok_and(|v| v == id) {
+                panic!("failure injected by {INJECT_FAILURE_ENV}");
+            }
+            let mut config = plan::instance_config(plan, r);
+            if !snapshots {
+                config.snapshot_passes.clear();
+            }
+            let inputs = plan::case_inputs(plan, &plan.cases[r.case], rep);
+            let outcome = run_instance(&config, &inputs, influences)?;
+            let row = RealizationRow::finished(&r.key, r.surface_seed, r.thickness_seed, &plan.base.criteria, &outcome.history)?;
+            Ok((
+                row,
+                HistoryRow::from_history(&r.key, &outcome.history),
+                thickness_rows(plan, &r.key, &inputs),
+                profile_rows(plan, &r.key, &outcome),
+            ))
+        },
+    )
+}
+
 /// Runs every realization of a group (deterministic: depends only on the plan and the group).
+/// A failing realization is recorded (status "error", its message) and the others go on.
 pub fn run_group(plan: &StudyPlan, group: &Group, influences: &dyn InfluenceSource, profile_replicates: u32) -> GroupOutput {
     let mut out = GroupOutput::default();
     let first = &group.realizations[0];
-    let rep = plan::replicate_inputs(plan, first.surface_seed, first.thickness_seed);
+    let rep = guarded(
+        || format!("replicate {} inputs", group.replicate),
+        || plan::replicate_inputs(plan, first.surface_seed, first.thickness_seed),
+    )
+    .map_err(|e| format!("replicate {} inputs: {e}", group.replicate));
     let snapshots = group.replicate < profile_replicates;
     for r in &group.realizations {
-        let result = rep.as_ref().map_err(|e| Error::numerical(format!("replicate {} inputs", group.replicate), e.to_string())).and_then(|rep| run_one(plan, r, rep, influences, snapshots));
+        let result = match &rep {
+            Ok(rep) => run_one(plan, r, rep, influences, snapshots).map_err(|e| e.to_string()),
+            Err(msg) => Err(msg.clone()),
+        };
         match result {
-            Ok((outcome, inputs)) => {
-                let row = RealizationRow::finished(&r.key, r.surface_seed, r.thickness_seed, &plan.base.criteria, &outcome.history);
-                match row {
-                    Ok(row) => {
-                        out.realizations.push(row);
-                        out.histories.extend(HistoryRow::from_history(&r.key, &outcome.history));
-                        out.thickness.extend(thickness_rows(plan, &r.key, &inputs));
-                        out.profiles.extend(profile_rows(plan, &r.key, &outcome));
-                    }
-                    Err(e) => fail(&mut out, r, &e.to_string()),
-                }
+            Ok((row, histories, thickness, profiles)) => {
+                out.realizations.push(row);
+                out.histories.extend(histories);
+                out.thickness.extend(thickness);
+                out.profiles.extend(profiles);
             }
-            Err(e) => fail(&mut out, r, &e.to_string()),
+            Err(msg) => fail(&mut out, r, &msg),
         }
     }
     out
@@ -225,9 +268,25 @@ fn now_unix_s() -> Option<u64> {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).ok().map(|d| d.as_secs())
 }
 
+/// Per-realization tables (one part file per chunk in `DIR/<table>/`).
+const PART_TABLES: [&str; 4] = ["realizations", "histories", "thickness", "profiles"];
+/// Whole files written after the chunks.
+const WHOLE_FILES: [&str; 4] = ["replicate_metrics.parquet", "group_summary.parquet", "curves.parquet", store::SUMMARY_FILE];
+
+/// Whether `name` is something wlppm writes into a results directory.
+fn is_ours(name: &str) -> bool {
+    PART_TABLES.contains(&name)
+        || WHOLE_FILES.contains(&name)
+        || name.starts_with("manifest")
+        || name.starts_with("study.")
+        || name.starts_with("summary.json.tmp-")
+        || name.contains(".parquet.tmp-")
+        || ["report.md", "figures"].contains(&name)
+}
+
 /// Removes the outputs of an earlier run of this study from `dir` (a fresh, non-resumed run).
 fn clear_previous(dir: &Path) -> Result<()> {
-    for table in ["realizations", "histories", "thickness", "profiles"] {
+    for table in PART_TABLES {
         let p = dir.join(table);
         if p.exists() {
             std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
@@ -236,7 +295,7 @@ fn clear_previous(dir: &Path) -> Result<()> {
     for f in Manifest::find(dir)? {
         std::fs::remove_file(&f).map_err(|e| Error::io(&f, e))?;
     }
-    for name in ["replicate_metrics.parquet", "group_summary.parquet", "curves.parquet", store::SUMMARY_FILE] {
+    for name in WHOLE_FILES {
         let p = dir.join(name);
         if p.exists() {
             std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
@@ -245,8 +304,129 @@ fn clear_previous(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Removes temporary files of interrupted writes that belong to `chunks` or to the manifest
+/// `manifest_name` (never another shard's: shards sharing a directory own disjoint chunks), and
+/// with `whole` those of the aggregated files and the study copy.
+fn remove_stale_temporaries(dir: &Path, chunks: &[u64], manifest_name: &str, whole: bool) -> Result<()> {
+    let mine: std::collections::BTreeSet<String> = chunks.iter().map(|&g| format!("part-{g:06}.parquet.tmp-")).collect();
+    let mut folders: Vec<PathBuf> = PART_TABLES.iter().map(|t| dir.join(t)).collect();
+    folders.push(dir.to_path_buf());
+    for folder in folders {
+        let entries = match std::fs::read_dir(&folder) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            Err(e) => return Err(Error::io(&folder, e)),
+        };
+        for entry in entries {
+            let entry = entry.map_err(|e| Error::io(&folder, e))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let stale = match name.split_once(".tmp-") {
+                Some((base, _)) if folder != dir => mine.contains(&format!("{base}.tmp-")),
+                Some((base, _)) => base == manifest_name || (whole && (WHOLE_FILES.contains(&base) || base.starts_with("study."))),
+                None => false,
+            };
+            if stale {
+                let p = entry.path();
+                std::fs::remove_file(&p).map_err(|e| Error::io(&p, e))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The manifests in `dir` with their paths; an unreadable one is an error naming it.
+fn manifests_in(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>> {
+    Manifest::find(dir)?.into_iter().map(|p| Manifest::load(&p).map(|m| (p, m))).collect()
+}
+
+/// Checks a run request against its output directory without writing anything: the shard
+/// exists; the directory (if it exists) is a directory, holds nothing but wlppm results, and no
+/// results of another study; a `--resume` continues the same study file and wlppm version.
+pub fn check_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) -> Result<()> {
+    let dir = &opts.out_dir;
+    let shown = dir.display().to_string();
+    if let Some(s) = opts.shard {
+        if s.count == 0 || s.index >= s.count {
+            return Err(Error::input("command line", "--shard", format!("shard {}/{} does not exist", s.index, s.count), Some("use i/n with 0 ≤ i < n")));
+        }
+    }
+    if opts.threads == Some(0) {
+        return Err(Error::input("command line", "--threads", "must be ≥ 1", None));
+    }
+    if !dir.exists() {
+        return Ok(());
+    }
+    if !dir.is_dir() {
+        return Err(Error::input(shown, "--out", "exists and is not a directory", Some("choose a new or existing results directory")));
+    }
+    let manifests = manifests_in(dir)?;
+    if manifests.is_empty() {
+        let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+        let mut foreign: Vec<String> = Vec::new();
+        for entry in entries {
+            let name = entry.map_err(|e| Error::io(dir, e))?.file_name().to_string_lossy().into_owned();
+            if !is_ours(&name) {
+                foreign.push(name);
+            }
+        }
+        if !foreign.is_empty() {
+            foreign.sort();
+            return Err(Error::input(
+                shown,
+                "--out",
+                format!("is not empty and holds no wlppm manifest (it has {})", foreign.iter().take(3).cloned().collect::<Vec<_>>().join(", ")),
+                Some("point --out at a new or empty directory, or at the results directory of this study"),
+            ));
+        }
+    }
+    let fresh = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), opts.shard);
+    for (path, m) in &manifests {
+        if m.study != plan.name {
+            return Err(Error::input(
+                shown,
+                "--out",
+                format!("holds results of study {:?} ({}), not {:?}", m.study, path.display(), plan.name),
+                Some("choose another --out directory"),
+            ));
+        }
+        if opts.resume && m.study_hash != fresh.study_hash {
+            return Err(Error::input(
+                plan.source.display().to_string(),
+                "--resume",
+                format!(
+                    "is not the study file {} was started with (its hash is {}, {} records {}): a resumed run must use the very same file",
+                    shown,
+                    fresh.study_hash,
+                    path.display(),
+                    m.study_hash
+                ),
+                Some("resume with the original study file, or run without --resume to start over (this recomputes everything)"),
+            ));
+        }
+        if opts.resume && m.version != fresh.version {
+            return Err(Error::input(
+                shown,
+                "--resume",
+                format!("was written by wlppm {} ({}), this is wlppm {}", m.version, path.display(), fresh.version),
+                Some("finish it with the same wlppm version, or run without --resume to start over"),
+            ));
+        }
+        if opts.resume && m.seed != plan.seed {
+            return Err(Error::input(shown, "--resume", format!("was run with seed {}, the study says {}", m.seed, plan.seed), Some("resume with the original study file")));
+        }
+    }
+    Ok(())
+}
+
+/// Whether a verified chunk holds failed realizations (its `realizations` part says so).
+fn chunk_has_failures(dir: &Path, g: u64) -> Result<bool> {
+    let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", g))?;
+    Ok(rows.iter().any(|r| !r.is_ok()))
+}
+
 /// Runs a study (or one shard of it) into `opts.out_dir`. `on_group` is called after each
-/// finished group with its realization count (for a progress bar).
+/// finished group with its realization count (for a progress bar). Checks the request with
+/// [`check_out_dir`] before writing anything.
 pub fn run_study(
     plan: &StudyPlan,
     study_bytes: &[u8],
@@ -254,58 +434,56 @@ pub fn run_study(
     opts: &RunOptions,
     on_group: &(dyn Fn(u64) + Sync),
 ) -> Result<RunReport> {
+    check_out_dir(plan, study_bytes, opts)?;
     let dir = &opts.out_dir;
-    if let Some(s) = opts.shard {
-        if s.count == 0 || s.index >= s.count {
-            return Err(Error::input("command line", "--shard", format!("shard {}/{} does not exist", s.index, s.count), Some("use i/n with 0 ≤ i < n")));
-        }
-    }
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let manifest_path = dir.join(Manifest::file_name(opts.shard));
+    let manifest_name = Manifest::file_name(opts.shard);
+    let manifest_path = dir.join(&manifest_name);
     let fresh = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), opts.shard);
-    let mut manifest = if opts.resume && manifest_path.exists() {
-        let old = Manifest::load(&manifest_path)?;
-        fresh.check_compatible(&old, &manifest_path)?;
-        old
-    } else {
-        // Refuse to mix studies in one directory; restart this study's run otherwise.
-        for other in Manifest::find(dir)? {
-            let m = Manifest::load(&other)?;
-            if m.study != plan.name {
-                return Err(Error::input(
-                    dir.display().to_string(),
-                    "--out",
-                    format!("holds results of study {:?} ({}), not {:?}", m.study, other.display(), plan.name),
-                    Some("choose another --out directory"),
-                ));
+    let mine = shard_groups(plan, opts.shard);
+
+    // Finished chunks a resume may keep: this run's manifest first, then those of the other
+    // manifests of the same study run (shards of it, or a whole run); `check_out_dir` has
+    // refused any other study file or version.
+    let mut candidates: Vec<ChunkRecord> = Vec::new();
+    let mut manifest = fresh.clone();
+    if opts.resume {
+        let mut all = manifests_in(dir)?;
+        all.sort_by_key(|(p, _)| *p != manifest_path);
+        for (_, m) in all {
+            for c in m.chunks {
+                if !candidates.iter().any(|o| o.chunk == c.chunk) {
+                    candidates.push(c);
+                }
             }
         }
-        if opts.shard.is_none() {
-            clear_previous(dir)?;
-        } else if manifest_path.exists() {
-            std::fs::remove_file(&manifest_path).map_err(|e| Error::io(&manifest_path, e))?;
+    } else if opts.shard.is_none() {
+        clear_previous(dir)?;
+    } else if manifest_path.exists() {
+        std::fs::remove_file(&manifest_path).map_err(|e| Error::io(&manifest_path, e))?;
+    }
+    remove_stale_temporaries(dir, &mine, &manifest_name, opts.shard.is_none())?;
+
+    let mut todo = Vec::new();
+    let mut skipped = 0u64;
+    for &g in &mine {
+        // A finished chunk is kept only if all its files are intact (size and hash) and all its
+        // realizations finished; a truncated or corrupted part is recomputed, never aggregated.
+        let keep = match candidates.iter().find(|c| c.chunk == g) {
+            Some(c) => c.files.iter().all(|f| f.verify(dir).is_ok()) && !chunk_has_failures(dir, g).unwrap_or(true),
+            None => false,
+        };
+        if keep {
+            manifest.add_chunk(candidates.iter().find(|c| c.chunk == g).cloned().expect("found above"));
+            skipped += 1;
+        } else {
+            todo.push(g);
         }
-        fresh
-    };
+    }
     manifest.complete = false;
     manifest.threads = Some(opts.threads.unwrap_or_else(rayon::current_num_threads) as u32);
     manifest.updated_unix_s = now_unix_s();
     manifest.save(&manifest_path)?;
-
-    let mine = shard_groups(plan, opts.shard);
-    let mut todo = Vec::new();
-    let mut skipped = 0u64;
-    for &g in &mine {
-        // A finished chunk is reused only if all its files are intact; a corrupted or truncated
-        // part is recomputed, never aggregated.
-        match manifest.verify_chunk(dir, g) {
-            Ok(true) => skipped += 1,
-            Ok(false) | Err(_) => todo.push(g),
-        }
-    }
-    for &g in &todo {
-        manifest.chunks.retain(|c| c.chunk != g);
-    }
     let per_group = plan.cases.len() as u64;
     for _ in 0..skipped {
         on_group(per_group);
@@ -317,14 +495,16 @@ pub fn run_study(
         todo.par_iter().try_for_each(|&g| -> Result<()> {
             let group = plan::group(plan, g);
             let out = run_group(plan, &group, influences, opts.profile_replicates);
+            // All part files first, then the manifest: it never lists a chunk whose files are
+            // not all in place.
             let record = write_group(dir, plan, &group, &out)?;
             {
-                let mut m = manifest.lock().expect("manifest lock");
+                let mut m = manifest.lock().unwrap_or_else(|e| e.into_inner());
                 m.add_chunk(record);
                 m.updated_unix_s = now_unix_s();
                 m.save(&manifest_path)?;
             }
-            failed.lock().expect("failure list").extend(out.failed);
+            failed.lock().unwrap_or_else(|e| e.into_inner()).extend(out.failed);
             on_group(per_group);
             Ok(())
         })
@@ -337,8 +517,8 @@ pub fn run_study(
             .install(work)?,
         None => work()?,
     }
-    let mut manifest = manifest.into_inner().expect("manifest lock");
-    let mut failed = failed.into_inner().expect("failure list");
+    let mut manifest = manifest.into_inner().unwrap_or_else(|e| e.into_inner());
+    let mut failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
     failed.sort();
 
     let mut report = RunReport {
@@ -348,10 +528,6 @@ pub fn run_study(
         failed,
         aggregated: false,
     };
-    // Failures recorded in reused chunks still count.
-    if skipped > 0 {
-        report.failed = failures_in_dir(dir, &manifest, &mine)?;
-    }
     if opts.shard.is_none() {
         let outputs = aggregate_dir(plan, dir)?;
         manifest.outputs = outputs;
@@ -361,21 +537,6 @@ pub fn run_study(
     manifest.updated_unix_s = now_unix_s();
     manifest.save(&manifest_path)?;
     Ok(report)
-}
-
-/// Failed realizations recorded in the `realizations` parts of the given chunks.
-fn failures_in_dir(dir: &Path, manifest: &Manifest, chunks: &[u64]) -> Result<Vec<(String, String)>> {
-    let mut out = Vec::new();
-    for &g in chunks {
-        if manifest.chunk(g).is_some() {
-            let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", g))?;
-            for r in rows.into_iter().filter(|r| !r.is_ok()) {
-                out.push((r.key().id(), r.error.clone().unwrap_or_default()));
-            }
-        }
-    }
-    out.sort();
-    Ok(out)
 }
 
 /// Reads every finished chunk's `realizations` and `histories` parts in chunk order, computes
@@ -414,32 +575,59 @@ pub fn aggregate_dir(plan: &StudyPlan, dir: &Path) -> Result<Vec<FileRecord>> {
 }
 
 /// Joins the shards of a study run in `dir`: checks that their manifests belong to the same run
-/// and together cover every group with intact files, aggregates, and writes `manifest.json`.
+/// and together cover every group with intact files (size and hash: a truncated or corrupted
+/// part is refused, never aggregated), aggregates, and writes `manifest.json`.
+///
+/// The shard manifests are used when there are any (a `manifest.json` left by an earlier merge
+/// or whole run is then ignored); otherwise `manifest.json` itself (re-merging a whole run).
 pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySummary> {
+    let shown = dir.display().to_string();
     let expected = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), None);
-    let paths = Manifest::find(dir)?;
-    if paths.is_empty() {
-        return Err(Error::input(dir.display().to_string(), "manifest", "no manifest found", Some("point `merge` at the --out directory of the shards")));
+    let mut manifests = manifests_in(dir)?;
+    if manifests.iter().any(|(_, m)| m.shard.is_some()) {
+        manifests.retain(|(_, m)| m.shard.is_some());
+    }
+    if manifests.is_empty() {
+        return Err(Error::input(shown, "manifest", "no manifest found", Some("point `merge` at the --out directory of the shards")));
     }
     let mut merged = expected.clone();
-    for p in &paths {
-        let m = Manifest::load(p)?;
-        expected.check_compatible(&m, p)?;
-        for c in m.chunks {
-            merged.add_chunk(c);
+    for (p, m) in &manifests {
+        expected.check_compatible(m, p)?;
+        for c in &m.chunks {
+            merged.add_chunk(c.clone());
         }
     }
-    let missing: Vec<u64> = (0..plan::group_count(plan)).filter(|&g| merged.chunk(g).is_none()).collect();
+    let groups = plan::group_count(plan);
+    let missing: Vec<u64> = (0..groups).filter(|&g| merged.chunk(g).is_none()).collect();
     if !missing.is_empty() {
-        return Err(Error::input(
-            dir.display().to_string(),
-            "shards",
-            format!("{} of {} groups are not finished (first missing: {})", missing.len(), plan::group_count(plan), missing[0]),
-            Some("run the missing shards (or rerun them with --resume) before merging"),
-        ));
+        let unfinished: Vec<String> = manifests
+            .iter()
+            .filter(|(_, m)| !m.complete)
+            .map(|(p, _)| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
+            .collect();
+        let counts: Vec<u32> = manifests.iter().filter_map(|(_, m)| m.shard.map(|s| s.count)).collect();
+        let found: Vec<String> = manifests.iter().filter_map(|(_, m)| m.shard.map(|s| s.index.to_string())).collect();
+        let mut why = format!("{} of {groups} groups are not finished (first missing: {})", missing.len(), missing[0]);
+        if let Some(&n) = counts.first() {
+            why.push_str(&format!("; shard manifests found for indices [{}] of {n}", found.join(", ")));
+        }
+        if !unfinished.is_empty() {
+            why.push_str(&format!("; unfinished: {}", unfinished.join(", ")));
+        }
+        return Err(Error::input(shown, "shards", why, Some("run the missing shards (or rerun unfinished ones with --resume) before merging")));
     }
-    for g in 0..plan::group_count(plan) {
-        merged.verify_chunk(dir, g)?;
+    for g in 0..groups {
+        let c = merged.chunk(g).expect("checked above");
+        for f in &c.files {
+            f.verify(dir).map_err(|e| {
+                let owner = manifests.iter().find(|(_, m)| m.chunk(g).is_some()).and_then(|(_, m)| m.shard);
+                let rerun = match owner {
+                    Some(s) => format!("rerun shard {}/{} with --resume (it recomputes the damaged group)", s.index, s.count),
+                    None => "rerun with --resume (it recomputes the damaged group)".to_owned(),
+                };
+                Error::input(shown.clone(), format!("chunk {g}"), format!("{e}"), Some(&rerun))
+            })?;
+        }
     }
     merged.outputs = aggregate_dir(plan, dir)?;
     merged.complete = true;

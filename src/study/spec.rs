@@ -2,9 +2,29 @@
 //! [`StudyPlan`] that nothing downstream re-validates (the ripgrep `LowArgs → HiArgs` pattern).
 //!
 //! Every table and field is listed, with unit, default and the default's source, in the README's
-//! study-file reference; the defaults live here, next to the types. Unknown fields are errors.
-//! Parsing stops at the first syntax or type error (serde's nature); the semantic validation
-//! after it reports **every** problem at once, each with its field path and the fix.
+//! study-file reference; the defaults live here, next to the types.
+//!
+//! ## Validation: every problem at once
+//!
+//! A study file is checked in two passes, and the problems of both are reported together, each as
+//! `FILE: field `PATH`: problem (fix: …)`, so one edit–run cycle fixes them all:
+//!
+//! 1. **Structure** — the text is parsed into a generic tree (`toml::Value`; JSON is converted to
+//!    the same tree) and walked against [`schema`](self) (the `SCHEMA` table below): unknown
+//!    fields (with "did you mean" and "belongs in [table]" hints), wrong types (a string where a
+//!    number is expected, `3.0` for a count, `[fleets]` instead of `[[fleets]]`, an unknown enum
+//!    value), missing required fields. Each bad value is *repaired* in the tree — removed when
+//!    serde has a default, replaced by a placeholder when required — so the typed [`StudyFile`]
+//!    can still be built. Only a syntax error (unparsable TOML/JSON) stops here.
+//! 2. **Semantics** — [`validate`] checks ranges, units (a thickness in metres where mm are
+//!    expected, a speed in km/h), consistent combinations (`increment_months` xor `increments`,
+//!    `preset` xor `vehicles`, criteria cases that are run, measured files and the options they
+//!    make meaningless) and the measured profile and thickness files (header, spacing equal to
+//!    `section.dx_m`, NaN, length, positive thickness). Problems on a path the first pass already
+//!    reported (or its parents and children) are dropped: they would only describe placeholders.
+//!
+//! A unit test keeps the schema and the serde types in step (every schema field deserializes,
+//! every serialized field is in the schema, required fields are exactly serde's).
 
 use std::path::{Path, PathBuf};
 
@@ -205,11 +225,16 @@ pub struct ThicknessSpec {
     pub cov: f64,
     /// Quantisation levels. Paper: 6.
     pub levels: usize,
+    /// A measured asphalt thickness (CSV `distance_m,thickness_m`, metres, spacing
+    /// `section.dx_m`, covering the section from its first sample) used instead of random fields
+    /// by cases with `thickness = "random"`: every replicate then shares it. Relative paths are
+    /// relative to the study file.
+    pub thickness_file: Option<PathBuf>,
 }
 
 impl Default for ThicknessSpec {
     fn default() -> Self {
-        ThicknessSpec { cov: 0.067, levels: 6 }
+        ThicknessSpec { cov: 0.067, levels: 6, thickness_file: None }
     }
 }
 
@@ -410,6 +435,18 @@ pub enum SurfaceSource {
     },
 }
 
+/// A measured asphalt thickness (`thickness.thickness_file`), averaged over the section's
+/// sub-sections and quantised to `thickness.levels` levels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredThickness {
+    /// Sub-section means and their levels (m).
+    pub levels: crate::profile::Levels,
+    /// Thinnest and thickest level (m), for the influence tables' thickness range.
+    pub range_m: (f64, f64),
+    /// The file it came from.
+    pub path: PathBuf,
+}
+
 /// A validated, immutable study: what the planner expands and the runner executes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StudyPlan {
@@ -432,6 +469,8 @@ pub struct StudyPlan {
     pub thickness: ThicknessSpec,
     /// Initial surface source.
     pub surface: SurfaceSource,
+    /// The measured thickness that replaces random fields, if `thickness.thickness_file` is set.
+    pub measured_thickness: Option<MeasuredThickness>,
     /// Numerical settings.
     pub numerics: NumericsSpec,
     /// Default output directory.
@@ -480,42 +519,727 @@ impl Problems {
     }
 }
 
-/// Reads, parses and validates a study file (TOML, or JSON when the name ends in `.json`).
+// ---------------------------------------------------------------------------------------------
+// Structure: the schema and the tree walk (pass 1 of the validation)
+// ---------------------------------------------------------------------------------------------
+
+/// The generic tree both TOML and JSON study files are checked as.
+type Tree = toml::map::Map<String, toml::Value>;
+
+/// The type of a field in the study-file schema.
+#[derive(Debug, Clone, Copy)]
+enum Ty {
+    /// A number (integer or float); the unit is in the field name.
+    Num,
+    /// A whole number in `min ..= max` (the Rust type's range; finer ranges are semantic checks).
+    Int { min: i64, max: i64 },
+    /// `true` / `false`.
+    Bool,
+    /// Text (also paths).
+    Str,
+    /// One of these strings.
+    Enum(&'static [&'static str]),
+    /// A table with these fields.
+    Table(&'static [Field]),
+    /// A table whose fields depend on the string field `tag` (serde's internally tagged enum).
+    Tagged { tag: &'static str, variants: &'static [(&'static str, &'static [Field])] },
+    /// An array of values of one type.
+    List(&'static Ty),
+    /// An array of tables (`[[name]]`).
+    Tables(&'static [Field]),
+}
+
+/// Value a required field gets after its problem is reported, so the typed file can still be
+/// built and the semantic checks can run (their findings on this path are dropped).
+#[derive(Debug, Clone, Copy)]
+enum Ph {
+    Num(f64),
+    Int(i64),
+    Str(&'static str),
+}
+
+/// One field of a table.
+#[derive(Debug, Clone, Copy)]
+struct Field {
+    name: &'static str,
+    ty: Ty,
+    /// `Some` for a required field (serde has no default), with its placeholder; tables, arrays
+    /// and tagged tables use an empty/auto placeholder and ignore the value.
+    required: Option<Ph>,
+}
+
+const fn opt(name: &'static str, ty: Ty) -> Field {
+    Field { name, ty, required: None }
+}
+const fn req(name: &'static str, ty: Ty, ph: Ph) -> Field {
+    Field { name, ty, required: Some(ph) }
+}
+const AUTO: Ph = Ph::Int(0);
+const U32: Ty = Ty::Int { min: 0, max: u32::MAX as i64 };
+const USIZE: Ty = Ty::Int { min: 0, max: i64::MAX };
+const U64: Ty = Ty::Int { min: 0, max: i64::MAX };
+
+const STUDY: &[Field] = &[
+    req("name", Ty::Str, Ph::Str("")),
+    req("seed", U64, Ph::Int(0)),
+    req("replicates", U32, Ph::Int(1)),
+    opt("description", Ty::Str),
+];
+const SECTION: &[Field] = &[
+    opt("length_m", Ty::Num),
+    opt("dx_m", Ty::Num),
+    opt("subsection_m", Ty::Num),
+    opt("lead_in_m", Ty::Num),
+    opt("lead_out_m", Ty::Num),
+];
+const ASPHALT: &[Field] = &[
+    req("thickness_mm", Ty::Num, Ph::Num(125.0)),
+    opt("poisson", Ty::Num),
+    opt("initial_penetration", Ty::Num),
+    opt("binder_volume_percent", Ty::Num),
+    opt("air_voids_percent", Ty::Num),
+    opt("ageing", Ty::Bool),
+    opt("ageing_lambda_c2_per_h", Ty::Num),
+];
+const GRANULAR: &[Field] = &[opt("thickness_mm", Ty::Num), opt("modulus_mpa", Ty::Num), opt("poisson", Ty::Num)];
+const SUBGRADE: &[Field] = &[opt("cbr_percent", Ty::Num), opt("poisson", Ty::Num)];
+const PAVEMENT: &[Field] =
+    &[req("asphalt", Ty::Table(ASPHALT), AUTO), opt("granular", Ty::Table(GRANULAR)), opt("subgrade", Ty::Table(SUBGRADE))];
+const SURFACE: &[Field] = &[opt("initial_iri_mm_per_m", Ty::Num), opt("profile_file", Ty::Str), opt("profile_channel", USIZE)];
+const THICKNESS: &[Field] = &[opt("cov", Ty::Num), opt("levels", USIZE), opt("thickness_file", Ty::Str)];
+const CLIMATE: &[Field] =
+    &[req("air_max_c", Ty::Num, Ph::Num(18.0)), req("air_min_c", Ty::Num, Ph::Num(4.0)), opt("warmest_month", U32)];
+const TRAFFIC: &[Field] = &[
+    opt("passes_per_year", Ty::Num),
+    req("horizon_passes", Ty::Num, Ph::Num(1e6)),
+    opt("increment_months", U32),
+    opt("increments", U32),
+];
+const DAMAGE: &[Field] = &[
+    opt("fatigue_constant", Ty::Num),
+    opt("cycle_counting", Ty::Enum(&["peak", "rainflow"])),
+    opt("modulus_feedback", Ty::Bool),
+    opt("modulus_residual_ratio", Ty::Num),
+    opt("modulus_levels", USIZE),
+    opt("viscous_method", Ty::Enum(&["elastic-viscous-analogy", "deviator-integral"])),
+];
+const CRITERIA: &[Field] = &[
+    opt("percentile", Ty::Num),
+    opt("critical_rut_mm", Ty::Num),
+    opt("critical_fatigue", Ty::Num),
+    opt("failure_rut_mm", Ty::Num),
+    opt("failure_fatigue", Ty::Num),
+    opt("baseline_case", Ty::Str),
+    opt("reference_case", Ty::Str),
+    opt("stop_rut_mm", Ty::Num),
+];
+const LAW: &[Field] = &[req("l1_mm", Ty::Num, Ph::Num(4.63e6)), req("l2", Ty::Num, Ph::Num(3.5))];
+const SUSPENSION: &[Field] = &[
+    req("sprung_mass_kg", Ty::Num, Ph::Num(4500.0)),
+    req("unsprung_mass_kg", Ty::Num, Ph::Num(500.0)),
+    req("suspension_stiffness_n_per_m", Ty::Num, Ph::Num(1.6e6)),
+    req("suspension_damping_ns_per_m", Ty::Num, Ph::Num(15e3)),
+    req("tyre_stiffness_n_per_m", Ty::Num, Ph::Num(3.5e6)),
+];
+const RADIUS: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108))];
+const DUAL: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108)), req("spacing_m", Ty::Num, Ph::Num(0.35))];
+const TYRE: Ty = Ty::Tagged { tag: "kind", variants: &[("dual", DUAL), ("single", RADIUS), ("super-single", RADIUS)] };
+const VEHICLE: &[Field] = &[
+    req("name", Ty::Str, Ph::Str("")),
+    req("suspension", Ty::Table(SUSPENSION), AUTO),
+    req("speed_m_per_s", Ty::Num, Ph::Num(20.0)),
+    req("share", Ty::Num, Ph::Num(1.0)),
+    req("tyre", TYRE, AUTO),
+];
+const FLEET: &[Field] = &[
+    req("name", Ty::Str, Ph::Str("")),
+    opt("preset", Ty::Enum(&["minor-road", "simplified-case"])),
+    opt("vehicles", Ty::Tables(VEHICLE)),
+];
+const CASE: &[Field] = &[
+    req("name", Ty::Str, Ph::Str("")),
+    req("profile", Ty::Enum(&["smooth", "random"]), AUTO),
+    req("thickness", Ty::Enum(&["uniform", "random"]), AUTO),
+    req("loads", Ty::Enum(&["dynamic", "static"]), AUTO),
+    opt("modulus_feedback", Ty::Bool),
+];
+const CASES: &[Field] = &[req("run", Ty::List(&Ty::Str), AUTO), opt("custom", Ty::Tables(CASE))];
+const OUTPUT: &[Field] = &[opt("dir", Ty::Str), opt("snapshot_passes", Ty::List(&Ty::Num))];
+const NUMERICS: &[Field] =
+    &[opt("vehicle_substeps", USIZE), opt("table_thickness_nodes", USIZE), opt("table_modulus_nodes", USIZE)];
+
+/// The whole study file ([`StudyFile`]).
+const SCHEMA: &[Field] = &[
+    req("study", Ty::Table(STUDY), AUTO),
+    opt("section", Ty::Table(SECTION)),
+    req("pavement", Ty::Table(PAVEMENT), AUTO),
+    opt("surface", Ty::Table(SURFACE)),
+    opt("thickness", Ty::Table(THICKNESS)),
+    req("climate", Ty::Table(CLIMATE), AUTO),
+    req("traffic", Ty::Table(TRAFFIC), AUTO),
+    opt("damage", Ty::Table(DAMAGE)),
+    opt("criteria", Ty::Table(CRITERIA)),
+    req("subgrade_laws", Ty::Tables(LAW), AUTO),
+    req("fleets", Ty::Tables(FLEET), AUTO),
+    req("cases", Ty::Table(CASES), AUTO),
+    opt("output", Ty::Table(OUTPUT)),
+    opt("numerics", Ty::Table(NUMERICS)),
+];
+
+fn join(path: &str, name: &str) -> String {
+    if path.is_empty() {
+        name.to_owned()
+    } else {
+        format!("{path}.{name}")
+    }
+}
+
+/// A placeholder of type `ty` (a required field's own placeholder when given).
+fn placeholder(ty: &Ty, ph: Option<Ph>) -> toml::Value {
+    use toml::Value as V;
+    match (ty, ph) {
+        (Ty::Num, Some(Ph::Num(x))) => V::Float(x),
+        (Ty::Int { .. }, Some(Ph::Int(i))) => V::Integer(i),
+        (Ty::Str, Some(Ph::Str(s))) => V::String(s.to_owned()),
+        (Ty::Num, _) => V::Float(0.0),
+        (Ty::Int { min, .. }, _) => V::Integer((*min).max(0)),
+        (Ty::Bool, _) => V::Boolean(false),
+        (Ty::Str, _) => V::String(String::new()),
+        (Ty::Enum(options), _) => V::String(options[0].to_owned()),
+        (Ty::Table(fields), _) => V::Table(required_placeholders(fields)),
+        (Ty::Tagged { tag, variants }, _) => {
+            let mut t = required_placeholders(variants[0].1);
+            t.insert((*tag).to_owned(), V::String(variants[0].0.to_owned()));
+            V::Table(t)
+        }
+        (Ty::List(_) | Ty::Tables(_), _) => V::Array(Vec::new()),
+    }
+}
+
+fn required_placeholders(fields: &[Field]) -> Tree {
+    fields.iter().filter(|f| f.required.is_some()).map(|f| (f.name.to_owned(), placeholder(&f.ty, f.required))).collect()
+}
+
+fn describe(v: &toml::Value) -> String {
+    use toml::Value as V;
+    match v {
+        V::String(s) => format!("the string {s:?}"),
+        V::Integer(i) => format!("the integer {i}"),
+        V::Float(x) => format!("the number {x:?}"),
+        V::Boolean(b) => format!("{b}"),
+        V::Datetime(d) => format!("the date-time {d}"),
+        V::Array(a) => format!("an array of {} values", a.len()),
+        V::Table(_) => "a table".to_owned(),
+    }
+}
+
+fn type_name(ty: &Ty) -> String {
+    match ty {
+        Ty::Num => "a number".into(),
+        Ty::Int { min, .. } => format!("a whole number ≥ {min}"),
+        Ty::Bool => "true or false".into(),
+        Ty::Str => "a string".into(),
+        Ty::Enum(o) => format!("one of {}", quoted(o)),
+        Ty::Table(_) | Ty::Tagged { .. } => "a table".into(),
+        Ty::List(e) => format!("an array of {}s", type_name(e).trim_start_matches("a ").trim_start_matches("an ")),
+        Ty::Tables(_) => "an array of tables ([[…]] entries)".into(),
+    }
+}
+
+fn quoted(options: &[&str]) -> String {
+    options.iter().map(|o| format!("{o:?}")).collect::<Vec<_>>().join(", ")
+}
+
+/// Levenshtein distance (for "did you mean" hints).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, &cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// The closest of `options` to `word`, if it is close enough to be a likely typo (or differs only
+/// in case or in its unit suffix, e.g. `thickness_m` for `thickness_mm`).
+fn closest<'a>(word: &str, options: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let lower = word.to_ascii_lowercase();
+    let stem = |s: &str| s.rsplit_once('_').map_or(s.to_owned(), |(a, _)| a.to_owned());
+    let mut best: Option<(usize, &str)> = None;
+    for o in options {
+        let d = if o.eq_ignore_ascii_case(word) || (stem(o) == stem(&lower) && o.contains('_')) {
+            0
+        } else {
+            edit_distance(&lower, o)
+        };
+        if d <= (word.len() / 3).max(2) && best.map_or(true, |(bd, _)| d < bd) {
+            best = Some((d, o));
+        }
+    }
+    best.map(|(_, o)| o)
+}
+
+/// Every schema path (`pavement.asphalt`, `fleets[].vehicles[].tyre`) whose table has a field
+/// called `name`.
+fn tables_with_field(name: &str) -> Vec<String> {
+    fn walk(fields: &[Field], path: &str, name: &str, out: &mut Vec<String>) {
+        if fields.iter().any(|f| f.name == name) {
+            out.push(path.to_owned());
+        }
+        for f in fields {
+            match f.ty {
+                Ty::Table(sub) => walk(sub, &join(path, f.name), name, out),
+                Ty::Tables(sub) => walk(sub, &format!("{}[]", join(path, f.name)), name, out),
+                Ty::Tagged { tag, variants } => {
+                    let p = join(path, f.name);
+                    if name == tag {
+                        out.push(p.clone());
+                    }
+                    for (_, sub) in variants {
+                        walk(sub, &p, name, out);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(SCHEMA, "", name, &mut out);
+    out.dedup();
+    out
+}
+
+/// Pass 1: walks a tree against the schema, recording problems and repairing the tree.
+struct Structure<'a> {
+    src: &'a str,
+    errs: Vec<Error>,
+    /// Paths with a structural problem (their semantic findings are dropped).
+    bad: Vec<String>,
+    /// Paths present in the file (for checks of what the user wrote explicitly).
+    present: std::collections::BTreeSet<String>,
+}
+
+impl Structure<'_> {
+    fn problem(&mut self, path: &str, problem: String, fix: Option<String>) {
+        self.errs.push(Error::Input { source_name: self.src.to_owned(), field: path.to_owned(), problem, fix });
+        self.bad.push(path.to_owned());
+    }
+
+    fn table(&mut self, path: &str, t: &mut Tree, fields: &[Field], tag: Option<&str>) {
+        let unknown: Vec<String> =
+            t.keys().filter(|k| Some(k.as_str()) != tag && !fields.iter().any(|f| f.name == k.as_str())).cloned().collect();
+        for k in unknown {
+            let here = if path.is_empty() { "the top level".to_owned() } else { format!("[{path}]") };
+            let names: Vec<&str> = fields.iter().map(|f| f.name).chain(tag).collect();
+            let fix = match closest(&k, names.iter().copied()) {
+                Some(c) => format!("did you mean `{c}`?"),
+                None => {
+                    let elsewhere = tables_with_field(&k);
+                    if elsewhere.is_empty() {
+                        format!("the fields of {here} are: {}", names.join(", "))
+                    } else {
+                        let list: Vec<String> =
+                            elsewhere.iter().take(3).map(|p| if p.is_empty() { "the top level".into() } else { format!("[{p}]") }).collect();
+                        format!("`{k}` belongs in {}", list.join(" or "))
+                    }
+                }
+            };
+            self.problem(&join(path, &k), format!("unknown field in {here}"), Some(fix));
+            t.remove(&k);
+        }
+        for f in fields {
+            let p = join(path, f.name);
+            let ok = match t.get_mut(f.name) {
+                None => {
+                    if f.required.is_some() {
+                        let fix = match (&f.ty, f.required) {
+                            (Ty::Table(_), _) => format!("add a [{p}] table"),
+                            (Ty::Tagged { tag, variants }, _) => {
+                                format!("add a `{p}` table with {tag} = one of {}", quoted(&variants.iter().map(|v| v.0).collect::<Vec<_>>()))
+                            }
+                            (Ty::Tables(_), _) => format!("add at least one [[{p}]] entry"),
+                            (Ty::List(_), _) => format!("add `{} = [ … ]` to [{path}]", f.name),
+                            (Ty::Enum(o), _) => format!("add `{} = {:?}` (one of {}) to [{path}]", f.name, o[0], quoted(o)),
+                            (_, Some(Ph::Num(x))) => format!("add `{} = {x:?}` (for example) to [{path}]", f.name),
+                            (_, Some(Ph::Int(i))) => format!("add `{} = {i}` (for example) to [{path}]", f.name),
+                            (_, _) => format!("add `{} = \"…\"` to [{path}]", f.name),
+                        };
+                        self.problem(&p, "is required but missing".into(), Some(fix.replace("to []", "at the top level")));
+                        t.insert(f.name.to_owned(), placeholder(&f.ty, f.required));
+                    }
+                    continue;
+                }
+                Some(v) => {
+                    self.present.insert(p.clone());
+                    self.value(&p, v, &f.ty)
+                }
+            };
+            if !ok {
+                if f.required.is_some() {
+                    t.insert(f.name.to_owned(), placeholder(&f.ty, f.required));
+                } else {
+                    t.remove(f.name);
+                }
+            }
+        }
+    }
+
+    /// Checks `v` against `ty`, repairing inside containers. `false`: `v` itself has the wrong
+    /// type (already reported); the caller removes or replaces it.
+    fn value(&mut self, path: &str, v: &mut toml::Value, ty: &Ty) -> bool {
+        use toml::Value as V;
+        let wrong = |s: &mut Self, v: &V, fix: Option<String>| {
+            s.problem(path, format!("must be {}, got {}", type_name(ty), describe(v)), fix);
+            false
+        };
+        match (ty, &mut *v) {
+            (Ty::Num, V::Float(_) | V::Integer(_)) => true,
+            (Ty::Num, V::String(s)) => {
+                let fix = if s.trim().parse::<f64>().is_ok() {
+                    format!("write the number without quotes: {} = {}", path.rsplit('.').next().unwrap_or(path), s.trim())
+                } else {
+                    "write a number in the unit of the field name's suffix (_mm, _m, _mpa, _percent, …)".to_owned()
+                };
+                wrong(self, &v.clone(), Some(fix))
+            }
+            (Ty::Int { min, max }, V::Integer(i)) => {
+                if *i < *min || *i > *max {
+                    self.problem(path, format!("must be a whole number in {min} … {max}, got {i}"), None);
+                    false
+                } else {
+                    true
+                }
+            }
+            (Ty::Int { .. }, V::Float(x)) if x.is_finite() && x.fract() == 0.0 && x.abs() < 9e15 => {
+                let fix = format!("write it without a decimal point: {}", *x as i64);
+                wrong(self, &v.clone(), Some(fix))
+            }
+            (Ty::Int { .. }, V::String(s)) if s.trim().parse::<i64>().is_ok() => {
+                let fix = format!("write the number without quotes: {}", s.trim());
+                wrong(self, &v.clone(), Some(fix))
+            }
+            (Ty::Bool, V::Boolean(_)) | (Ty::Str, V::String(_)) => true,
+            (Ty::Bool, V::String(s)) if ["true", "false"].contains(&s.trim().to_ascii_lowercase().as_str()) => {
+                let fix = format!("write {} without quotes", s.trim().to_ascii_lowercase());
+                wrong(self, &v.clone(), Some(fix))
+            }
+            (Ty::Enum(options), V::String(s)) => {
+                if options.contains(&s.as_str()) {
+                    return true;
+                }
+                let fix = match closest(s, options.iter().copied()) {
+                    Some(c) => format!("did you mean {c:?}?"),
+                    None => format!("use one of {}", quoted(options)),
+                };
+                self.problem(path, format!("unknown value {s:?}"), Some(fix));
+                false
+            }
+            (Ty::Table(fields), V::Table(t)) => {
+                self.table(path, t, fields, None);
+                true
+            }
+            (Ty::Tagged { tag, variants }, V::Table(t)) => {
+                let names: Vec<&str> = variants.iter().map(|v| v.0).collect();
+                let tag_path = join(path, tag);
+                match t.get(*tag) {
+                    Some(V::String(k)) => match variants.iter().find(|v| v.0 == k.as_str()) {
+                        Some((_, fields)) => {
+                            self.present.insert(tag_path);
+                            self.table(path, t, fields, Some(tag));
+                            true
+                        }
+                        None => {
+                            let fix = match closest(k, names.iter().copied()) {
+                                Some(c) => format!("did you mean {c:?}?"),
+                                None => format!("use one of {}", quoted(&names)),
+                            };
+                            self.problem(&tag_path, format!("unknown value {k:?}"), Some(fix));
+                            false
+                        }
+                    },
+                    Some(other) => {
+                        let d = describe(other);
+                        self.problem(&tag_path, format!("must be one of {}, got {d}", quoted(&names)), None);
+                        false
+                    }
+                    None => {
+                        self.problem(&tag_path, "is required but missing".into(), Some(format!("add `{tag} = ` one of {}", quoted(&names))));
+                        false
+                    }
+                }
+            }
+            (Ty::List(elem), V::Array(items)) => {
+                for (i, item) in items.iter_mut().enumerate() {
+                    if !self.value(&format!("{path}[{i}]"), item, elem) {
+                        *item = placeholder(elem, None);
+                    }
+                }
+                true
+            }
+            (Ty::Tables(fields), V::Array(items)) => {
+                for (i, item) in items.iter_mut().enumerate() {
+                    let p = format!("{path}[{i}]");
+                    if let V::Table(t) = item {
+                        self.table(&p, t, fields, None);
+                    } else {
+                        let d = describe(item);
+                        self.problem(&p, format!("must be a table, got {d}"), None);
+                        *item = V::Table(required_placeholders(fields));
+                    }
+                }
+                true
+            }
+            (Ty::Tables(_), V::Table(_)) => {
+                let name = path.rsplit('.').next().unwrap_or(path);
+                wrong(self, &v.clone(), Some(format!("write each entry as [[{name}]] (double brackets), or `{name} = [{{…}}, …]`")))
+            }
+            (Ty::List(_), V::Integer(_) | V::Float(_) | V::String(_)) => {
+                let fix = format!("write a one-element array: [{}]", match v {
+                    V::String(s) => format!("{s:?}"),
+                    V::Integer(i) => i.to_string(),
+                    V::Float(x) => format!("{x:?}"),
+                    _ => "…".to_owned(),
+                });
+                wrong(self, &v.clone(), Some(fix))
+            }
+            _ => wrong(self, &v.clone(), None),
+        }
+    }
+}
+
+/// Converts a JSON study document into the TOML tree (JSON `null` means "not given"; integers
+/// beyond ±2⁶³ are rejected, as TOML cannot hold them either).
+fn json_to_tree(v: serde_json::Value, path: &str, s: &mut Structure<'_>) -> Option<toml::Value> {
+    use serde_json::Value as J;
+    use toml::Value as V;
+    Some(match v {
+        J::Null => return None,
+        J::Bool(b) => V::Boolean(b),
+        J::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => V::Integer(i),
+            (None, _) if n.is_u64() => {
+                s.problem(path, format!("{n} is beyond the largest supported integer 2^63 − 1"), Some("use a smaller value".into()));
+                V::Integer(i64::MAX)
+            }
+            (None, Some(x)) => V::Float(x),
+            (None, None) => V::Float(f64::NAN),
+        },
+        J::String(t) => V::String(t),
+        J::Array(items) => V::Array(
+            items
+                .into_iter()
+                .enumerate()
+                .map(|(i, x)| json_to_tree(x, &format!("{path}[{i}]"), s).unwrap_or_else(|| V::String("null".into())))
+                .collect(),
+        ),
+        J::Object(m) => V::Table(m.into_iter().filter_map(|(k, x)| json_to_tree(x, &join(path, &k), s).map(|x| (k, x))).collect()),
+    })
+}
+
+/// The result of pass 1: the repaired typed file (if the text parsed at all), the structural
+/// problems and the paths the file sets explicitly.
+struct Parsed {
+    file: Option<StudyFile>,
+    errs: Vec<Error>,
+    bad: Vec<String>,
+    present: std::collections::BTreeSet<String>,
+}
+
+fn parse_structure(text: &str, path: &Path) -> Parsed {
+    let src = path.display().to_string();
+    let mut s = Structure { src: &src, errs: Vec::new(), bad: Vec::new(), present: Default::default() };
+    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let syntax = |problem: String, loc: String| Parsed {
+        file: None,
+        errs: vec![Error::input(&src, loc, problem, Some("fix the syntax first; see the study-file reference in the README"))],
+        bad: Vec::new(),
+        present: Default::default(),
+    };
+    let mut root: Tree = if is_json {
+        match serde_json::from_str::<serde_json::Value>(text) {
+            Err(e) => return syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column())),
+            Ok(serde_json::Value::Object(m)) => match json_to_tree(serde_json::Value::Object(m), "", &mut s) {
+                Some(toml::Value::Table(t)) => t,
+                _ => Tree::new(),
+            },
+            Ok(other) => return syntax(format!("the document must be a JSON object, got {other}"), "(document)".into()),
+        }
+    } else {
+        match toml::from_str::<Tree>(text) {
+            Ok(t) => t,
+            Err(e) => {
+                let loc = e
+                    .span()
+                    .map(|sp| format!("line {}", text[..sp.start.min(text.len())].matches('\n').count() + 1))
+                    .unwrap_or_else(|| "(document)".into());
+                return syntax(format!("not valid TOML: {}", e.message().trim().replace('\n', " ")), loc);
+            }
+        }
+    };
+    s.table("", &mut root, SCHEMA, None);
+    let file = match StudyFile::deserialize(toml::Value::Table(root)) {
+        Ok(f) => Some(f),
+        Err(e) => {
+            // Not expected once the walk passed: the schema and the types are kept in step by a
+            // test. Report it rather than panic.
+            s.problem("(document)", e.message().replace('\n', " "), Some("see the study-file reference in the README".into()));
+            None
+        }
+    };
+    Parsed { file, errs: s.errs, bad: s.bad, present: s.present }
+}
+
+/// Whether `field` (a semantic finding's path) is `bad`, inside it, or one of its parents.
+fn related(field: &str, bad: &str) -> bool {
+    let inside = |a: &str, b: &str| a == b || (a.starts_with(b) && matches!(a.as_bytes().get(b.len()), Some(b'.' | b'[')));
+    inside(field, bad) || inside(bad, field)
+}
+
+fn into_result(mut errs: Vec<Error>) -> Result<()> {
+    match errs.len() {
+        0 => Ok(()),
+        1 => Err(errs.pop().expect("one error")),
+        _ => Err(Error::Inputs(errs)),
+    }
+}
+
+fn flatten(e: Error, out: &mut Vec<Error>) {
+    match e {
+        Error::Inputs(v) => v.into_iter().for_each(|e| flatten(e, out)),
+        other => out.push(other),
+    }
+}
+
+/// Reads, parses and validates a study file (TOML, or JSON when the name ends in `.json`),
+/// reporting every structural and semantic problem at once (see the module doc).
 pub fn load(path: &Path) -> Result<StudyPlan> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let text = String::from_utf8(bytes.clone()).map_err(|_| {
+    let text = String::from_utf8(bytes).map_err(|_| {
         Error::input(path.display().to_string(), "(file)", "is not UTF-8 text", Some("save the study file as UTF-8"))
     })?;
-    let file = parse(&text, path)?;
-    let mut plan = validate(&file, path)?;
-    plan.file_hash = fnv1a64(&bytes);
+    from_text(&text, path)
+}
+
+/// Parses and validates study-file text, reporting every problem at once. `path` names the
+/// source in errors, selects JSON for `.json`, and is the base of relative file paths in it.
+pub fn from_text(text: &str, path: &Path) -> Result<StudyPlan> {
+    let parsed = parse_structure(text, path);
+    let mut errs = parsed.errs;
+    let mut plan = None;
+    if let Some(file) = &parsed.file {
+        match validate_with(file, path, Some(&parsed.present)) {
+            Ok(p) => plan = Some(p),
+            Err(e) => {
+                let mut semantic = Vec::new();
+                flatten(e, &mut semantic);
+                errs.extend(semantic.into_iter().filter(|e| match e {
+                    Error::Input { field, .. } => !parsed.bad.iter().any(|b| related(field, b)),
+                    _ => true,
+                }));
+            }
+        }
+    }
+    into_result(errs)?;
+    let mut plan = plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))?;
+    plan.file_hash = fnv1a64(text.as_bytes());
     Ok(plan)
 }
 
-/// Parses study-file text; `path` names the source in errors and picks JSON for `.json`.
+/// Parses study-file text into the typed file, reporting every structural problem (syntax,
+/// unknown fields, wrong types, missing required fields) at once; `path` names the source in
+/// errors and picks JSON for `.json`. Semantic checks are [`validate`]'s.
 pub fn parse(text: &str, path: &Path) -> Result<StudyFile> {
-    let src = path.display().to_string();
-    let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    if is_json {
-        serde_json::from_str(text).map_err(|e| {
-            Error::input(src, format!("line {} column {}", e.line(), e.column()), e.to_string(), Some("see the study-file reference in the README"))
-        })
-    } else {
-        toml::from_str(text).map_err(|e| {
-            let loc = e
-                .span()
-                .map(|s| {
-                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-                    format!("line {line}")
-                })
-                .unwrap_or_else(|| "(document)".into());
-            Error::input(src, loc, e.message().replace('\n', " "), Some("see the study-file reference in the README"))
-        })
+    let parsed = parse_structure(text, path);
+    into_result(parsed.errs)?;
+    parsed.file.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be parsed", None))
+}
+
+/// Header of a measured thickness file (`thickness.thickness_file`).
+pub const THICKNESS_CSV_HEADER: &str = "distance_m,thickness_m";
+
+/// Parses a measured asphalt-thickness CSV: header `distance_m,thickness_m`, then one
+/// `distance,thickness` pair per line in metres, distances strictly increasing and equally
+/// spaced (within 1e-6·dx plus half a unit of the last printed decimal, as profile CSVs),
+/// thickness finite, > 0 and ≤ 2 m (a larger value is taken for millimetres). Blank lines are
+/// ignored. Returns (spacing m, thickness m); errors name `source`, the line and the fix.
+pub fn parse_thickness_csv(text: &str, source: &str) -> Result<(f64, Vec<f64>)> {
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_start_matches('\u{feff}').trim()));
+    match lines.by_ref().find(|(_, l)| !l.is_empty()) {
+        Some((_, h)) if h.split(',').map(str::trim).eq(THICKNESS_CSV_HEADER.split(',')) => {}
+        Some((ln, h)) => {
+            return Err(Error::input(
+                source,
+                format!("line {ln}: header"),
+                format!("expected `{THICKNESS_CSV_HEADER}`, got `{h}`"),
+                Some("the first line must be exactly `distance_m,thickness_m`, both in metres"),
+            ))
+        }
+        None => return Err(Error::input(source, "header", "file is empty", Some("write a `distance_m,thickness_m` header and data"))),
     }
+    let (mut x, mut t, mut lineno, mut decimals) = (Vec::new(), Vec::new(), Vec::new(), 0usize);
+    for (ln, line) in lines {
+        if line.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != 2 {
+            return Err(Error::input(source, format!("line {ln}"), format!("expected 2 comma-separated fields (distance_m,thickness_m), got {}", fields.len()), None));
+        }
+        let mut vals = [0.0; 2];
+        for (k, name) in ["distance_m", "thickness_m"].iter().enumerate() {
+            let v: f64 = fields[k].parse().map_err(|_| Error::input(source, format!("line {ln}, field `{name}`"), format!("`{}` is not a number", fields[k]), None))?;
+            if !v.is_finite() {
+                return Err(Error::input(source, format!("line {ln}, field `{name}`"), format!("must be finite, got `{}`", fields[k]), Some("remove or interpolate invalid samples")));
+            }
+            vals[k] = v;
+        }
+        if !(vals[1] > 0.0 && vals[1] <= 2.0) {
+            let fix = if vals[1] > 2.0 { "thickness is in metres: 125 mm is 0.125" } else { "every sample needs a positive asphalt thickness" };
+            return Err(Error::input(source, format!("line {ln}, field `thickness_m`"), format!("must be in (0, 2] m, got {}", vals[1]), Some(fix)));
+        }
+        let mant = fields[0].split(['e', 'E']).next().unwrap_or("");
+        decimals = decimals.max(mant.find('.').map_or(0, |p| mant.len() - p - 1));
+        x.push(vals[0]);
+        t.push(vals[1]);
+        lineno.push(ln);
+    }
+    let n = x.len();
+    if n < 2 {
+        return Err(Error::input(source, "data", format!("needs at least 2 samples, got {n}"), None));
+    }
+    let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
+    if dx.is_nan() || dx <= 0.0 {
+        return Err(Error::input(source, format!("line {}, field `distance_m`", lineno[n - 1]), format!("distances must increase, first {} m, last {} m", x[0], x[n - 1]), None));
+    }
+    let printed = (0.5 * 10f64.powi(-(decimals.min(300) as i32)) * (1.0 + 1e-6)).min(0.05 * dx);
+    let tol = 1e-6 * dx + printed + 1e-12 * x[0].abs().max(x[n - 1].abs());
+    for i in 0..n {
+        let expect = x[0] + i as f64 * dx;
+        if (x[i] - expect).abs() > tol || (i > 0 && x[i] <= x[i - 1]) {
+            return Err(Error::input(
+                source,
+                format!("line {}, field `distance_m`", lineno[i]),
+                format!("samples must be equally spaced: got {} m, expected {expect} m (spacing {dx} m from the first and last distances)", x[i]),
+                Some("resample the thickness to a constant spacing equal to section.dx_m"),
+            ));
+        }
+    }
+    Ok((dx, t))
 }
 
 /// Validates a parsed study file, reporting every problem at once.
 pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
+    validate_with(f, path, None)
+}
+
+/// [`validate`], with the set of paths the file sets explicitly (from pass 1) when known: some
+/// combination checks only apply to values the user wrote.
+fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::BTreeSet<String>>) -> Result<StudyPlan> {
+    let given = |p: &str| present.is_some_and(|s| s.contains(p));
     let src = path.display().to_string();
     let mut p = Problems { src: src.clone(), errs: Vec::new() };
     let finite_pos = |v: f64| v.is_finite() && v > 0.0;
@@ -545,6 +1269,11 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
     if !(s.lead_out_m.is_finite() && s.lead_out_m >= 5.0) {
         p.bad("section.lead_out_m", format!("must be ≥ 5 m (the influence functions' reach), got {}", s.lead_out_m), None);
     }
+    for (field, v) in [("section.length_m", s.length_m), ("section.lead_in_m", s.lead_in_m), ("section.lead_out_m", s.lead_out_m)] {
+        if v.is_finite() && v > 10_000.0 {
+            p.bad(field, format!("must be at most 10 000 m, got {v}"), Some("lengths are in metres (the paper's section is 100 m)"));
+        }
+    }
     if s.dx_m > 0.0 && s.subsection_m > 0.0 {
         let ratio = s.subsection_m / s.dx_m;
         if (ratio - ratio.round()).abs() > 1e-6 {
@@ -556,6 +1285,9 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
     let a = &f.pavement.asphalt;
     if !(finite_pos(a.thickness_mm) && a.thickness_mm <= 1000.0) {
         p.bad("pavement.asphalt.thickness_mm", format!("must be in (0, 1000] mm, got {}", a.thickness_mm), None);
+    } else if a.thickness_mm < 10.0 {
+        let fix = format!("the unit is mm: {} m is {} mm", a.thickness_mm, a.thickness_mm * 1e3);
+        p.bad("pavement.asphalt.thickness_mm", format!("{} mm is thinner than any structural asphalt layer (≥ 10 mm)", a.thickness_mm), Some(&fix));
     }
     if !(a.poisson > 0.0 && a.poisson <= 0.5) {
         p.bad("pavement.asphalt.poisson", format!("must be in (0, 0.5], got {}", a.poisson), None);
@@ -570,6 +1302,9 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
     let g = f.pavement.granular;
     if !(g.thickness_mm.is_finite() && g.thickness_mm >= 0.0 && g.thickness_mm <= 2000.0) {
         p.bad("pavement.granular.thickness_mm", format!("must be in [0, 2000] mm, got {}", g.thickness_mm), None);
+    } else if g.thickness_mm > 0.0 && g.thickness_mm < 10.0 {
+        let fix = format!("the unit is mm: {} m is {} mm; 0 means no granular layer", g.thickness_mm, g.thickness_mm * 1e3);
+        p.bad("pavement.granular.thickness_mm", format!("{} mm is thinner than any granular layer (≥ 10 mm)", g.thickness_mm), Some(&fix));
     }
     if !finite_pos(g.modulus_mpa) {
         p.bad("pavement.granular.modulus_mpa", format!("must be > 0, got {}", g.modulus_mpa), None);
@@ -592,7 +1327,8 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
     }
     let th = &f.thickness;
     if !(th.cov.is_finite() && (0.0..0.3).contains(&th.cov)) {
-        p.bad("thickness.cov", format!("must be in [0, 0.3), got {}", th.cov), Some("the A500T fit gives 0.067"));
+        let fix = if (1.0..30.0).contains(&th.cov) { "cov is a fraction, not a percentage: 6.7 % is 0.067" } else { "the A500T fit gives 0.067" };
+        p.bad("thickness.cov", format!("must be in [0, 0.3), got {}", th.cov), Some(fix));
     }
     if th.levels == 0 || th.levels > 100 {
         p.bad("thickness.levels", format!("must be in 1 … 100, got {}", th.levels), Some("the paper uses 6"));
@@ -693,7 +1429,12 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
                     None
                 }
             },
-            (None, Some(v)) => Some(Fleet { vehicles: v.clone() }),
+            (None, Some(v)) => {
+                for (j, veh) in v.iter().enumerate() {
+                    vehicle_units(&mut p, &format!("{path}.vehicles[{j}]"), veh);
+                }
+                Some(Fleet { vehicles: v.clone() })
+            }
             _ => {
                 p.bad(&format!("{path}"), "give exactly one of `preset` and `vehicles`".into(), None);
                 None
@@ -734,9 +1475,48 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
         }
     }
 
+    // Combinations with the cases.
+    for (field, name) in [("criteria.baseline_case", &f.criteria.baseline_case), ("criteria.reference_case", &f.criteria.reference_case)] {
+        if given(field) && !name.is_empty() && !f.cases.run.contains(name) {
+            let fix = format!("add {name:?} to cases.run, or name one of {:?}", f.cases.run);
+            p.bad(field, format!("case {name:?} is not in cases.run, so Eq 18/19 would have nothing to compare with"), Some(&fix));
+        }
+    }
+    let random_profile = cases.iter().any(|c| c.profile == ProfileKind::Random);
+    let random_thickness = cases.iter().any(|c| c.thickness == ThicknessKind::Random);
+    if sf.profile_channel.is_some() && sf.profile_file.is_none() {
+        p.bad("surface.profile_channel", "is set but surface.profile_file is not".into(), Some("profile_channel selects a channel of a measured ERD profile_file; remove it or add the file"));
+    }
+    if sf.profile_file.is_some() && given("surface.initial_iri_mm_per_m") {
+        p.bad("surface.initial_iri_mm_per_m", "cannot be combined with surface.profile_file: a measured profile keeps its own IRI".into(), Some("remove one of the two"));
+    }
+    if sf.profile_file.is_some() && !cases.is_empty() && !random_profile {
+        p.bad("surface.profile_file", "is unused: no case in cases.run has profile = \"random\" (the measured profile)".into(), Some("remove it, or run a case with a random profile (\"1\", \"3\")"));
+    }
+    if th.thickness_file.is_some() && given("thickness.cov") {
+        p.bad("thickness.cov", "cannot be combined with thickness.thickness_file: a measured thickness has its own variation".into(), Some("remove one of the two"));
+    }
+    if th.thickness_file.is_some() && !cases.is_empty() && !random_thickness {
+        p.bad("thickness.thickness_file", "is unused: no case in cases.run has thickness = \"random\" (the measured thickness)".into(), Some("remove it, or run a case with random thickness (\"2\", \"3\")"));
+    }
+    let varies = (random_profile && sf.profile_file.is_none()) || (random_thickness && th.thickness_file.is_none());
+    if f.study.replicates > 1 && !cases.is_empty() && !varies {
+        p.bad(
+            "study.replicates",
+            format!("is {}, but every replicate would be identical: no case draws a random profile (Eq 3) or thickness (Eq 17)", f.study.replicates),
+            Some("set replicates = 1 (measured or smooth profiles and uniform or measured thickness are deterministic)"),
+        );
+    }
+
     // [output] and [numerics]
-    if let Some((i, v)) = f.output.snapshot_passes.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
-        p.bad(&format!("output.snapshot_passes[{i}]"), format!("must be a pass count ≥ 0, got {v}"), None);
+    for (i, v) in f.output.snapshot_passes.iter().enumerate() {
+        if !(v.is_finite() && *v >= 0.0) {
+            p.bad(&format!("output.snapshot_passes[{i}]"), format!("must be a pass count ≥ 0, got {v}"), None);
+        } else if t.horizon_passes.is_finite() && *v > t.horizon_passes {
+            p.bad(&format!("output.snapshot_passes[{i}]"), format!("{v} passes is beyond traffic.horizon_passes = {}", t.horizon_passes), Some("snapshots are taken during the simulation; lower it or raise the horizon"));
+        } else if f.output.snapshot_passes[..i].contains(v) {
+            p.bad(&format!("output.snapshot_passes[{i}]"), format!("duplicate pass count {v}"), None);
+        }
     }
     let nu = f.numerics;
     if !(1..=4096).contains(&nu.vehicle_substeps) {
@@ -760,8 +1540,12 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
     let surface = match &sf.profile_file {
         None => Some(SurfaceSource::Random { iri_mm_per_m: sf.initial_iri_mm_per_m }),
         Some(file) => {
-            let resolved = if file.is_absolute() { file.clone() } else { path.parent().unwrap_or(Path::new(".")).join(file) };
-            match crate::profile::io::read_profile(&resolved, sf.profile_channel) {
+            let resolved = resolve(path, file);
+            let is_erd = std::fs::read_to_string(&resolved).is_ok_and(|t| crate::profile::io::is_erd(&t));
+            if sf.profile_channel.is_some() && !is_erd && resolved.is_file() {
+                p.bad("surface.profile_channel", format!("is set, but {} is a CSV profile with one elevation column", resolved.display()), Some("remove profile_channel (it selects a channel of an ERD file)"));
+            }
+            match crate::profile::io::read_profile(&resolved, sf.profile_channel.filter(|_| is_erd)) {
                 Err(e) => {
                     p.errs.push(Error::input(&src, "surface.profile_file", e.to_string(), Some("check the path (relative to the study file) and the file's format")));
                     None
@@ -776,6 +1560,48 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
                         None
                     } else {
                         Some(SurfaceSource::Measured { road_m: prof.elevation_m[..need].to_vec(), path: resolved })
+                    }
+                }
+            }
+        }
+    };
+
+    // Measured thickness.
+    let measured_thickness = match &th.thickness_file {
+        None => None,
+        Some(file) => {
+            let resolved = resolve(path, file);
+            let field = "thickness.thickness_file";
+            let read = std::fs::read_to_string(&resolved)
+                .map_err(|e| Error::io(&resolved, e))
+                .and_then(|text| parse_thickness_csv(&text, &resolved.display().to_string()));
+            match read {
+                Err(e) => {
+                    p.errs.push(Error::input(&src, field, e.to_string(), Some("check the path (relative to the study file) and the file's format")));
+                    None
+                }
+                Ok((dx, values)) => {
+                    let need = section.points();
+                    if (dx - s.dx_m).abs() > 1e-6 * s.dx_m {
+                        p.errs.push(Error::input(&src, field, format!("{}: spacing {dx} m differs from section.dx_m = {} m", resolved.display(), s.dx_m), Some("resample the thickness or set section.dx_m to its spacing")));
+                        None
+                    } else if values.len() < need {
+                        p.errs.push(Error::input(&src, field, format!("{}: {} samples, but the section needs {need} ({} m at {} m)", resolved.display(), values.len(), s.length_m, s.dx_m), Some("use a longer thickness record or shorten section.length_m")));
+                        None
+                    } else if (1..=100).contains(&th.levels) && finite_pos(s.subsection_m) {
+                        match crate::profile::subsection_means(&values[..need], s.dx_m, s.subsection_m).and_then(|m| crate::profile::quantize_levels(&m, th.levels)) {
+                            Ok(levels) => {
+                                let lo = levels.values.iter().copied().fold(f64::INFINITY, f64::min);
+                                let hi = levels.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                                Some(MeasuredThickness { levels, range_m: (lo, hi), path: resolved })
+                            }
+                            Err(e) => {
+                                p.errs.push(Error::input(&src, field, format!("{}: {e}", resolved.display()), None));
+                                None
+                            }
+                        }
+                    } else {
+                        None
                     }
                 }
             }
@@ -825,9 +1651,340 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
         base,
         thickness: f.thickness.clone(),
         surface: surface.expect("validated"),
+        measured_thickness,
         numerics: nu,
         output_dir: f.output.dir.clone().unwrap_or_else(|| PathBuf::from("results").join(&f.study.name)),
         file_hash: 0,
         source: path.to_path_buf(),
     })
+}
+
+/// A file named in the study, relative to the study file's folder unless absolute.
+fn resolve(study: &Path, file: &Path) -> PathBuf {
+    if file.is_absolute() {
+        file.to_path_buf()
+    } else {
+        study.parent().unwrap_or(Path::new(".")).join(file)
+    }
+}
+
+/// Unit plausibility of an explicit vehicle: values that only make sense in another unit.
+fn vehicle_units(p: &mut Problems, path: &str, v: &Vehicle) {
+    let speed = v.speed_m_per_s;
+    if speed.is_finite() && speed > 45.0 {
+        let fix = format!("the unit is m/s: {speed} km/h is {:.1} m/s", speed / 3.6);
+        p.bad(&format!("{path}.speed_m_per_s"), format!("{speed} m/s ({:.0} km/h) is faster than any truck", speed * 3.6), Some(&fix));
+    }
+    let q = &v.suspension;
+    for (name, value, least, unit) in [
+        ("sprung_mass_kg", q.sprung_mass_kg, 50.0, "kg (4.5 t is 4500)"),
+        ("unsprung_mass_kg", q.unsprung_mass_kg, 10.0, "kg (0.5 t is 500)"),
+        ("suspension_stiffness_n_per_m", q.suspension_stiffness_n_per_m, 1e3, "N/m (1.6 MN/m is 1.6e6)"),
+        ("tyre_stiffness_n_per_m", q.tyre_stiffness_n_per_m, 1e4, "N/m (3.5 MN/m is 3.5e6)"),
+    ] {
+        if value.is_finite() && value > 0.0 && value < least {
+            let fix = format!("the unit is {unit}");
+            p.bad(&format!("{path}.suspension.{name}"), format!("{value} is implausibly small for a truck wheel station"), Some(&fix));
+        }
+    }
+    let r = match v.tyre {
+        crate::vehicle::Tyre::SuperSingle { radius_m } | crate::vehicle::Tyre::Single { radius_m } | crate::vehicle::Tyre::Dual { radius_m, .. } => radius_m,
+    };
+    if r.is_finite() && r > 1.0 {
+        let fix = format!("the unit is m: {r} mm is {} m", r * 1e-3);
+        p.bad(&format!("{path}.tyre.radius_m"), format!("a contact radius of {r} m is larger than any tyre"), Some(&fix));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use toml::Value as V;
+
+    /// A value of every field (`all`) or of the required ones only.
+    fn example(ty: &Ty, all: bool) -> V {
+        match ty {
+            Ty::Num => V::Float(1.5),
+            Ty::Int { min, .. } => V::Integer((*min).max(1)),
+            Ty::Bool => V::Boolean(true),
+            Ty::Str => V::String("x".into()),
+            Ty::Enum(o) => V::String(o[0].into()),
+            Ty::Table(fields) => V::Table(example_table(fields, all)),
+            Ty::Tagged { tag, variants } => {
+                let mut t = example_table(variants[0].1, all);
+                t.insert((*tag).into(), V::String(variants[0].0.into()));
+                V::Table(t)
+            }
+            Ty::List(e) => V::Array(if all { vec![example(e, all)] } else { vec![] }),
+            Ty::Tables(fields) => V::Array(if all { vec![V::Table(example_table(fields, all))] } else { vec![] }),
+        }
+    }
+
+    fn example_table(fields: &[Field], all: bool) -> Tree {
+        fields.iter().filter(|f| all || f.required.is_some()).map(|f| (f.name.to_owned(), example(&f.ty, all))).collect()
+    }
+
+    /// Every (path, required) of the full example, descending into the first array element.
+    fn locations(fields: &[Field], prefix: Vec<String>, out: &mut Vec<(Vec<String>, bool)>) {
+        for f in fields {
+            let mut p = prefix.clone();
+            p.push(f.name.to_owned());
+            out.push((p.clone(), f.required.is_some()));
+            match f.ty {
+                Ty::Table(sub) => locations(sub, p, out),
+                Ty::Tagged { variants, .. } => locations(variants[0].1, p, out),
+                Ty::Tables(sub) => {
+                    p.push("0".into());
+                    locations(sub, p, out);
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn remove(t: &mut Tree, path: &[String]) {
+        if path.len() == 1 {
+            t.remove(&path[0]);
+            return;
+        }
+        match t.get_mut(&path[0]) {
+            Some(V::Table(sub)) => remove(sub, &path[1..]),
+            Some(V::Array(items)) => match &mut items[path[1].parse::<usize>().unwrap()] {
+                V::Table(sub) => remove(sub, &path[2..]),
+                _ => unreachable!(),
+            },
+            _ => unreachable!(),
+        }
+    }
+
+    fn walk(tree: &mut Tree) -> Vec<Error> {
+        let mut s = Structure { src: "t.toml", errs: Vec::new(), bad: Vec::new(), present: Default::default() };
+        s.table("", tree, SCHEMA, None);
+        s.errs
+    }
+
+    #[test]
+    fn schema_and_serde_types_agree_on_every_field() {
+        let full = example_table(SCHEMA, true);
+        let file = StudyFile::deserialize(V::Table(full.clone())).expect("every schema field is a serde field of the right type");
+        StudyFile::deserialize(V::Table(example_table(SCHEMA, false))).expect("the optional fields are optional");
+        let mut locs = Vec::new();
+        locations(SCHEMA, Vec::new(), &mut locs);
+        assert!(locs.len() > 80, "{}", locs.len());
+        for (path, required) in &locs {
+            let mut t = full.clone();
+            remove(&mut t, path);
+            let ok = StudyFile::deserialize(V::Table(t)).is_ok();
+            assert_eq!(ok, !required, "{}: schema says required = {required}, serde disagrees", path.join("."));
+        }
+        // Every variant of the tyre deserializes with its own fields.
+        if let Ty::Tagged { tag, variants } = TYRE {
+            for (name, fields) in variants {
+                let mut t = example_table(fields, true);
+                t.insert(tag.into(), V::String((*name).into()));
+                crate::vehicle::Tyre::deserialize(V::Table(t)).unwrap_or_else(|e| panic!("{name}: {e}"));
+            }
+        }
+        // Every field serde writes is in the schema (the walk would call it unknown).
+        let V::Table(mut back) = V::try_from(&file).unwrap() else { panic!("not a table") };
+        assert_eq!(walk(&mut back).len(), 0);
+        assert_eq!(back, full);
+    }
+
+    const GOOD: &str = r#"
+[study]
+name = "t"
+seed = 7
+replicates = 2
+[pavement.asphalt]
+thickness_mm = 125
+[climate]
+air_max_c = 18
+air_min_c = 4
+[traffic]
+horizon_passes = 1e5
+increment_months = 1
+[[subgrade_laws]]
+l2 = 3.5
+l1_mm = 4.63e6
+[[fleets]]
+name = "minor-road"
+preset = "minor-road"
+[cases]
+run = ["0", "1", "2", "3"]
+"#;
+
+    fn problems(text: &str, name: &str) -> Vec<(String, String, Option<String>)> {
+        let mut all = Vec::new();
+        match from_text(text, Path::new(name)) {
+            Ok(_) => {}
+            Err(e) => flatten(e, &mut all),
+        }
+        all.into_iter()
+            .map(|e| match e {
+                Error::Input { source_name, field, problem, fix } => {
+                    assert_eq!(source_name, name);
+                    (field, problem, fix)
+                }
+                other => panic!("not an input error: {other}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_good_file_is_valid_in_toml_and_json() {
+        assert_eq!(problems(GOOD, "t.toml"), vec![]);
+        let tree: Tree = toml::from_str(GOOD).unwrap();
+        let json = serde_json::to_string(&tree).unwrap();
+        assert_eq!(problems(&json, "t.json"), vec![]);
+        assert_eq!(from_text(&json, Path::new("t.json")).unwrap().base, from_text(GOOD, Path::new("t.toml")).unwrap().base);
+    }
+
+    #[test]
+    fn structural_and_semantic_problems_are_reported_together_with_paths_and_fixes() {
+        let text = GOOD
+            .replace("thickness_mm = 125", "thickness_m = 125\npoisson = \"0.4\"")
+            .replace("replicates = 2", "replicates = 2.0")
+            .replace("air_min_c = 4", "air_min_c = 4\nwarmest_month = 13")
+            .replace("[[fleets]]", "[[fleets]]\nspeed = 3")
+            .replace("increment_months = 1", "increment_months = 1\nincrements = 5")
+            .replace("horizon_passes = 1e5", "");
+        let got = problems(&text, "bad.toml");
+        let fields: Vec<&str> = got.iter().map(|p| p.0.as_str()).collect();
+        for want in [
+            "pavement.asphalt.thickness_m",
+            "pavement.asphalt.poisson",
+            "pavement.asphalt.thickness_mm",
+            "study.replicates",
+            "climate.warmest_month",
+            "fleets[0].speed",
+            "traffic.increment_months",
+            "traffic.horizon_passes",
+        ] {
+            assert!(fields.contains(&want), "{want} not in {fields:?}");
+        }
+        let find = |f: &str| got.iter().find(|p| p.0 == f).unwrap();
+        assert_eq!(find("pavement.asphalt.thickness_m").2.as_deref(), Some("did you mean `thickness_mm`?"));
+        assert!(find("pavement.asphalt.poisson").2.as_deref().unwrap().contains("without quotes"));
+        assert!(find("study.replicates").2.as_deref().unwrap().contains("2"));
+        assert!(find("traffic.horizon_passes").1.contains("missing"));
+        // The placeholder of the missing thickness produces no spurious semantic finding, and no
+        // path is reported twice.
+        let mut sorted = fields.clone();
+        sorted.sort();
+        sorted.dedup();
+        assert_eq!(sorted.len(), fields.len(), "{fields:?}");
+    }
+
+    #[test]
+    fn misplaced_fields_and_tables_get_hints() {
+        let text = GOOD.replace("[climate]", "[climate]\ncbr_percent = 4").replace("[[fleets]]", "[fleetz]\nname = \"a\"\n[[fleets]]");
+        let got = problems(&text, "t.toml");
+        let cbr = got.iter().find(|p| p.0 == "climate.cbr_percent").unwrap();
+        assert!(cbr.2.as_deref().unwrap().contains("[pavement.subgrade]"), "{cbr:?}");
+        let fz = got.iter().find(|p| p.0 == "fleetz").unwrap();
+        assert_eq!(fz.2.as_deref(), Some("did you mean `fleets`?"));
+        let single = GOOD.replace("[[subgrade_laws]]", "[subgrade_laws]");
+        let got = problems(&single, "t.toml");
+        assert!(got.iter().any(|p| p.0 == "subgrade_laws" && p.2.as_deref().unwrap().contains("[[subgrade_laws]]")), "{got:?}");
+        let enum_typo = GOOD.replace("[cases]", "[damage]\ncycle_counting = \"Peak\"\n[cases]");
+        let got = problems(&enum_typo, "t.toml");
+        assert_eq!(got, vec![("damage.cycle_counting".into(), "unknown value \"Peak\"".into(), Some("did you mean \"peak\"?".into()))]);
+    }
+
+    #[test]
+    fn units_and_combinations_are_checked() {
+        let metres = GOOD.replace("thickness_mm = 125", "thickness_mm = 0.125");
+        let got = problems(&metres, "t.toml");
+        assert_eq!(got.len(), 1);
+        assert!(got[0].2.as_deref().unwrap().contains("125 mm"), "{got:?}");
+        let percent = GOOD.replace("[cases]", "[thickness]\ncov = 6.7\n[cases]");
+        assert!(problems(&percent, "t.toml")[0].2.as_deref().unwrap().contains("0.067"));
+        let criteria = GOOD.replace("[cases]", "[criteria]\nbaseline_case = \"O\"\n[cases]");
+        assert_eq!(problems(&criteria, "t.toml")[0].0, "criteria.baseline_case");
+        let deterministic = GOOD.replace("run = [\"0\", \"1\", \"2\", \"3\"]", "run = [\"0\"]");
+        assert_eq!(problems(&deterministic, "t.toml")[0].0, "study.replicates");
+        let snap = GOOD.replace("[cases]", "[output]\nsnapshot_passes = [5e5]\n[cases]");
+        assert_eq!(problems(&snap, "t.toml")[0].0, "output.snapshot_passes[0]");
+        let channel = GOOD.replace("[cases]", "[surface]\nprofile_channel = 1\n[cases]");
+        assert_eq!(problems(&channel, "t.toml")[0].0, "surface.profile_channel");
+        let kmh = GOOD.replace(
+            "preset = \"minor-road\"",
+            "[[fleets.vehicles]]\nname = \"a\"\nspeed_m_per_s = 80\nshare = 1\nsuspension = { sprung_mass_kg = 4.5, unsprung_mass_kg = 500, suspension_stiffness_n_per_m = 1.6e6, suspension_damping_ns_per_m = 15e3, tyre_stiffness_n_per_m = 3.5e6 }\ntyre = { kind = \"dual\", radius_m = 108, spacing_m = 350 }",
+        );
+        let got: Vec<String> = problems(&kmh, "t.toml").into_iter().map(|p| p.0).collect();
+        assert_eq!(
+            got,
+            vec!["fleets[0].vehicles[0].speed_m_per_s", "fleets[0].vehicles[0].suspension.sprung_mass_kg", "fleets[0].vehicles[0].tyre.radius_m"]
+        );
+    }
+
+    #[test]
+    fn syntax_errors_name_the_line() {
+        let got = problems("[study]\nname = \"t\"\nseed = = 3\n", "t.toml");
+        assert_eq!(got.len(), 1);
+        assert_eq!(got[0].0, "line 3");
+        let got = problems("{\"study\": [1, }", "t.json");
+        assert!(got[0].0.starts_with("line 1 column"), "{got:?}");
+        let got = problems("[1, 2]", "t.json");
+        assert_eq!(got[0].0, "(document)");
+    }
+
+    #[test]
+    fn thickness_csv_is_parsed_and_checked() {
+        let ok = "distance_m,thickness_m\n0.0,0.120\n0.1,0.130\n\n0.2,0.125\n";
+        let (dx, t) = parse_thickness_csv(ok, "h.csv").unwrap();
+        assert!((dx - 0.1).abs() < 1e-12);
+        assert_eq!(t, vec![0.120, 0.130, 0.125]);
+        for (bad, field) in [
+            ("distance_m,elevation_m\n0,0.1\n0.1,0.1\n", "line 1: header"),
+            ("", "header"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,NaN\n", "line 3, field `thickness_m`"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,125\n", "line 3, field `thickness_m`"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,-0.1\n", "line 3, field `thickness_m`"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,0.1\n0.35,0.1\n", "line 3, field `distance_m`"),
+            ("distance_m,thickness_m\n0,0.1\n", "data"),
+            ("distance_m,thickness_m\n0,0.1,3\n", "line 2"),
+        ] {
+            match parse_thickness_csv(bad, "h.csv") {
+                Err(Error::Input { source_name, field: f, .. }) => {
+                    assert_eq!(source_name, "h.csv");
+                    assert_eq!(f, field, "{bad:?}");
+                }
+                other => panic!("{bad:?}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn measured_thickness_is_quantised_and_shared_by_every_replicate() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut csv = String::from("distance_m,thickness_m\n");
+        for i in 0..400 {
+            // 0.10 m for the first 10 m, 0.15 m after: two levels.
+            csv.push_str(&format!("{:.1},{}\n", i as f64 * 0.1, if i < 100 { 0.10 } else { 0.15 }));
+        }
+        std::fs::write(dir.path().join("h.csv"), &csv).unwrap();
+        let text = GOOD.replace("[cases]", "[section]\nlength_m = 30\n[thickness]\nthickness_file = \"h.csv\"\nlevels = 2\n[cases]");
+        let study = dir.path().join("s.toml");
+        let plan = from_text(&text, &study).unwrap();
+        let m = plan.measured_thickness.as_ref().unwrap();
+        assert_eq!(m.levels.values, vec![0.10, 0.15]);
+        assert_eq!(m.levels.index.len(), 60);
+        assert!(m.levels.index[..20].iter().all(|&l| l == 0) && m.levels.index[20..].iter().all(|&l| l == 1));
+        let a = crate::study::plan::replicate_inputs(&plan, 1, 2).unwrap();
+        let b = crate::study::plan::replicate_inputs(&plan, 3, 4).unwrap();
+        assert_eq!(a.thickness, b.thickness);
+        assert_eq!(a.thickness, m.levels);
+        // Too short for the section, wrong spacing, cov alongside: all reported.
+        let short = text.replace("length_m = 30", "length_m = 50");
+        assert_eq!(problems(&short, study.to_str().unwrap())[0].0, "thickness.thickness_file");
+        let cov = text.replace("levels = 2", "levels = 2\ncov = 0.05");
+        assert_eq!(problems(&cov, study.to_str().unwrap())[0].0, "thickness.cov");
+        let spacing = text.replace("length_m = 30", "length_m = 30\ndx_m = 0.2\nsubsection_m = 0.6");
+        let got = problems(&spacing, study.to_str().unwrap());
+        assert!(got.iter().any(|p| p.0 == "thickness.thickness_file" && p.1.contains("spacing")), "{got:?}");
+        let missing = text.replace("h.csv", "nope.csv");
+        assert_eq!(problems(&missing, study.to_str().unwrap())[0].0, "thickness.thickness_file");
+    }
 }
