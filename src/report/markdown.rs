@@ -1,0 +1,308 @@
+//! The text of `DIR/report.md`: study facts, group tables, the comparison with the paper,
+//! the figures (relative links) with a line on how to read each, and the failed realizations.
+//! Deterministic: only values from DIR's files, formatted with fixed precision; no timestamps,
+//! paths or thread counts.
+
+use std::fmt::Write as _;
+
+use super::data::{DirKind, ReportData};
+use super::paper::{self, PaperStudy};
+use super::{case_label, fmt_l2, fmt_m, fmt_pct, fmt_spread, fmt_stats, FigureEntry, FIGURES_DIR};
+use crate::study::spec::{ProfileKind, ThicknessKind};
+use crate::vehicle::LoadMode;
+
+/// Escapes `|` so a value cannot break a Markdown table.
+fn cell(s: &str) -> String {
+    s.replace('|', "\\|").replace('\n', " ")
+}
+
+fn row(out: &mut String, cells: &[String]) {
+    let cells: Vec<String> = cells.iter().map(|c| cell(c)).collect();
+    let _ = writeln!(out, "| {} |", cells.join(" | "));
+}
+
+fn header(out: &mut String, cells: &[&str]) {
+    let _ = writeln!(out, "| {} |", cells.join(" | "));
+    let _ = writeln!(out, "|{}|", cells.iter().map(|_| "---").collect::<Vec<_>>().join("|"));
+}
+
+fn plural(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// The whole report.md text.
+pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry], notes: &[String]) -> String {
+    let mut o = String::new();
+    let s = &data.study;
+    let _ = writeln!(o, "# wlppm report — study `{}`\n", s.name);
+    let panels = super::panel_keys(data);
+    let laws = {
+        let mut v: Vec<(u64, u64)> = panels.iter().map(|p| (p.l2.to_bits(), p.l1_mm.to_bits())).collect();
+        v.dedup();
+        v.len()
+    };
+    let fleets = {
+        let mut v: Vec<&String> = Vec::new();
+        for p in &panels {
+            if !v.contains(&&p.fleet) {
+                v.push(&p.fleet);
+            }
+        }
+        v.len()
+    };
+    match data.kind {
+        DirKind::Run => {
+            let reps = data.groups.iter().map(|g| g.replicates + g.failed_realizations).max().unwrap_or(0);
+            let _ = writeln!(
+                o,
+                "Results of `wlppm run`: study **{}**, seed {}, {} = {} × {} × {} × {}.",
+                s.name,
+                s.seed,
+                plural(s.realizations as usize, "realization", "realizations"),
+                plural(laws, "subgrade law", "subgrade laws"),
+                plural(fleets, "fleet", "fleets"),
+                plural(s.cases.len(), "case", "cases"),
+                plural(reps as usize, "replicate", "replicates"),
+            );
+        }
+        DirKind::Instance => {
+            let g = &data.groups[0];
+            let _ = writeln!(
+                o,
+                "One realization from `wlppm simulate`: study **{}**, seed {}, {}, L2 = {} (L1 = {:e} mm), fleet {}, \
+                 after {} M passes.",
+                s.name,
+                s.seed,
+                case_label(&g.case),
+                fmt_l2(g.l2),
+                g.l1_mm,
+                g.fleet,
+                data.finals[0].as_ref().and_then(|f| f.passes.mean).map(fmt_m).unwrap_or_else(|| "?".to_owned()),
+            );
+        }
+    }
+    if let Some(d) = &s.description {
+        let _ = writeln!(o, "\n> {}", d.replace('\n', " "));
+    }
+    let c = &s.criteria;
+    let metrics = match data.kind {
+        DirKind::Run => format!(
+            " PLRF (Eq 18) is relative to {}, SE (Eq 19) to {}.",
+            case_label(&c.baseline_case),
+            case_label(&c.reference_case)
+        ),
+        DirKind::Instance => String::new(),
+    };
+    let _ = writeln!(
+        o,
+        "\nCriteria ({}): critical when rut95 ≥ {} mm or fatigue95 ≥ {}; failure at {} mm or {}.{metrics} \
+         rut95 and fatigue95 are {}th percentiles over the section's points; passes are cumulative passes of \
+         the whole fleet (M = million).{}",
+        match &s.criteria_source {
+            Some(f) => format!("from `{f}`"),
+            None => "thresholds drawn in the figures are the paper's defaults: DIR has no study copy".to_owned(),
+        },
+        c.critical_rut_mm,
+        c.critical_fatigue,
+        c.failure_rut_mm,
+        c.failure_fatigue,
+        c.percentile,
+        if s.criteria_source.is_none() && data.kind == DirKind::Instance {
+            " The lives in the table below are those `wlppm simulate` computed with the study's own criteria."
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(o, "\nRead from: {}.", data.sources.iter().map(|x| format!("`{x}`")).collect::<Vec<_>>().join(", "));
+    for w in &data.warnings {
+        let _ = writeln!(o, "\n**Warning recorded by the run:** {}", w.replace('\n', " "));
+    }
+
+    // Cases.
+    let _ = writeln!(o, "\n## Cases\n");
+    header(&mut o, &["case", "initial profile", "asphalt thickness", "loads", "modulus feedback"]);
+    for ci in &s.cases {
+        match &ci.def {
+            Some(d) => row(
+                &mut o,
+                &[
+                    case_label(&ci.name),
+                    match d.profile {
+                        ProfileKind::Smooth => "smooth (flat)".to_owned(),
+                        ProfileKind::Random => "random".to_owned(),
+                    },
+                    match d.thickness {
+                        ThicknessKind::Uniform => "uniform".to_owned(),
+                        ThicknessKind::Random => "random (Eq 17)".to_owned(),
+                    },
+                    match d.loads {
+                        LoadMode::Static => "static".to_owned(),
+                        LoadMode::Dynamic => "dynamic (quarter-car)".to_owned(),
+                    },
+                    match d.modulus_feedback {
+                        Some(true) => "on".to_owned(),
+                        Some(false) => "off".to_owned(),
+                        None => s
+                            .file
+                            .as_ref()
+                            .map(|f| if f.damage.modulus_feedback { "on (study default)" } else { "off (study default)" })
+                            .unwrap_or("study default")
+                            .to_owned(),
+                    },
+                ],
+            ),
+            None => {
+                let unknown = "not recorded (no study copy in DIR)".to_owned();
+                row(&mut o, &[case_label(&ci.name), unknown.clone(), unknown.clone(), unknown.clone(), unknown])
+            }
+        }
+    }
+
+    // Lives.
+    let _ = writeln!(o, "\n## Lives per group\n");
+    let _ = writeln!(
+        o,
+        "Passes to critical and failure conditions over replicates: mean [95 % CI of the mean], 5–95 % spread, \
+         and n = replicates that reached the condition within the horizon (out of those with a history)."
+    );
+    for p in &panels {
+        let _ = writeln!(o, "\n### {} (L1 = {:e} mm)\n", p.text, p.l1_mm);
+        header(
+            &mut o,
+            &[
+                "case",
+                "replicates",
+                "failure mode",
+                "critical passes (M): mean [CI]",
+                "p05 – p95",
+                "n",
+                "failure passes (M): mean [CI]",
+                "p05 – p95",
+                "n",
+            ],
+        );
+        for g in data.groups.iter().filter(|g| g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet) {
+            let failed = if g.failed_realizations > 0 { format!(" (+{} failed)", g.failed_realizations) } else { String::new() };
+            row(
+                &mut o,
+                &[
+                    case_label(&g.case),
+                    format!("{}{failed}", g.replicates),
+                    g.failure_mode.map(|m| m.as_str().to_owned()).unwrap_or_else(|| "–".to_owned()),
+                    fmt_stats(&g.critical_passes, &fmt_m, ""),
+                    fmt_spread(&g.critical_passes, &fmt_m, ""),
+                    g.critical_passes.n.to_string(),
+                    fmt_stats(&g.failure_passes, &fmt_m, ""),
+                    fmt_spread(&g.failure_passes, &fmt_m, ""),
+                    g.failure_passes.n.to_string(),
+                ],
+            );
+        }
+    }
+
+    // PLRF and SE.
+    if data.kind == DirKind::Run {
+        let _ = writeln!(o, "\n## PLRF and SE per group\n");
+        let _ = writeln!(
+            o,
+            "Computed per replicate (the cases of a replicate share its road and thickness), then summarised: \
+             mean [95 % CI of the mean], 5–95 % spread, n = replicates where the value is defined."
+        );
+        for p in &panels {
+            let _ = writeln!(o, "\n### {}\n", p.text);
+            header(&mut o, &["case", "PLRF (%): mean [CI]", "p05 – p95", "n", "SE (%): mean [CI]", "p05 – p95", "n"]);
+            for g in data.groups.iter().filter(|g| g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet) {
+                row(
+                    &mut o,
+                    &[
+                        case_label(&g.case),
+                        fmt_stats(&g.plrf_percent, &fmt_pct, ""),
+                        fmt_spread(&g.plrf_percent, &fmt_pct, ""),
+                        g.plrf_percent.n.to_string(),
+                        fmt_stats(&g.se_percent, &fmt_pct, ""),
+                        fmt_spread(&g.se_percent, &fmt_pct, ""),
+                        g.se_percent.n.to_string(),
+                    ],
+                );
+            }
+        }
+    }
+
+    // Comparison with the paper.
+    if let Some(which) = paper {
+        let rows = paper::comparisons(data, which);
+        let name = match which {
+            PaperStudy::MinorRoad => "minor-road parameter study (Figs 8–10)",
+            PaperStudy::SimplifiedCase => "simplified case study (Figs 5–7)",
+        };
+        let _ = writeln!(o, "\n## Comparison with the paper\n");
+        let reps = data.groups.iter().map(|g| g.replicates).max().unwrap_or(0);
+        let ours = if reps >= 2 {
+            "**this study** gives the mean [95 % CI] over replicates and their 5–95 % spread. A target counts as \
+             met when the paper's value lies inside the spread and the mean is close."
+        } else {
+            "**this study** has one realization per case, as the paper did, so the verdict is the ratio of the \
+             two values (no spread to compare against)."
+        };
+        let _ = writeln!(
+            o,
+            "This study is recognised as the paper's {name}. **Paper** values are those printed in \"Modelling \
+             Whole-Life Pavement Performance\" (one realization each; DESIGN.md §3); {ours}"
+        );
+        let caveats = paper::caveats(data, which);
+        if !caveats.is_empty() {
+            let _ = writeln!(o, "\n**Set-up differs from the paper's, so the comparison is indicative only:**\n");
+            for c in &caveats {
+                let _ = writeln!(o, "- {c}");
+            }
+        }
+        if rows.is_empty() {
+            let _ = writeln!(o, "\nNo quantity of the paper's could be computed from this directory.");
+        } else {
+            let _ = writeln!(o);
+            header(&mut o, &["setting", "quantity", "paper", "this study", "5–95 % spread", "verdict"]);
+            for r in &rows {
+                row(
+                    &mut o,
+                    &[
+                        r.setting.clone(),
+                        r.quantity.clone(),
+                        r.paper.clone(),
+                        r.ours.clone(),
+                        r.spread.clone(),
+                        r.verdict.clone(),
+                    ],
+                );
+            }
+        }
+    }
+
+    // Figures.
+    let _ = writeln!(o, "\n## Figures\n");
+    let _ = writeln!(
+        o,
+        "Each figure is a PNG (embedded) and an SVG with the same content, in `{FIGURES_DIR}/`. Colours mark \
+         the cases and are the same in every figure."
+    );
+    for n in notes {
+        let _ = writeln!(o, "\n*{n}*");
+    }
+    for f in figs {
+        let _ = writeln!(o, "\n### {}\n", f.heading);
+        let _ = writeln!(o, "![{}]({FIGURES_DIR}/{}.png)\n", cell(&f.heading), f.stem);
+        let _ = writeln!(o, "*How to read:* {} ([SVG]({FIGURES_DIR}/{}.svg))", f.how_to_read, f.stem);
+    }
+
+    // Failed realizations.
+    let _ = writeln!(o, "\n## Failed realizations\n");
+    if data.failed.is_empty() {
+        let _ = writeln!(o, "None.");
+    } else {
+        let _ = writeln!(o, "{} realizations ended in an error (recorded with status \"error\"):\n", data.failed.len());
+        header(&mut o, &["realization", "error"]);
+        for f in &data.failed {
+            row(&mut o, &[format!("`{}`", f.id), f.message.clone()]);
+        }
+    }
+    o
+}

@@ -1,0 +1,426 @@
+//! The paper's reported values (DESIGN.md §3, from "Modelling Whole-Life Pavement Performance",
+//! sections "Simplified case study" and "Parameter study", Figs 6–10) and the side-by-side
+//! comparison with a study's results.
+//!
+//! The paper's values are shown only where the study is recognisably the paper's:
+//! by name (`minor_road`, its miniature `smoke`, `simplified_case`) or by its factors (the
+//! minor road: cases "0"–"3" with a paper subgrade law (L2, L1) = (3.5, 4.63e6 mm) or
+//! (1, 2.47e-3 mm) and a fleet named "minor-road"; the simplified case: a "weak-spots" case or the
+//! law (4, 3.31e8 mm) with the "steel-22.5" fleet). Where the study's set-up differs from the
+//! paper's (section length, horizon), the report says so next to the comparison.
+//!
+//! The paper used one realization; the study reports the distribution over replicates. Following
+//! DESIGN.md §3 a target counts as met when the paper's value lies inside the replicate 5–95 %
+//! spread and the mean is close; the table shows both so the reader can judge.
+
+use super::data::{band_at, ReportData};
+use super::{fmt_l2, fmt_m, fmt_mm, fmt_passes, fmt_pct, fmt_spread, fmt_stats};
+use crate::aggregate::SummaryStats;
+
+/// Which of the paper's studies a results directory reproduces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PaperStudy {
+    /// The minor-road parameter study (Figs 8–10).
+    MinorRoad,
+    /// The simplified case study (Figs 5–7).
+    SimplifiedCase,
+}
+
+/// The paper's minor-road values.
+pub mod minor_road {
+    /// L2 = 3.5 (with L1 = 4.63e6 mm): case 3 fails by rutting after ≈ 0.48 M passes.
+    pub const L2_BROWN: f64 = 3.5;
+    /// L1 (mm) paired with L2 = 3.5.
+    pub const L1_BROWN_MM: f64 = 4.63e6;
+    /// Passes to failure of case 3 at L2 = 3.5.
+    pub const BROWN_CASE3_FAILURE_PASSES: f64 = 0.48e6;
+    /// PLRF (%) of cases 1, 2, 3 at L2 = 3.5.
+    pub const BROWN_PLRF: [(&str, f64); 3] = [("1", 48.0), ("2", 58.7), ("3", 66.7)];
+    /// SE (%) of cases 0, 1, 2 at L2 = 3.5.
+    pub const BROWN_SE: [(&str, f64); 3] = [("0", 63.1), ("1", 28.2), ("2", 16.5)];
+    /// L2 = 1 (with L1 = 2.47e-3 mm): case 3 fails by fatigue after ≈ 0.55 M passes.
+    pub const L2_LINEAR: f64 = 1.0;
+    /// L1 (mm) paired with L2 = 1.
+    pub const L1_LINEAR_MM: f64 = 2.47e-3;
+    /// Passes to failure of case 3 at L2 = 1.
+    pub const LINEAR_CASE3_FAILURE_PASSES: f64 = 0.55e6;
+    /// 95th-percentile rut (mm) of case 3 when it fails at L2 = 1.
+    pub const LINEAR_CASE3_RUT95_AT_FAILURE_MM: f64 = 1.5;
+    /// SE (%) of cases 0, 1, 2 at L2 = 1.
+    pub const LINEAR_SE: [(&str, f64); 3] = [("0", 90.6), ("1", 69.4), ("2", 70.9)];
+    /// The paper's section length (m) and the horizon needed to see case 3 fail at both laws.
+    pub const SECTION_M: f64 = 100.0;
+}
+
+/// The paper's simplified-case values.
+pub mod simplified {
+    /// Mean rut (mm) of the static, uniform, flat case after 20.75 M passes.
+    pub const CASE0_MEAN_RUT_MM: f64 = 20.0;
+    /// Share of that rut in the asphalt.
+    pub const CASE0_ASPHALT_SHARE: f64 = 0.5;
+    /// The pass count of the paper's last profile.
+    pub const PASSES: f64 = 20.75e6;
+    /// L2 of Fig 7, where the local depression appears.
+    pub const L2_DEPRESSION: f64 = 4.0;
+    /// L1 (mm) paired with L2 = 4.
+    pub const L1_DEPRESSION_MM: f64 = 3.31e8;
+    /// Depth of the local depression (mm below the original surface).
+    pub const DEPRESSION_DEPTH_MM: f64 = 40.0;
+    /// Length of the local depression (m).
+    pub const DEPRESSION_LENGTH_M: f64 = 4.0;
+    /// The paper's section length (m).
+    pub const SECTION_M: f64 = 100.0;
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-30)
+}
+
+/// Recognises the paper's studies by name, else by factors (see the module doc).
+pub fn recognise(data: &ReportData) -> Option<PaperStudy> {
+    match data.study.name.as_str() {
+        "minor_road" | "smoke" => return Some(PaperStudy::MinorRoad),
+        "simplified_case" => return Some(PaperStudy::SimplifiedCase),
+        _ => {}
+    }
+    let has_case = |c: &str| data.groups.iter().any(|g| g.case == c);
+    let has_fleet = |f: &str| data.groups.iter().any(|g| g.fleet == f);
+    let has_law = |l2: f64, l1: f64| data.groups.iter().any(|g| close(g.l2, l2) && close(g.l1_mm, l1));
+    use minor_road as m;
+    if ["0", "1", "2", "3"].iter().all(|c| has_case(c))
+        && has_fleet("minor-road")
+        && (has_law(m::L2_BROWN, m::L1_BROWN_MM) || has_law(m::L2_LINEAR, m::L1_LINEAR_MM))
+    {
+        return Some(PaperStudy::MinorRoad);
+    }
+    if has_case("weak-spots")
+        || (has_fleet("steel-22.5") && has_law(simplified::L2_DEPRESSION, simplified::L1_DEPRESSION_MM))
+    {
+        return Some(PaperStudy::SimplifiedCase);
+    }
+    None
+}
+
+/// One row of the comparison table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// Which part of the study (e.g. "minor road, L2 = 3.5").
+    pub setting: String,
+    /// The quantity compared.
+    pub quantity: String,
+    /// The paper's value as text.
+    pub paper: String,
+    /// This study's value as text (mean [95 % CI], or the single value).
+    pub ours: String,
+    /// This study's 5–95 % spread over replicates, or "–".
+    pub spread: String,
+    /// Verdict: "inside the spread", "outside the spread", "agrees", "differs", or "not reached".
+    pub verdict: String,
+}
+
+/// Differences between the study's set-up and the paper's that make the comparison indicative
+/// only (empty when the set-ups agree or the study copy is absent).
+pub fn caveats(data: &ReportData, which: PaperStudy) -> Vec<String> {
+    let mut out = Vec::new();
+    let Some(f) = &data.study.file else { return out };
+    let (section, name) = match which {
+        PaperStudy::MinorRoad => (minor_road::SECTION_M, "minor road"),
+        PaperStudy::SimplifiedCase => (simplified::SECTION_M, "simplified case"),
+    };
+    if !close(f.section.length_m, section) {
+        out.push(format!(
+            "section {} m long (the paper's {name}: {} m)",
+            f.section.length_m, section
+        ));
+    }
+    {
+        let h = f.traffic.horizon_passes;
+        if which == PaperStudy::MinorRoad && h < minor_road::LINEAR_CASE3_FAILURE_PASSES {
+            out.push(format!(
+                "horizon {} passes, shorter than the paper's case-3 lives (0.48 M and 0.55 M): lives beyond it are not reached",
+                fmt_passes(h)
+            ));
+        }
+        if which == PaperStudy::SimplifiedCase && h < simplified::PASSES * (1.0 - 1e-9) {
+            out.push(format!("horizon {} passes (the paper: 20.75 M)", fmt_passes(h)));
+        }
+    }
+    out
+}
+
+fn verdict_stats(s: &SummaryStats, paper: f64) -> String {
+    match (s.p05, s.p95, s.mean) {
+        (Some(lo), Some(hi), Some(m)) if s.n >= 2 => {
+            let side = if paper >= lo && paper <= hi { "inside the spread" } else { "outside the spread" };
+            format!("{side}; mean / paper = {:.2}", m / paper)
+        }
+        (_, _, Some(m)) => format!("ours / paper = {:.2}", m / paper),
+        _ => "not reached".to_owned(),
+    }
+}
+
+
+/// The comparison rows for a recognised study (see [`recognise`]).
+pub fn comparisons(data: &ReportData, which: PaperStudy) -> Vec<Comparison> {
+    match which {
+        PaperStudy::MinorRoad => minor_road_rows(data),
+        PaperStudy::SimplifiedCase => simplified_rows(data),
+    }
+}
+
+fn group<'a>(data: &'a ReportData, l2: f64, l1: f64, case: &str) -> Option<(usize, &'a crate::aggregate::GroupSummary)> {
+    data.groups
+        .iter()
+        .enumerate()
+        .find(|(_, g)| close(g.l2, l2) && close(g.l1_mm, l1) && g.case == case)
+}
+
+fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
+    use minor_road as m;
+    let mut rows = Vec::new();
+    let laws = [(m::L2_BROWN, m::L1_BROWN_MM), (m::L2_LINEAR, m::L1_LINEAR_MM)];
+    for (l2, l1) in laws {
+        let setting = format!("minor road, L2 = {}", fmt_l2(l2));
+        let brown = close(l2, m::L2_BROWN);
+        if let Some((_, g)) = group(data, l2, l1, "3") {
+            let (mode, passes) = if brown {
+                ("rut", m::BROWN_CASE3_FAILURE_PASSES)
+            } else {
+                ("fatigue", m::LINEAR_CASE3_FAILURE_PASSES)
+            };
+            let ours_mode = g.failure_mode.map(|f| f.as_str()).unwrap_or("none within the horizon");
+            rows.push(Comparison {
+                setting: setting.clone(),
+                quantity: "case 3: failure mode (most replicates)".to_owned(),
+                paper: mode.to_owned(),
+                ours: format!(
+                    "{ours_mode} ({} of {} replicates failed within the horizon)",
+                    g.failure_passes.n, g.replicates
+                ),
+                spread: "–".to_owned(),
+                verdict: if ours_mode == mode { "agrees" } else { "differs" }.to_owned(),
+            });
+            rows.push(Comparison {
+                setting: setting.clone(),
+                quantity: "case 3: passes to failure".to_owned(),
+                paper: format!("≈ {}", fmt_passes(passes)),
+                ours: fmt_stats(&g.failure_passes, &fmt_m, " M"),
+                spread: fmt_spread(&g.failure_passes, &fmt_m, " M"),
+                verdict: verdict_stats(&g.failure_passes, passes),
+            });
+            if !brown {
+                let curve = data
+                    .curves
+                    .iter()
+                    .find(|c| close(c.l2, l2) && close(c.l1_mm, l1) && c.case == "3" && c.fleet == g.fleet);
+                let at = g.failure_passes.mean;
+                let value = curve.zip(at).and_then(|(c, at)| band_at(&c.passes, &c.rut_p95_mm, at));
+                let paper = m::LINEAR_CASE3_RUT95_AT_FAILURE_MM;
+                rows.push(Comparison {
+                    setting: setting.clone(),
+                    quantity: "case 3: rut95 at its mean failure life (median of the replicate band)".to_owned(),
+                    paper: format!("≈ {} mm", fmt_mm(paper)),
+                    ours: value.map(|v| format!("{} mm", fmt_mm(v.0))).unwrap_or_else(|| "not reached".to_owned()),
+                    spread: value
+                        .filter(|_| curve.is_some_and(|c| c.replicates >= 2))
+                        .map(|v| format!("{} – {} mm", fmt_mm(v.1), fmt_mm(v.2)))
+                        .unwrap_or_else(|| "–".to_owned()),
+                    verdict: match value {
+                        Some((med, lo, hi)) if curve.is_some_and(|c| c.replicates >= 2) => {
+                            let side =
+                                if paper >= lo && paper <= hi { "inside the spread" } else { "outside the spread" };
+                            format!("{side}; median / paper = {:.2}", med / paper)
+                        }
+                        Some((med, _, _)) => format!("ours / paper = {:.2}", med / paper),
+                        None => "not reached".to_owned(),
+                    },
+                });
+            }
+        }
+        if brown {
+            for (case, paper) in m::BROWN_PLRF {
+                if let Some((_, g)) = group(data, l2, l1, case) {
+                    rows.push(metric_row(&setting, &format!("case {case}: PLRF (Eq 18)"), &g.plrf_percent, paper));
+                }
+            }
+        }
+        let se = if brown { m::BROWN_SE } else { m::LINEAR_SE };
+        for (case, paper) in se {
+            if let Some((_, g)) = group(data, l2, l1, case) {
+                rows.push(metric_row(&setting, &format!("case {case}: SE (Eq 19)"), &g.se_percent, paper));
+            }
+        }
+    }
+    rows
+}
+
+fn metric_row(setting: &str, quantity: &str, s: &SummaryStats, paper: f64) -> Comparison {
+    Comparison {
+        setting: setting.to_owned(),
+        quantity: quantity.to_owned(),
+        paper: format!("{} %", fmt_pct(paper)),
+        ours: fmt_stats(s, &fmt_pct, " %"),
+        spread: fmt_spread(s, &fmt_pct, " %"),
+        verdict: verdict_stats(s, paper),
+    }
+}
+
+/// The local depression of a final profile: the deepest point, its extent and its thickness.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Depression {
+    /// Pass count of the profile.
+    pub passes: f64,
+    /// Largest rut depth (mm below the original surface).
+    pub depth_mm: f64,
+    /// Median rut over the section (the "static" rut, mm).
+    pub median_rut_mm: f64,
+    /// Where the deepest point is (m).
+    pub x_m: f64,
+    /// Length (m) of the contiguous stretch around the deepest point that is deeper than half-way
+    /// between the median rut and the deepest point (full width at half the excess depth).
+    pub length_m: f64,
+    /// Asphalt thickness (mm) at the deepest point.
+    pub thickness_mm: f64,
+    /// Thinnest asphalt (mm) anywhere in the section.
+    pub thinnest_mm: f64,
+    /// Rank of the deepest point's thickness among the distinct thickness levels (0 = thinnest).
+    pub level_rank: usize,
+    /// Number of distinct thickness levels in the section.
+    pub levels: usize,
+}
+
+/// The depression of (`l2`, `case`)'s last profile snapshot in `data.profiles`.
+pub fn depression(data: &ReportData, l2: f64, l1: f64, case: &str) -> Option<Depression> {
+    let rows: Vec<_> =
+        data.profiles.iter().filter(|r| close(r.l2, l2) && close(r.l1_mm, l1) && r.case == case).collect();
+    let last = rows.iter().map(|r| r.passes).fold(f64::NAN, f64::max);
+    if !last.is_finite() {
+        return None;
+    }
+    let mut pts: Vec<_> = rows.into_iter().filter(|r| r.passes == last).collect();
+    pts.sort_by(|a, b| a.x_m.total_cmp(&b.x_m));
+    if pts.len() < 3 {
+        return None;
+    }
+    let ruts: Vec<f64> = pts.iter().map(|r| r.rut_mm).collect();
+    let median = crate::aggregate::percentile(&ruts, 50.0).ok().flatten()?;
+    let (imax, &depth) = ruts.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let half = median + 0.5 * (depth - median);
+    let (mut lo, mut hi) = (imax, imax);
+    while lo > 0 && ruts[lo - 1] >= half {
+        lo -= 1;
+    }
+    while hi + 1 < ruts.len() && ruts[hi + 1] >= half {
+        hi += 1;
+    }
+    let dx = if pts.len() > 1 { (pts[pts.len() - 1].x_m - pts[0].x_m) / (pts.len() - 1) as f64 } else { 0.0 };
+    let mut levels: Vec<f64> = pts.iter().map(|r| r.thickness_m).collect();
+    levels.sort_by(f64::total_cmp);
+    levels.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let t = pts[imax].thickness_m;
+    let rank = levels.iter().position(|&l| (l - t).abs() < 1e-9).unwrap_or(0);
+    Some(Depression {
+        passes: last,
+        depth_mm: depth,
+        median_rut_mm: median,
+        x_m: pts[imax].x_m,
+        length_m: (hi - lo + 1) as f64 * dx,
+        thickness_mm: t * 1e3,
+        thinnest_mm: levels.first().copied().unwrap_or(t) * 1e3,
+        level_rank: rank,
+        levels: levels.len(),
+    })
+}
+
+fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
+    use simplified as s;
+    let mut rows = Vec::new();
+    let mut laws: Vec<(f64, f64)> = Vec::new();
+    for g in &data.groups {
+        if !laws.iter().any(|&(a, b)| close(a, g.l2) && close(b, g.l1_mm)) {
+            laws.push((g.l2, g.l1_mm));
+        }
+    }
+    for &(l2, l1) in &laws {
+        let setting = format!("simplified case, L2 = {}", fmt_l2(l2));
+        if let Some((i, _)) = group(data, l2, l1, "0") {
+            if let Some(f) = &data.finals[i] {
+                let at = f.passes.mean.map(fmt_passes).unwrap_or_default();
+                rows.push(Comparison {
+                    setting: setting.clone(),
+                    quantity: format!("case 0 (static, uniform, flat): mean rut after {at} passes"),
+                    paper: format!("≈ {} mm after 20.75 M", fmt_mm(s::CASE0_MEAN_RUT_MM)),
+                    ours: fmt_stats(&f.rut_mean_mm, &fmt_mm, " mm"),
+                    spread: fmt_spread(&f.rut_mean_mm, &fmt_mm, " mm"),
+                    verdict: verdict_stats(&f.rut_mean_mm, s::CASE0_MEAN_RUT_MM),
+                });
+                if let (Some(a), Some(t)) = (f.rut_asphalt_mean_mm.mean, f.rut_mean_mm.mean) {
+                    if t > 0.0 {
+                        rows.push(Comparison {
+                            setting: setting.clone(),
+                            quantity: "case 0: share of the mean rut in the asphalt".to_owned(),
+                            paper: "≈ half".to_owned(),
+                            ours: format!("{} % ({} of {} mm)", fmt_pct(100.0 * a / t), fmt_mm(a), fmt_mm(t)),
+                            spread: "–".to_owned(),
+                            verdict: format!("ours / paper = {:.2}", (a / t) / s::CASE0_ASPHALT_SHARE),
+                        });
+                    }
+                }
+            }
+        }
+        if close(l2, s::L2_DEPRESSION) {
+            for case in ["weak-spots-no-feedback", "weak-spots"] {
+                let Some(d) = depression(data, l2, l1, case) else { continue };
+                let q = format!("{case} after {} passes: local depression", fmt_passes(d.passes));
+                rows.push(Comparison {
+                    setting: setting.clone(),
+                    quantity: format!("{q}: depth (largest rut)"),
+                    paper: format!("≈ {} mm", fmt_mm(s::DEPRESSION_DEPTH_MM)),
+                    ours: format!("{} mm at x = {:.1} m (median rut {} mm)", fmt_mm(d.depth_mm), d.x_m, fmt_mm(d.median_rut_mm)),
+                    spread: "–".to_owned(),
+                    verdict: format!("ours / paper = {:.2}", d.depth_mm / s::DEPRESSION_DEPTH_MM),
+                });
+                rows.push(Comparison {
+                    setting: setting.clone(),
+                    quantity: format!("{q}: length (width at half its depth below the median rut)"),
+                    paper: format!("≈ {} m", s::DEPRESSION_LENGTH_M),
+                    ours: format!("{:.1} m", d.length_m),
+                    spread: "–".to_owned(),
+                    verdict: format!("ours / paper = {:.2}", d.length_m / s::DEPRESSION_LENGTH_M),
+                });
+                rows.push(Comparison {
+                    setting: setting.clone(),
+                    quantity: format!("{q}: asphalt thickness at its deepest point"),
+                    paper: "where the asphalt is thinnest".to_owned(),
+                    ours: format!(
+                        "{:.1} mm, level {} of {} from the thinnest (thinnest {:.1} mm)",
+                        d.thickness_mm,
+                        d.level_rank + 1,
+                        d.levels,
+                        d.thinnest_mm
+                    ),
+                    spread: "–".to_owned(),
+                    verdict: if d.level_rank == 0 { "agrees" } else { "differs" }.to_owned(),
+                });
+            }
+        }
+        if close(l2, 1.0) {
+            let a = group(data, l2, l1, "weak-spots").and_then(|(i, _)| data.finals[i].as_ref());
+            let b = group(data, l2, l1, "weak-spots-no-feedback").and_then(|(i, _)| data.finals[i].as_ref());
+            if let (Some(a), Some(b)) = (a, b) {
+                if let (Some(with), Some(without)) = (a.rut_p95_mm.mean, b.rut_p95_mm.mean) {
+                    let rel = if without.abs() > 0.0 { 100.0 * (with - without) / without } else { 0.0 };
+                    rows.push(Comparison {
+                        setting: setting.clone(),
+                        quantity: "effect of modulus feedback: final rut95, weak-spots vs weak-spots-no-feedback".to_owned(),
+                        paper: "virtually no effect".to_owned(),
+                        ours: format!("{} vs {} mm ({:+.1} %)", fmt_mm(with), fmt_mm(without), rel),
+                        spread: "–".to_owned(),
+                        verdict: if rel.abs() < 5.0 { "agrees (< 5 %)" } else { "differs (≥ 5 %)" }.to_owned(),
+                    });
+                }
+            }
+        }
+    }
+    rows
+}
