@@ -43,7 +43,6 @@ pub mod damage;
 pub mod error;
 pub mod materials;
 pub mod profile;
-pub mod regress;
 pub mod report;
 pub mod response;
 pub mod rng;
