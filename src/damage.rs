@@ -115,6 +115,19 @@ impl ModulusDegradation {
 /// contribute. Returns the largest value (it may be negative only if I < 0 everywhere).
 #[inline]
 pub fn peak_response(force: &[f64], half: &[f64], j: usize) -> f64 {
+    let n = half.len();
+    if n > 0 && j + 1 >= n && j + n <= force.len() {
+        // Interior point: every offset is inside `force` — a branch-free loop over slices.
+        let fwd = &force[j + 1..j + n];
+        let back = &force[j + 1 - n..j];
+        let mut best = force[j] * half[0];
+        for ((&f, &b), &h) in fwd.iter().zip(back.iter().rev()).zip(&half[1..]) {
+            let (x, y) = (f * h, b * h);
+            best = if x > best { x } else { best };
+            best = if y > best { y } else { best };
+        }
+        return best;
+    }
     let mut best = force.get(j).map_or(f64::NEG_INFINITY, |f| f * half[0]);
     for (k, &ik) in half.iter().enumerate().skip(1) {
         if let Some(&f) = force.get(j + k) {
@@ -132,6 +145,16 @@ pub fn peak_response(force: &[f64], half: &[f64], j: usize) -> f64 {
 /// Multiply by dx/V for the viscous rut per pass.
 #[inline]
 pub fn convolve_at(force: &[f64], half: &[f64], j: usize) -> f64 {
+    let n = half.len();
+    if n > 0 && j + 1 >= n && j + n <= force.len() {
+        let fwd = &force[j + 1..j + n];
+        let back = &force[j + 1 - n..j];
+        let mut s = force[j] * half[0];
+        for ((&f, &b), &h) in fwd.iter().zip(back.iter().rev()).zip(&half[1..]) {
+            s += (f + b) * h;
+        }
+        return s;
+    }
     let mut s = force.get(j).map_or(0.0, |f| f * half[0]);
     for (k, &ik) in half.iter().enumerate().skip(1) {
         let fwd = force.get(j + k).copied().unwrap_or(0.0);

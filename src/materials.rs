@@ -105,6 +105,7 @@ pub fn loading_time(h_mm: f64, v_kmh: f64) -> f64 {
 
 /// Eq 4: bitumen stiffness E_b (MPa). Returns 0 when the asphalt is at or above the softening
 /// point (the nomograph fit has no meaning there; the caller's warning says so).
+#[allow(clippy::approx_constant)] // the paper writes 2.718 for e; kept as printed
 pub fn bitumen_stiffness(loading_time_s: f64, pi_r: f64, t_rb_r: f64, t_asp: f64) -> f64 {
     let dt = (t_rb_r - t_asp).max(0.0);
     1.157e-7 * loading_time_s.powf(-0.368) * 2.718f64.powf(-pi_r) * dt.powi(5)
