@@ -1,0 +1,625 @@
+//! Reliability of the study engine through the binary (issue 7): crash safety and resume after
+//! `kill -9`, detection of damaged parts, failing realizations, sharding and merging, scheduler
+//! indices, and validation that writes nothing. Every comparison of results is byte for byte
+//! against an uninterrupted single-process run of the same study (DESIGN.md §4, STYLE.md
+//! "all paths agree").
+
+use std::collections::BTreeMap;
+use std::os::unix::fs::MetadataExt as _;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use wlppm::store::{self, RealizationRow};
+
+const FAILING_ID: &str = "case=3/l2=3.5/fleet=minor-road/rep=0001";
+
+fn smoke() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/smoke.toml")
+}
+
+fn cmd(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_wlppm"));
+    c.args(args);
+    // Never inherit a scheduler index or the failure hook from the test's environment.
+    for k in ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX", "SLURM_CPUS_PER_TASK", "WLPPM_INJECT_FAILURE"] {
+        c.env_remove(k);
+    }
+    c
+}
+
+fn wlppm(args: &[&str]) -> Output {
+    cmd(args).output().expect("run wlppm")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// `wlppm run STUDY --out DIR --no-report EXTRA…`, asserting exit code 0.
+fn run_ok(study: &Path, dir: &Path, extra: &[&str]) -> String {
+    let mut args = vec!["run", s(study), "--out", s(dir), "--no-report"];
+    args.extend_from_slice(extra);
+    let o = wlppm(&args);
+    assert_eq!(o.status.code(), Some(0), "wlppm {args:?}: {}", stderr(&o));
+    stderr(&o)
+}
+
+/// Every result file of a directory: all `*.parquet` (parts and aggregated tables) and
+/// summary.json, by relative path. Manifests and the study copy are not results.
+fn results(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<String, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else if rel.ends_with(".parquet") || rel == "summary.json" {
+                out.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// Asserts byte equality of two result sets, naming the first differing file.
+fn assert_same_results(reference: &BTreeMap<String, Vec<u8>>, got: &BTreeMap<String, Vec<u8>>, what: &str) {
+    assert_eq!(reference.keys().collect::<Vec<_>>(), got.keys().collect::<Vec<_>>(), "{what}: different files");
+    for (name, bytes) in reference {
+        assert!(got[name] == *bytes, "{what}: {name} differs from the uninterrupted run");
+    }
+    assert!(reference.contains_key("summary.json") && reference.keys().any(|k| k.starts_with("histories/")));
+}
+
+/// Temporary files of interrupted writes anywhere under `dir`.
+fn temporaries(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for e in walkdir(dir) {
+        if e.to_string_lossy().contains(".tmp-") {
+            out.push(e.to_string_lossy().into_owned());
+        }
+    }
+    out
+}
+
+fn walkdir(d: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            out.extend(walkdir(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// FNV-1a 64 (offset basis 0xcbf29ce484222325, prime 0x100000001b3), written out here so the
+/// manifest's hashes are checked independently of the library.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+#[test]
+fn fnv1a64_matches_the_published_test_vectors() {
+    // From the FNV reference test suite (Landon Curt Noll): "" and "a" and "foobar".
+    assert_eq!(fnv1a64(b""), 0xcbf29ce484222325);
+    assert_eq!(fnv1a64(b"a"), 0xaf63dc4c8601ec8c);
+    assert_eq!(fnv1a64(b"foobar"), 0x85944171f73967e8);
+}
+
+/// The manifest (if any, and readable) as JSON.
+fn manifest(dir: &Path, name: &str) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join(name)).ok()?;
+    Some(serde_json::from_str(&text).expect("a manifest on disk is always complete JSON (atomic writes)"))
+}
+
+/// The chunks the manifest lists, each checked to be intact on disk (size and hash): a manifest
+/// never lists a chunk whose files are not all in place. Returns chunk → (file → inode).
+fn listed_chunks_are_intact(dir: &Path) -> BTreeMap<u64, BTreeMap<String, u64>> {
+    let mut out = BTreeMap::new();
+    let Some(m) = manifest(dir, "manifest.json") else { return out };
+    for c in m["chunks"].as_array().unwrap() {
+        let chunk = c["chunk"].as_u64().unwrap();
+        let mut files = BTreeMap::new();
+        for f in c["files"].as_array().unwrap() {
+            let rel = f["path"].as_str().unwrap();
+            let p = dir.join(rel);
+            let bytes = std::fs::read(&p).unwrap_or_else(|e| panic!("manifest lists {rel} but it is unreadable: {e}"));
+            assert_eq!(bytes.len() as u64, f["bytes"].as_u64().unwrap(), "{rel}: size");
+            assert_eq!(format!("{:016x}", fnv1a64(&bytes)), f["fnv1a64"].as_str().unwrap(), "{rel}: hash");
+            files.insert(rel.to_owned(), std::fs::metadata(&p).unwrap().ino());
+        }
+        out.insert(chunk, files);
+    }
+    out
+}
+
+fn chunk_count(dir: &Path) -> usize {
+    manifest(dir, "manifest.json").map_or(0, |m| m["chunks"].as_array().unwrap().len())
+}
+
+/// A slower variant of the smoke study (10 replicates × 2 laws = 20 groups), so kills land
+/// mid-run; written to `dir/slow.toml`.
+fn slow_study(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(smoke()).unwrap().replace("replicates = 3 ", "replicates = 10 ");
+    assert!(text.contains("replicates = 10"));
+    let p = dir.join("slow.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn spawn_run(study: &Path, dir: &Path, resume: bool) -> Child {
+    let mut args = vec!["run", s(study), "--out", s(dir), "--no-report", "--threads", "1"];
+    if resume {
+        args.push("--resume");
+    }
+    cmd(&args).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap()
+}
+
+/// Finished chunks must never be recomputed: their files keep their inodes (an atomic rewrite
+/// would create a new one) through every later resume.
+fn assert_not_rewritten(dir: &Path, kept: &BTreeMap<u64, BTreeMap<String, u64>>) {
+    for (chunk, files) in kept {
+        for (rel, ino) in files {
+            let now = std::fs::metadata(dir.join(rel)).unwrap().ino();
+            assert_eq!(now, *ino, "chunk {chunk} ({rel}) was finished before a kill but recomputed by a resume");
+        }
+    }
+}
+
+/// Kill -9 at chosen moments — before the first chunk, right after the k-th chunk reached the
+/// manifest (so during the next chunk's computation or write), and once all chunks are listed
+/// (during aggregation) — resuming after each; then at pseudo-random times. The final tables
+/// and summary.json equal an uninterrupted run byte for byte; finished chunks are never
+/// recomputed; no temporary file is left.
+#[test]
+fn kill_9_at_any_moment_then_resume_gives_the_uninterrupted_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = slow_study(tmp.path());
+    let reference_dir = tmp.path().join("reference");
+    run_ok(&study, &reference_dir, &["--threads", "1"]);
+    let reference = results(&reference_dir);
+    let groups = 20usize;
+    assert_eq!(reference.keys().filter(|k| k.starts_with("realizations/")).count(), groups);
+
+    // 1. Kills at chosen progress points.
+    let dir = tmp.path().join("killed");
+    let mut kept: BTreeMap<u64, BTreeMap<String, u64>> = BTreeMap::new();
+    let mut partial_kills = 0;
+    let targets: [Option<usize>; 5] = [None, Some(1), Some(6), Some(13), Some(groups)];
+    for (i, target) in targets.iter().enumerate() {
+        let mut child = spawn_run(&study, &dir, i > 0);
+        let t0 = Instant::now();
+        match target {
+            None => std::thread::sleep(Duration::from_millis(60)),
+            Some(k) => {
+                while chunk_count(&dir) < *k && child.try_wait().unwrap().is_none() {
+                    assert!(t0.elapsed() < Duration::from_secs(120), "no progress");
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                // A few milliseconds into the next chunk (or the aggregation).
+                std::thread::sleep(Duration::from_millis(3 * i as u64));
+            }
+        }
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+        let listed = listed_chunks_are_intact(&dir);
+        if !listed.is_empty() && listed.len() < groups {
+            partial_kills += 1;
+        }
+        for (c, files) in listed {
+            kept.entry(c).or_insert(files);
+        }
+        assert_not_rewritten(&dir, &kept);
+    }
+    assert!(partial_kills >= 2, "only {partial_kills} kills landed mid-run");
+    let log = run_ok(&study, &dir, &["--threads", "2", "--resume"]);
+    assert_not_rewritten(&dir, &kept);
+    assert_same_results(&reference, &results(&dir), "after targeted kills");
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+    let reused = kept.len() * 4;
+    assert!(log.contains(&format!("{} computed, {reused} reused", groups * 4 - reused)), "{log}");
+
+    // 2. Kills at pseudo-random times (fixed LCG, so a failure reproduces), resumed each time.
+    let dir = tmp.path().join("random");
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut kept = BTreeMap::new();
+    for i in 0..6 {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let delay_ms = 150 + (state >> 33) % 1200;
+        let mut child = spawn_run(&study, &dir, i > 0);
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let _ = child.kill();
+        let _ = child.wait();
+        for (c, files) in listed_chunks_are_intact(&dir) {
+            kept.entry(c).or_insert(files);
+        }
+        assert_not_rewritten(&dir, &kept);
+    }
+    run_ok(&study, &dir, &["--resume"]);
+    assert_not_rewritten(&dir, &kept);
+    assert_same_results(&reference, &results(&dir), "after random kills");
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+}
+
+#[test]
+fn resume_of_a_complete_run_recomputes_nothing_and_changes_no_byte() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    run_ok(&smoke(), &dir, &[]);
+    let before = results(&dir);
+    let inodes = listed_chunks_are_intact(&dir);
+    assert_eq!(inodes.len(), 6);
+    let log = run_ok(&smoke(), &dir, &["--resume", "--threads", "1"]);
+    assert!(log.contains("(0 computed, 24 reused)"), "{log}");
+    assert_not_rewritten(&dir, &inodes);
+    assert_same_results(&before, &results(&dir), "resume of a complete run");
+}
+
+fn truncate(p: &Path) {
+    let bytes = std::fs::read(p).unwrap();
+    std::fs::write(p, &bytes[..bytes.len() / 2]).unwrap();
+}
+
+fn flip_byte(p: &Path) {
+    let mut bytes = std::fs::read(p).unwrap();
+    let i = bytes.len() / 2;
+    bytes[i] ^= 0x55;
+    std::fs::write(p, &bytes).unwrap();
+}
+
+/// Damaged parts — truncated, a byte flipped (same size), deleted, and truncated but no longer
+/// listed (a kill between the part and the manifest update) — are refused by `merge`, never
+/// aggregated, and recomputed (only they) by `--resume`.
+#[test]
+fn damaged_parts_are_refused_by_merge_and_recomputed_by_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    run_ok(&smoke(), &dir, &[]);
+    let reference = results(&dir);
+    let mut intact = listed_chunks_are_intact(&dir);
+
+    truncate(&dir.join("histories/part-000001.parquet"));
+    let o = wlppm(&["merge", s(&dir), "--no-report"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("histories/part-000001.parquet") && e.contains("chunk 1") && e.contains("--resume"), "{e}");
+    // The aggregated outputs were not rewritten from the damaged part.
+    assert_eq!(std::fs::read(dir.join("summary.json")).unwrap(), reference["summary.json"]);
+
+    flip_byte(&dir.join("realizations/part-000003.parquet"));
+    std::fs::remove_file(dir.join("thickness/part-000004.parquet")).unwrap();
+    // Chunk 5: drop it from the manifest (as if killed before the update) and truncate a part.
+    let mpath = dir.join("manifest.json");
+    let mut m: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&mpath).unwrap()).unwrap();
+    m["chunks"].as_array_mut().unwrap().retain(|c| c["chunk"] != 5);
+    m["complete"] = serde_json::Value::Bool(false);
+    std::fs::write(&mpath, serde_json::to_string_pretty(&m).unwrap()).unwrap();
+    truncate(&dir.join("profiles/part-000005.parquet"));
+    for c in [1, 3, 4, 5] {
+        intact.remove(&c);
+    }
+
+    let o = wlppm(&["merge", s(&dir), "--no-report"]);
+    assert_eq!(o.status.code(), Some(2), "merge must refuse: {}", stderr(&o));
+    let log = run_ok(&smoke(), &dir, &["--resume"]);
+    assert!(log.contains("(16 computed, 8 reused)"), "exactly the 4 damaged groups are recomputed: {log}");
+    assert_not_rewritten(&dir, &intact);
+    assert_same_results(&reference, &results(&dir), "after repairing damaged parts");
+    let o = wlppm(&["merge", s(&dir), "--no-report"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_same_results(&reference, &results(&dir), "merge of the repaired run");
+}
+
+/// A realization that panics is recorded with its key and message, the others finish with
+/// exactly the rows of a clean run, the summary counts it, the exit code is 2; a resume without
+/// the fault retries that group only and gives the clean run's bytes.
+#[test]
+fn failing_realization_is_recorded_and_the_run_goes_on() {
+    let tmp = tempfile::tempdir().unwrap();
+    let clean = tmp.path().join("clean");
+    run_ok(&smoke(), &clean, &[]);
+    let dir = tmp.path().join("failing");
+    let o = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report"]).env("WLPPM_INJECT_FAILURE", FAILING_ID).output().unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains(&format!("realization {FAILING_ID} failed")) && e.contains("failure injected"), "{e}");
+    assert!(e.contains("1 of 24 realizations failed"), "{e}");
+
+    let rows: Vec<RealizationRow> = store::read_parts(&dir).unwrap();
+    let clean_rows: Vec<RealizationRow> = store::read_parts(&clean).unwrap();
+    assert_eq!(rows.len(), 24);
+    let failed: Vec<&RealizationRow> = rows.iter().filter(|r| !r.is_ok()).collect();
+    assert_eq!(failed.len(), 1);
+    assert_eq!(failed[0].key().id(), FAILING_ID);
+    assert_eq!(failed[0].status, "error");
+    assert!(failed[0].error.as_deref().unwrap().contains("failure injected"), "{:?}", failed[0].error);
+    for (a, b) in rows.iter().zip(&clean_rows) {
+        if a.key().id() != FAILING_ID {
+            assert_eq!(a, b, "a failure must not change the other realizations");
+        }
+    }
+    let hist: Vec<store::HistoryRow> = store::read_parts(&dir).unwrap();
+    let clean_hist: Vec<store::HistoryRow> = store::read_parts(&clean).unwrap();
+    let others: Vec<&store::HistoryRow> = clean_hist.iter().filter(|h| h.key().id() != FAILING_ID).collect();
+    assert_eq!(hist.iter().collect::<Vec<_>>(), others, "the failed realization has no history rows, the others are unchanged");
+
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for g in summary["groups"].as_array().unwrap() {
+        let expect = u64::from(g["case"] == "3" && g["l2"] == 3.5);
+        assert_eq!(g["failed_realizations"].as_u64(), Some(expect), "{g}");
+    }
+
+    let log = run_ok(&smoke(), &dir, &["--resume"]);
+    assert!(log.contains("(4 computed, 20 reused)"), "only the group with the failure is retried: {log}");
+    assert_same_results(&results(&clean), &results(&dir), "after retrying the failed group");
+}
+
+/// Shards i/n for n = 1…4 and n = 7 (more shards than the 6 groups: one shard is empty), run
+/// concurrently into one directory and merged, give the whole run's bytes; so does a whole-run
+/// `--resume` over the shards' chunks (nothing recomputed).
+#[test]
+fn sharded_and_merged_equals_the_whole_run_for_every_split() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    run_ok(&smoke(), &whole, &["--threads", "1"]);
+    let reference = results(&whole);
+    for n in [1u32, 2, 3, 4, 7] {
+        let dir = tmp.path().join(format!("n{n}"));
+        let children: Vec<(u32, Child)> = (0..n)
+            .map(|i| {
+                let shard = format!("{i}/{n}");
+                let c = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--threads", "1", "--shard", &shard])
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap();
+                (i, c)
+            })
+            .collect();
+        for (i, c) in children {
+            let o = c.wait_with_output().unwrap();
+            assert_eq!(o.status.code(), Some(0), "shard {i}/{n}: {}", stderr(&o));
+        }
+        for i in 0..n {
+            let m = manifest(&dir, &format!("manifest-shard-{i:04}-of-{n:04}.json")).expect("shard manifest");
+            assert_eq!(m["complete"], true);
+            let chunks: Vec<u64> = m["chunks"].as_array().unwrap().iter().map(|c| c["chunk"].as_u64().unwrap()).collect();
+            let expect: Vec<u64> = (0..6).filter(|g| g % u64::from(n) == u64::from(i)).collect();
+            assert_eq!(chunks, expect, "shard {i}/{n} runs the groups g ≡ i (mod n)");
+        }
+        assert!(!dir.join("summary.json").exists(), "shards do not aggregate");
+        if n == 3 {
+            // A whole-run resume takes the shards' finished chunks.
+            let log = run_ok(&smoke(), &dir, &["--resume"]);
+            assert!(log.contains("(0 computed, 24 reused)"), "{log}");
+            assert_same_results(&reference, &results(&dir), "whole-run resume over shards");
+            continue;
+        }
+        let o = wlppm(&["merge", s(&dir), "--no-report"]);
+        assert_eq!(o.status.code(), Some(0), "merge n = {n}: {}", stderr(&o));
+        assert_same_results(&reference, &results(&dir), &format!("{n} shards merged"));
+    }
+}
+
+#[test]
+fn merge_refuses_missing_shards_and_names_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    run_ok(&smoke(), &dir, &["--shard", "0/3"]);
+    run_ok(&smoke(), &dir, &["--shard", "2/3"]);
+    let o = wlppm(&["merge", s(&dir), "--no-report"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("2 of 6 groups are not finished") && e.contains("[0, 2] of 3"), "{e}");
+    assert!(!dir.join("summary.json").exists());
+}
+
+/// `--shard n` takes the index from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX; without them,
+/// or with an index out of range, it is an error that writes nothing.
+#[test]
+fn shard_index_comes_from_the_scheduler_environment() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    for (var, index) in [("SLURM_ARRAY_TASK_ID", 2), ("JOB_COMPLETION_INDEX", 3)] {
+        let o = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--shard", "4"]).env(var, index.to_string()).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let m = manifest(&dir, &format!("manifest-shard-{index:04}-of-0004.json")).expect("manifest of the shard from {var}");
+        assert_eq!(m["shard"]["index"], index);
+    }
+    let nothing = tmp.path().join("nothing");
+    for (env, needle) in [
+        (None, "SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX"),
+        (Some(("SLURM_ARRAY_TASK_ID", "4")), "shard 4/4 does not exist"),
+        (Some(("JOB_COMPLETION_INDEX", "x")), "is not an index"),
+    ] {
+        let mut c = cmd(&["run", s(&smoke()), "--out", s(&nothing), "--no-report", "--shard", "4"]);
+        if let Some((k, v)) = env {
+            c.env(k, v);
+        }
+        let o = c.output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+        assert!(!nothing.exists());
+    }
+}
+
+/// One broken study file per kind of problem, each must exit 2 with a message naming the file
+/// and the field path, and write nothing.
+fn broken_studies(dir: &Path) -> Vec<(String, String, &'static str)> {
+    let good = std::fs::read_to_string(smoke()).unwrap();
+    let r = |from: &str, to: &str| {
+        assert!(good.contains(from), "{from:?} not in smoke.toml");
+        good.replacen(from, to, 1)
+    };
+    // A measured profile long enough for the section (lead-in 200 + 30 + lead-out 10 m).
+    let profile = |n: usize, dx: f64, bad: Option<&str>| {
+        let mut t = String::from("distance_m,elevation_m\n");
+        for i in 0..n {
+            let y = if i == n / 2 { bad.unwrap_or("0.001").to_owned() } else { format!("{}", 1e-3 * ((i % 7) as f64)) };
+            t.push_str(&format!("{:.2},{y}\n", i as f64 * dx));
+        }
+        t
+    };
+    let thick = |n: usize, dx: f64, v: &str| {
+        let mut t = String::from("distance_m,thickness_m\n");
+        for i in 0..n {
+            t.push_str(&format!("{:.2},{}\n", i as f64 * dx, if i == 5 { v } else { "0.125" }));
+        }
+        t
+    };
+    let files: [(&str, String); 8] = [
+        ("nan.csv", profile(2500, 0.1, Some("NaN"))),
+        ("short.csv", profile(1000, 0.1, None)),
+        ("coarse.csv", profile(2500, 0.2, None)),
+        ("header.csv", profile(2500, 0.1, None).replacen("distance_m,elevation_m", "x,y", 1)),
+        ("uneven.csv", profile(2500, 0.1, None).replacen("\n1.00,", "\n1.03,", 1)),
+        ("t_nan.csv", thick(400, 0.1, "nan")),
+        ("t_mm.csv", thick(400, 0.1, "125")),
+        ("t_short.csv", thick(100, 0.1, "0.125")),
+    ];
+    for (name, text) in &files {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let surface = |file: &str| r("initial_iri_mm_per_m = 3.0 ", &format!("profile_file = \"{file}\" "));
+    let thickness = |file: &str| r("cov = 0.067 ", &format!("thickness_file = \"{file}\" "));
+    vec![
+        ("unknown top-level table", r("[section]", "[sections]"), "sections"),
+        ("unknown field", r("dx_m = 0.1 ", "dx = 0.1 "), "section.dx"),
+        ("unknown field in an array of tables", r("preset = \"minor-road\"", "preset = \"minor-road\"\ncolour = 1"), "fleets[0].colour"),
+        ("number as a string", r("length_m = 30.0 ", "length_m = \"30\" "), "section.length_m"),
+        ("count as a float", r("replicates = 3 ", "replicates = 3.5 "), "study.replicates"),
+        ("negative count", r("replicates = 3 ", "replicates = -3 "), "study.replicates"),
+        ("boolean as a string", r("ageing = true ", "ageing = \"yes\" "), "pavement.asphalt.ageing"),
+        ("string as a number", r("name = \"smoke\"", "name = 5"), "study.name"),
+        ("unknown enum value", r("cycle_counting = \"peak\"", "cycle_counting = \"peaks\""), "damage.cycle_counting"),
+        ("table as a value", r("[climate]", "climate = 3\n[xclimate]"), "climate"),
+        ("array of tables as a table", r("[[fleets]]", "[fleets]"), "fleets"),
+        ("array as a scalar", r("run = [\"0\", \"1\", \"2\", \"3\"]", "run = \"0\""), "cases.run"),
+        ("missing required field", r("horizon_passes = 0.3e6 ", ""), "traffic.horizon_passes"),
+        ("missing required table", r("[pavement.asphalt]", "[pavement.asphaltx]"), "pavement.asphalt"),
+        ("out of range", r("poisson = 0.3 ", "poisson = 0.7 "), "pavement.granular.poisson"),
+        ("NaN value", r("cbr_percent = 4.0 ", "cbr_percent = nan "), "pavement.subgrade.cbr_percent"),
+        ("metres for millimetres", r("thickness_mm = 125.0 ", "thickness_mm = 0.125 "), "pavement.asphalt.thickness_mm"),
+        ("percent for a fraction", r("cov = 0.067 ", "cov = 6.7 "), "thickness.cov"),
+        ("both increment kinds", r("increment_months = 1 ", "increment_months = 1\nincrements = 4 "), "traffic.increment_months"),
+        ("criteria case not run", r("baseline_case = \"0\"", "baseline_case = \"7\""), "criteria.baseline_case"),
+        ("unknown case", r("run = [\"0\", \"1\", \"2\", \"3\"]", "run = [\"0\", \"4\"]"), "cases.run[1]"),
+        ("duplicate law", r("l2 = 1.0", "l2 = 3.5"), "subgrade_laws[1].l2"),
+        ("snapshot beyond the horizon", r("snapshot_passes = [0.15e6, 0.3e6]", "snapshot_passes = [0.15e6, 3e6]"), "output.snapshot_passes[1]"),
+        ("profile with NaN", surface("nan.csv"), "surface.profile_file"),
+        ("profile too short", surface("short.csv"), "surface.profile_file"),
+        ("profile spacing ≠ dx", surface("coarse.csv"), "surface.profile_file"),
+        ("profile header", surface("header.csv"), "surface.profile_file"),
+        ("profile unequal spacing", surface("uneven.csv"), "surface.profile_file"),
+        ("missing profile file", surface("none.csv"), "surface.profile_file"),
+        ("thickness with NaN", thickness("t_nan.csv"), "thickness.thickness_file"),
+        ("thickness in mm", thickness("t_mm.csv"), "thickness.thickness_file"),
+        ("thickness too short", thickness("t_short.csv"), "thickness.thickness_file"),
+        ("TOML syntax", r("[study]", "[study"), "line "),
+    ]
+    .into_iter()
+    .map(|(what, text, field)| (what.to_owned(), text, field))
+    .collect()
+}
+
+#[test]
+fn every_kind_of_broken_study_is_rejected_with_its_field_path_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let broken = broken_studies(tmp.path());
+    assert!(broken.len() >= 30);
+    // All at once: every problem of every kind in one file would be long; instead the paths of
+    // two unrelated problems (one structural, one semantic) must both be reported.
+    for (i, (what, text, field)) in broken.iter().enumerate() {
+        let study = tmp.path().join(format!("broken-{i}.toml"));
+        std::fs::write(&study, text).unwrap();
+        let out = tmp.path().join(format!("out-{i}"));
+        for args in [vec!["plan", s(&study)], vec!["run", s(&study), "--out", s(&out), "--no-report"]] {
+            let o = wlppm(&args);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "{what}: {args:?} must fail: {e}");
+            assert!(e.contains(s(&study)), "{what}: the message names the file: {e}");
+            let needle = if field.starts_with("line") { "field `line ".to_owned() } else { format!("field `{field}`") };
+            assert!(e.contains(&needle), "{what}: expected {needle} in: {e}");
+            assert!(!e.contains("panicked"), "{what}: {e}");
+        }
+        assert!(!out.exists(), "{what}: nothing may be written");
+    }
+    // Several problems in one file are all reported, each on its own line.
+    let good = std::fs::read_to_string(smoke()).unwrap();
+    let many = good
+        .replacen("dx_m = 0.1 ", "dx = 0.1 ", 1)
+        .replacen("poisson = 0.3 ", "poisson = 0.7 ", 1)
+        .replacen("replicates = 3 ", "replicates = \"3\" ", 1)
+        .replacen("cycle_counting = \"peak\"", "cycle_counting = \"peaks\"", 1);
+    let study = tmp.path().join("many.toml");
+    std::fs::write(&study, many).unwrap();
+    let o = wlppm(&["run", s(&study), "--out", s(&tmp.path().join("many-out")), "--no-report"]);
+    let e = stderr(&o);
+    for field in ["section.dx", "pavement.granular.poisson", "study.replicates", "damage.cycle_counting"] {
+        assert!(e.lines().any(|l| l.starts_with("error: ") && l.contains(&format!("field `{field}`"))), "{field}: {e}");
+    }
+    assert!(e.contains("4 problems in"), "{e}");
+    assert!(!tmp.path().join("many-out").exists());
+}
+
+#[test]
+fn bad_flags_and_foreign_directories_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let study = smoke();
+    for (flags, needle) in [
+        (vec!["--shard", "4/4"], "--shard"),
+        (vec!["--shard", "1/0"], "--shard"),
+        (vec!["--shard", "a/b"], "--shard"),
+        (vec!["--threads", "0"], "--threads"),
+    ] {
+        let mut args = vec!["run", s(&study), "--out", s(&out), "--no-report"];
+        args.extend(flags.iter().copied());
+        let o = wlppm(&args);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}");
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+        assert!(!out.exists(), "{flags:?} wrote something");
+    }
+    // A directory that is not a results directory is refused and left alone.
+    let mine = tmp.path().join("mine");
+    std::fs::create_dir_all(mine.join("profiles")).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep me").unwrap();
+    let o = wlppm(&["run", s(&smoke()), "--out", s(&mine), "--no-report"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no wlppm manifest"), "{}", stderr(&o));
+    assert!(mine.join("profiles").is_dir() && mine.join("notes.txt").exists());
+    assert_eq!(std::fs::read_dir(&mine).unwrap().count(), 2);
+}
+
+/// A results directory is protected: another study is refused, and `--resume` with a changed
+/// study file is refused; neither touches a byte of it (not even the study copy).
+#[test]
+fn results_of_another_study_or_study_file_are_never_touched() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    run_ok(&smoke(), &dir, &[]);
+    let snapshot = |d: &Path| -> BTreeMap<PathBuf, Vec<u8>> { walkdir(d).into_iter().map(|p| (p.clone(), std::fs::read(&p).unwrap())).collect() };
+    let before = snapshot(&dir);
+    let good = std::fs::read_to_string(smoke()).unwrap();
+    let other = tmp.path().join("other.toml");
+    std::fs::write(&other, good.replacen("name = \"smoke\"", "name = \"other\"", 1)).unwrap();
+    let o = wlppm(&["run", s(&other), "--out", s(&dir), "--no-report"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("holds results of study \"smoke\""), "{}", stderr(&o));
+    let changed = tmp.path().join("changed.toml");
+    std::fs::write(&changed, good.replacen("seed = 20261213", "seed = 20261214", 1)).unwrap();
+    let o = wlppm(&["run", s(&changed), "--out", s(&dir), "--no-report", "--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("field `--resume`") && e.contains("very same file") && e.contains(s(&changed)), "{e}");
+    assert_eq!(snapshot(&dir), before);
+}
