@@ -140,16 +140,7 @@ pub struct Traffic {
     pub increments: Increments,
 }
 
-/// How the viscous asphalt rut rate I_v is obtained (DESIGN.md §2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ViscousMethod {
-    /// Elastic–viscous analogy: asphalt E → λ_a, ν → 0.499, lower layers rigid (default).
-    #[default]
-    ElasticViscousAnalogy,
-    /// Depth integral of [σ_z − ½(σ_r + σ_θ)]/λ_a under the elastic stresses.
-    DeviatorIntegral,
-}
+pub use crate::response::influence::ViscousMethod;
 
 /// Damage laws and feedback switches.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -911,7 +902,7 @@ mod tests {
                 subgrade: SubgradeRutLaw { l1_mm: 3.31e8, l2: 4.0 },
                 degradation: ModulusDegradation::default(),
                 modulus_feedback: feedback,
-                viscous_method: ViscousMethod::ElasticViscousAnalogy,
+                viscous_method: ViscousMethod::RigidBaseAnalogy,
             },
             criteria: Criteria::default(),
             fleet: Fleet::simplified_case(),

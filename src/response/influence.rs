@@ -61,14 +61,17 @@ const SOURCE: &str = "influence functions";
 /// Poisson's ratio of the asphalt in the elastic–viscous analogy (DESIGN.md §2: 0.5, use 0.499).
 pub const VISCOUS_POISSON: f64 = 0.499;
 
-/// How the viscous surface-deflection rate I_v is obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How the viscous surface-deflection rate I_v is obtained (study files: `damage.viscous_method`
+/// = "elastic-viscous-analogy" or "deviator-integral").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum ViscousMethod {
     /// Asphalt with modulus λ_a and ν = 0.499 on a rigid base (default).
     #[default]
+    #[serde(rename = "elastic-viscous-analogy")]
     RigidBaseAnalogy,
     /// Depth integral of [σ_z − ½(σ_r+σ_θ)]/λ_a under the elastic stresses (its line integral
     /// depends on the length cap; see the module documentation).
+    #[serde(rename = "deviator-integral")]
     StressIntegral,
 }
 

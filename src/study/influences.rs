@@ -13,10 +13,10 @@
 //! A lookup outside the grid is an error of that realization (never an extrapolation).
 
 use crate::materials::Asphalt;
-use crate::response::influence::{InfluenceSetup, ViscousMethod as ResponseViscous};
+use crate::response::influence::InfluenceSetup;
 use crate::response::solver::{Layer, Quadrature};
 use crate::response::table::{InfluenceTable, TableSpec};
-use crate::simulation::{InfluenceSet, InfluenceSource, InstanceConfig, ViscousMethod};
+use crate::simulation::{InfluenceSet, InfluenceSource, InstanceConfig};
 use crate::study::spec::{StudyPlan, ThicknessKind};
 use crate::vehicle::{Fleet, Tyre};
 use crate::{Error, Result};
@@ -39,10 +39,7 @@ pub fn setup_for(config: &InstanceConfig, tyre: Tyre) -> InfluenceSetup {
         asphalt_poisson: config.asphalt.poisson,
         tyre,
         dx_m: config.section.dx_m,
-        viscous_method: match config.damage.viscous_method {
-            ViscousMethod::ElasticViscousAnalogy => ResponseViscous::RigidBaseAnalogy,
-            ViscousMethod::DeviatorIntegral => ResponseViscous::StressIntegral,
-        },
+        viscous_method: config.damage.viscous_method,
         max_length_m: MAX_LENGTH_M,
         decay_threshold: DECAY_THRESHOLD,
         quadrature: Quadrature::default(),
