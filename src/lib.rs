@@ -43,6 +43,7 @@ pub mod damage;
 pub mod error;
 pub mod materials;
 pub mod profile;
+pub mod regress;
 pub mod report;
 pub mod response;
 pub mod rng;

@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 mod iri;
 mod profile;
+mod regress;
 mod report;
 mod response;
 mod simulate;
@@ -13,7 +14,6 @@ mod study;
 /// Exit code: success.
 pub const EXIT_OK: i32 = 0;
 /// Exit code: a check failed (e.g. `regress` found drift).
-#[allow(dead_code)]
 pub const EXIT_CHECK_FAILED: i32 = 1;
 /// Exit code: bad input or runtime error.
 pub const EXIT_ERROR: i32 = 2;
@@ -43,6 +43,7 @@ enum Command {
     Run(study::RunArgs),
     Merge(study::MergeArgs),
     Report(report::Args),
+    Regress(regress::Args),
 }
 
 /// How chatty the commands should be.
@@ -82,6 +83,7 @@ pub fn run() -> i32 {
         Command::Run(a) => study::run(a, verbosity),
         Command::Merge(a) => study::merge(a, verbosity),
         Command::Report(a) => report::run(a, verbosity),
+        Command::Regress(a) => regress::run(a, verbosity),
     };
     match result {
         Ok(code) => code,
