@@ -92,7 +92,8 @@ fn quote_non_finite_tokens(text: &str) -> String {
         if boundary {
             for tok in ["-Infinity", "Infinity", "NaN"] {
                 let end = i + tok.len();
-                if text[i..].starts_with(tok) && (end == b.len() || !b[end].is_ascii_alphanumeric()) {
+                // Compare bytes: `i` may lie inside a multi-byte character of `text`.
+                if b[i..].starts_with(tok.as_bytes()) && (end == b.len() || !b[end].is_ascii_alphanumeric()) {
                     out.push_str(&text[last..i]);
                     out.push('"');
                     out.push_str(tok);
