@@ -70,7 +70,7 @@ pub fn golden_car_b() -> [f64; 4] {
 pub fn base_points(dx_m: f64) -> usize {
     let r = IRI_BASE_M / dx_m + 0.5;
     let nint = (r + 1e-9 * r.max(1.0)).floor();
-    (nint as usize + 1).max(2)
+    (nint as usize).saturating_add(1).max(2)
 }
 
 /// Index of the point 11 m from the start, `round(11/dx)`.
@@ -245,7 +245,9 @@ impl IriFilter {
     }
     /// Fewest points a profile needs: the 11 m initialisation point plus one slope base beyond it.
     pub fn min_points(&self) -> usize {
-        self.init_index + self.k_points
+        // Saturating: for an absurdly fine spacing (1e-300 m) both counts saturate and `iri`
+        // reports the profile as too short instead of overflowing.
+        self.init_index.saturating_add(self.k_points)
     }
 
     /// IRI (mm/m = m/km) of the elevations `y` (m) sampled at this filter's spacing.
