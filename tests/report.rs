@@ -154,10 +154,11 @@ const LEN_BASE: [u16; 29] =
     [3, 4, 5, 6, 7, 8, 9, 10, 11, 13, 15, 17, 19, 23, 27, 31, 35, 43, 51, 59, 67, 83, 99, 115, 131, 163, 195, 227, 258];
 const LEN_EXTRA: [u8; 29] = [0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 4, 5, 5, 5, 5, 0];
 const DIST_BASE: [u16; 30] = [
-    1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097,
-    6145, 8193, 12289, 16385, 24577,
+    1, 2, 3, 4, 5, 7, 9, 13, 17, 25, 33, 49, 65, 97, 129, 193, 257, 385, 513, 769, 1025, 1537, 2049, 3073, 4097, 6145,
+    8193, 12289, 16385, 24577,
 ];
-const DIST_EXTRA: [u8; 30] = [0, 0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13];
+const DIST_EXTRA: [u8; 30] =
+    [0, 0, 0, 0, 1, 1, 2, 2, 3, 3, 4, 4, 5, 5, 6, 6, 7, 7, 8, 8, 9, 9, 10, 10, 11, 11, 12, 12, 13, 13];
 
 fn inflate_codes(b: &mut Bits, out: &mut Vec<u8>, lit: &Huffman, dist: &Huffman) {
     loop {
@@ -401,10 +402,7 @@ fn check_referenced(dir: &Path, stems: &[String]) -> String {
     }
     for stem in stems {
         let image = format!("](figures/{stem}.png)");
-        assert!(
-            md.lines().any(|l| l.starts_with("![") && l.ends_with(&image)),
-            "{stem}.png embedded as an image"
-        );
+        assert!(md.lines().any(|l| l.starts_with("![") && l.ends_with(&image)), "{stem}.png embedded as an image");
         assert!(targets.contains(&format!("figures/{stem}.svg")), "{stem}.svg linked");
     }
     let on_disk: Vec<String> = std::fs::read_dir(dir.join("figures"))

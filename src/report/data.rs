@@ -262,9 +262,8 @@ fn case_infos(names: &[String], file: Option<&StudyFile>) -> Vec<CaseInfo> {
     names
         .iter()
         .map(|n| {
-            let def = file
-                .and_then(|f| f.cases.custom.iter().find(|c| &c.name == n).cloned())
-                .or_else(|| CaseDef::paper(n));
+            let def =
+                file.and_then(|f| f.cases.custom.iter().find(|c| &c.name == n).cloned()).or_else(|| CaseDef::paper(n));
             CaseInfo { name: n.clone(), def }
         })
         .collect()
@@ -325,7 +324,12 @@ fn load_run(dir: &Path) -> Result<ReportData> {
         .collect::<Result<_>>()
         .map_err(|e| Error::input(gs_path.display().to_string(), "failure_mode", e.to_string(), None))?;
     if groups.is_empty() {
-        return Err(Error::input(gs_path.display().to_string(), "(rows)", "has no groups", Some("rerun `wlppm merge DIR`")));
+        return Err(Error::input(
+            gs_path.display().to_string(),
+            "(rows)",
+            "has no groups",
+            Some("rerun `wlppm merge DIR`"),
+        ));
     }
     let mut case_names: Vec<String> = Vec::new();
     for g in &groups {
@@ -469,11 +473,10 @@ fn fig5_case(info: &StudyInfo, available: &[String]) -> Option<String> {
     if available.contains(reference) {
         return Some(reference.clone());
     }
-    let random = info
-        .cases
-        .iter()
-        .rev()
-        .find(|c| available.contains(&c.name) && c.def.as_ref().is_some_and(|d| d.thickness == ThicknessKind::Random));
+    let random =
+        info.cases.iter().rev().find(|c| {
+            available.contains(&c.name) && c.def.as_ref().is_some_and(|d| d.thickness == ThicknessKind::Random)
+        });
     random.map(|c| c.name.clone()).or_else(|| available.first().cloned())
 }
 

@@ -41,13 +41,13 @@ pub fn register_font() -> Result<()> {
 /// Case colours in study order: Okabe–Ito (colour-blind safe) without its yellow (too light on
 /// white), with Paul Tol's wine as the fourth colour so cases 1 and 3 (orange, wine) never look alike.
 pub const CASE_COLOURS: [RGBColor; 7] = [
-    RGBColor(0, 114, 178),   // blue
-    RGBColor(230, 159, 0),   // orange
-    RGBColor(0, 158, 115),   // bluish green
-    RGBColor(136, 34, 85),   // wine (Tol), distinct from the orange next to it in legends
-    RGBColor(213, 94, 0),    // vermillion
-    RGBColor(86, 180, 233),  // sky blue
-    RGBColor(0, 0, 0),       // black
+    RGBColor(0, 114, 178),  // blue
+    RGBColor(230, 159, 0),  // orange
+    RGBColor(0, 158, 115),  // bluish green
+    RGBColor(136, 34, 85),  // wine (Tol), distinct from the orange next to it in legends
+    RGBColor(213, 94, 0),   // vermillion
+    RGBColor(86, 180, 233), // sky blue
+    RGBColor(0, 0, 0),      // black
 ];
 
 /// The colour of the case with study-order index `i`.
@@ -67,8 +67,12 @@ const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
 const CRITICAL: RGBColor = RGBColor(110, 110, 110);
 const FAILURE: RGBColor = RGBColor(30, 30, 30);
 
-/// Drawing errors of either backend, boxed.
-type DrawResult = std::result::Result<(), Box<dyn std::error::Error + Send + Sync>>;
+/// A drawing error of either backend, boxed.
+type DrawError = Box<dyn std::error::Error + Send + Sync>;
+/// Result of a drawing step.
+type DrawResult = std::result::Result<(), DrawError>;
+/// The plot area and the legend strip of a figure.
+type Areas<DB> = (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>);
 
 /// How a legend entry is drawn.
 #[derive(Debug, Clone, PartialEq)]
@@ -295,9 +299,8 @@ pub fn save(figure: &Figure, dir: &Path, stem: &str) -> Result<[PathBuf; 2]> {
     let size = figure.size();
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
-    let fail = |path: &Path, e: Box<dyn std::error::Error + Send + Sync>| {
-        Error::io(path, std::io::Error::other(format!("drawing the figure failed: {e}")))
-    };
+    let fail =
+        |path: &Path, e: DrawError| Error::io(path, std::io::Error::other(format!("drawing the figure failed: {e}")));
 
     // PNG: the bitmap backend encodes by file extension, so draw to a temporary `.png` beside
     // the target and rename it (a crash never leaves a half-written figure under its name).
@@ -379,10 +382,7 @@ fn text_style(size: u32) -> TextStyle<'static> {
 }
 
 /// Title at the top; returns (body without the title, legend strip right of it).
-fn frame<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    title: &str,
-) -> std::result::Result<(DrawingArea<DB, Shift>, DrawingArea<DB, Shift>), Box<dyn std::error::Error + Send + Sync>>
+fn frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title: &str) -> std::result::Result<Areas<DB>, DrawError>
 where
     DB::ErrorType: 'static,
 {
@@ -536,7 +536,12 @@ where
     chart.draw_series(LineSeries::new(step_points(&f.x_m, &f.level_mm, half), f.colour.stroke_width(3)))?;
     let items = vec![
         LegendItem::line(format!("sub-section mean\n({} m sub-sections)", fmt_tick(f.sub_m)), mean_colour, 1, None),
-        LegendItem::line(format!("quantised level\n({} levels, used by the model)", f.levels_mm.len()), f.colour, 3, None),
+        LegendItem::line(
+            format!("quantised level\n({} levels, used by the model)", f.levels_mm.len()),
+            f.colour,
+            3,
+            None,
+        ),
         LegendItem::line("level values", level_grey, 1, Some((4, 5))),
     ];
     draw_legend(&legend, 20, &items)
@@ -621,12 +626,13 @@ where
         .fold(0.0f64, |a, &b| if b.is_finite() { a.max(b) } else { a });
     let thr_max = f.thresholds.iter().map(|t| t.value).fold(0.0f64, f64::max);
     let paper_max = f.paper.iter().map(|p| p.y).fold(0.0f64, f64::max);
-    let band_max = f
-        .lines
-        .iter()
-        .filter_map(|l| l.band.as_ref())
-        .flat_map(|b| b.1.iter())
-        .fold(0.0f64, |a, &b| if b.is_finite() { a.max(b) } else { a });
+    let band_max = f.lines.iter().filter_map(|l| l.band.as_ref()).flat_map(|b| b.1.iter()).fold(0.0f64, |a, &b| {
+        if b.is_finite() {
+            a.max(b)
+        } else {
+            a
+        }
+    });
     let positive_min = f
         .lines
         .iter()
@@ -692,7 +698,12 @@ where
             }
             for t in &f.thresholds {
                 let (c, w, d, g) = if t.failure { (FAILURE, 2, 12, 6) } else { (CRITICAL, 2, 6, 6) };
-                chart.draw_series(DashedLineSeries::new(vec![(0.0, t.value), (xmax, t.value)], d, g, c.stroke_width(w)))?;
+                chart.draw_series(DashedLineSeries::new(
+                    vec![(0.0, t.value), (xmax, t.value)],
+                    d,
+                    g,
+                    c.stroke_width(w),
+                ))?;
             }
             for l in &f.lines {
                 for (_, ys, d, g) in &l.extras {
@@ -703,11 +714,15 @@ where
                         l.colour.stroke_width(2),
                     ))?;
                 }
-                chart.draw_series(LineSeries::new(l.x.iter().zip(&l.y).map(|(&x, &y)| (x, clamp(y))), l.colour.stroke_width(3)))?;
+                chart.draw_series(LineSeries::new(
+                    l.x.iter().zip(&l.y).map(|(&x, &y)| (x, clamp(y))),
+                    l.colour.stroke_width(3),
+                ))?;
             }
             for p in f.paper.iter().filter(|p| p.x <= xmax && p.y <= ymax) {
                 chart.draw_series(std::iter::once(
-                    EmptyElement::at((p.x, p.y)) + Polygon::new(vec![(0, -10), (10, 0), (0, 10), (-10, 0)], WHITE.filled()),
+                    EmptyElement::at((p.x, p.y))
+                        + Polygon::new(vec![(0, -10), (10, 0), (0, 10), (-10, 0)], WHITE.filled()),
                 ))?;
                 chart.draw_series(std::iter::once(EmptyElement::at((p.x, p.y)) + diamond((0, 0), 7)))?;
             }
@@ -740,7 +755,9 @@ where
         items.push(LegendItem { label, swatch: Swatch::Paper });
     }
     if f.banded {
-        items.push(LegendItem::note("line: median over replicates;\nshading: 5–95 % of replicates\n(thin lines: its edges)"));
+        items.push(LegendItem::note(
+            "line: median over replicates;\nshading: 5–95 % of replicates\n(thin lines: its edges)",
+        ));
     }
     if clipped {
         items.push(LegendItem::note("bands clipped at the top axis"));
@@ -825,7 +842,9 @@ where
                     EmptyElement::at((SegmentValue::CenterOf(i), p))
                         + Polygon::new(vec![(0, -10), (10, 0), (0, 10), (-10, 0)], WHITE.filled()),
                 ))?;
-                chart.draw_series(std::iter::once(EmptyElement::at((SegmentValue::CenterOf(i), p)) + diamond((0, 0), 7)))?;
+                chart.draw_series(std::iter::once(
+                    EmptyElement::at((SegmentValue::CenterOf(i), p)) + diamond((0, 0), 7),
+                ))?;
             }
             // The label goes beyond the end of the bar: above a positive one, below a negative one.
             let ends = [b.mean, b.ci.map(|c| c[0]), b.ci.map(|c| c[1]), b.paper, Some(0.0)];

@@ -113,7 +113,8 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
             ""
         }
     );
-    let _ = writeln!(o, "\nRead from: {}.", data.sources.iter().map(|x| format!("`{x}`")).collect::<Vec<_>>().join(", "));
+    let _ =
+        writeln!(o, "\nRead from: {}.", data.sources.iter().map(|x| format!("`{x}`")).collect::<Vec<_>>().join(", "));
     for w in &data.warnings {
         let _ = writeln!(o, "\n**Warning recorded by the run:** {}", w.replace('\n', " "));
     }
@@ -142,12 +143,19 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                     match d.modulus_feedback {
                         Some(true) => "on".to_owned(),
                         Some(false) => "off".to_owned(),
-                        None => s
-                            .file
-                            .as_ref()
-                            .map(|f| if f.damage.modulus_feedback { "on (study default)" } else { "off (study default)" })
-                            .unwrap_or("study default")
-                            .to_owned(),
+                        None => {
+                            s.file
+                                .as_ref()
+                                .map(|f| {
+                                    if f.damage.modulus_feedback {
+                                        "on (study default)"
+                                    } else {
+                                        "off (study default)"
+                                    }
+                                })
+                                .unwrap_or("study default")
+                                .to_owned()
+                        }
                     },
                 ],
             ),
@@ -181,8 +189,11 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                 "n",
             ],
         );
-        for g in data.groups.iter().filter(|g| g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet) {
-            let failed = if g.failed_realizations > 0 { format!(" (+{} failed)", g.failed_realizations) } else { String::new() };
+        for g in data.groups.iter().filter(|g| {
+            g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet
+        }) {
+            let failed =
+                if g.failed_realizations > 0 { format!(" (+{} failed)", g.failed_realizations) } else { String::new() };
             row(
                 &mut o,
                 &[
@@ -211,7 +222,9 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         for p in &panels {
             let _ = writeln!(o, "\n### {}\n", p.text);
             header(&mut o, &["case", "PLRF (%): mean [CI]", "p05 – p95", "n", "SE (%): mean [CI]", "p05 – p95", "n"]);
-            for g in data.groups.iter().filter(|g| g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet) {
+            for g in data.groups.iter().filter(|g| {
+                g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet
+            }) {
                 row(
                     &mut o,
                     &[

@@ -36,7 +36,7 @@ use crate::Result;
 use data::{DirKind, ReportData};
 use figures::{
     case_colour, Figure, HistoryFigure, HistoryLine, MetricBar, MetricPanel, MetricsFigure, PaperPoint, ProfileLine,
-    ProfilePanel, ProfilesFigure, Threshold, ThicknessFigure,
+    ProfilePanel, ProfilesFigure, ThicknessFigure, Threshold,
 };
 use paper::PaperStudy;
 
@@ -272,11 +272,8 @@ fn profile_figures(data: &ReportData, panels: &[PanelKey], notes: &mut Vec<Strin
     let replicate = data.profiles[0].replicate;
     let mut out = Vec::new();
     for p in panels {
-        let rows: Vec<_> = data
-            .profiles
-            .iter()
-            .filter(|r| same(r.l2, p.l2) && same(r.l1_mm, p.l1_mm) && r.fleet == p.fleet)
-            .collect();
+        let rows: Vec<_> =
+            data.profiles.iter().filter(|r| same(r.l2, p.l2) && same(r.l1_mm, p.l1_mm) && r.fleet == p.fleet).collect();
         if rows.is_empty() {
             continue;
         }
@@ -394,8 +391,11 @@ fn history_figures(data: &ReportData, panels: &[PanelKey], paper: Option<PaperSt
     let mut out = Vec::new();
     for rut in [true, false] {
         for p in panels {
-            let curves: Vec<_> =
-                data.curves.iter().filter(|k| same(k.l2, p.l2) && same(k.l1_mm, p.l1_mm) && k.fleet == p.fleet).collect();
+            let curves: Vec<_> = data
+                .curves
+                .iter()
+                .filter(|k| same(k.l2, p.l2) && same(k.l1_mm, p.l1_mm) && k.fleet == p.fleet)
+                .collect();
             if curves.is_empty() {
                 continue;
             }
@@ -630,4 +630,43 @@ fn remove_stale(fig_dir: &Path, figs: &[FigureEntry]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn number_formats_are_fixed_and_trimmed() {
+        assert_eq!(fmt_m(0.48e6), "0.48");
+        assert_eq!(fmt_m(20.75e6), "20.75");
+        assert_eq!(fmt_m(241_678.8), "0.242");
+        assert_eq!(fmt_passes(1.5e6), "1.5 M");
+        assert_eq!(fmt_l2(3.5), "3.5");
+        assert_eq!(fmt_l2(1.0), "1");
+        assert_eq!(fmt_mm(1.5), "1.50");
+        assert_eq!(fmt_mm(20.0), "20.0");
+        assert_eq!(case_label("3"), "case 3");
+        assert_eq!(case_label("weak-spots"), "weak-spots");
+        let s = SummaryStats::from_values(&[1.0, 3.0]).unwrap();
+        let text = fmt_stats(&s, &fmt_pct, " %");
+        assert!(text.starts_with("2.0 [") && text.ends_with("] %"), "{text}");
+        assert_eq!(fmt_spread(&s, &fmt_pct, ""), format!("{} – {}", fmt_pct(s.p05.unwrap()), fmt_pct(s.p95.unwrap())));
+        assert_eq!(fmt_stats(&SummaryStats::from_options([None]).unwrap(), &fmt_pct, " %"), "–");
+    }
+
+    fn groups(keys: &[(f64, f64, &str)]) -> data::ReportData {
+        let mut d = paper::tests_support::data_for_keys(keys);
+        d.study.name = "x".into();
+        d
+    }
+
+    #[test]
+    fn panel_suffixes_are_unique_and_only_as_long_as_needed() {
+        let one = panel_keys(&groups(&[(3.5, 4.63e6, "minor-road"), (1.0, 2.47e-3, "minor-road")]));
+        assert_eq!(one.iter().map(|p| p.suffix.as_str()).collect::<Vec<_>>(), ["l2-3.5", "l2-1"]);
+        let shared = panel_keys(&groups(&[(3.5, 4.63e6, "a b"), (3.5, 1.0, "a b"), (3.5, 1.0, "c")]));
+        let s: Vec<&str> = shared.iter().map(|p| p.suffix.as_str()).collect();
+        assert_eq!(s, ["l2-3.5_l1-4.63e6_a_b", "l2-3.5_l1-1e0_a_b", "l2-3.5_l1-1e0_c"]);
+    }
 }

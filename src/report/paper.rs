@@ -128,10 +128,7 @@ pub fn caveats(data: &ReportData, which: PaperStudy) -> Vec<String> {
         PaperStudy::SimplifiedCase => (simplified::SECTION_M, "simplified case"),
     };
     if !close(f.section.length_m, section) {
-        out.push(format!(
-            "section {} m long (the paper's {name}: {} m)",
-            f.section.length_m, section
-        ));
+        out.push(format!("section {} m long (the paper's {name}: {} m)", f.section.length_m, section));
     }
     {
         let h = f.traffic.horizon_passes;
@@ -159,7 +156,6 @@ fn verdict_stats(s: &SummaryStats, paper: f64) -> String {
     }
 }
 
-
 /// The comparison rows for a recognised study (see [`recognise`]).
 pub fn comparisons(data: &ReportData, which: PaperStudy) -> Vec<Comparison> {
     match which {
@@ -168,11 +164,13 @@ pub fn comparisons(data: &ReportData, which: PaperStudy) -> Vec<Comparison> {
     }
 }
 
-fn group<'a>(data: &'a ReportData, l2: f64, l1: f64, case: &str) -> Option<(usize, &'a crate::aggregate::GroupSummary)> {
-    data.groups
-        .iter()
-        .enumerate()
-        .find(|(_, g)| close(g.l2, l2) && close(g.l1_mm, l1) && g.case == case)
+fn group<'a>(
+    data: &'a ReportData,
+    l2: f64,
+    l1: f64,
+    case: &str,
+) -> Option<(usize, &'a crate::aggregate::GroupSummary)> {
+    data.groups.iter().enumerate().find(|(_, g)| close(g.l2, l2) && close(g.l1_mm, l1) && g.case == case)
 }
 
 fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
@@ -376,7 +374,12 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                     setting: setting.clone(),
                     quantity: format!("{q}: depth (largest rut)"),
                     paper: format!("≈ {} mm", fmt_mm(s::DEPRESSION_DEPTH_MM)),
-                    ours: format!("{} mm at x = {:.1} m (median rut {} mm)", fmt_mm(d.depth_mm), d.x_m, fmt_mm(d.median_rut_mm)),
+                    ours: format!(
+                        "{} mm at x = {:.1} m (median rut {} mm)",
+                        fmt_mm(d.depth_mm),
+                        d.x_m,
+                        fmt_mm(d.median_rut_mm)
+                    ),
                     spread: "–".to_owned(),
                     verdict: format!("ours / paper = {:.2}", d.depth_mm / s::DEPRESSION_DEPTH_MM),
                 });
@@ -412,7 +415,8 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                     let rel = if without.abs() > 0.0 { 100.0 * (with - without) / without } else { 0.0 };
                     rows.push(Comparison {
                         setting: setting.clone(),
-                        quantity: "effect of modulus feedback: final rut95, weak-spots vs weak-spots-no-feedback".to_owned(),
+                        quantity: "effect of modulus feedback: final rut95, weak-spots vs weak-spots-no-feedback"
+                            .to_owned(),
                         paper: "virtually no effect".to_owned(),
                         ours: format!("{} vs {} mm ({:+.1} %)", fmt_mm(with), fmt_mm(without), rel),
                         spread: "–".to_owned(),
@@ -423,4 +427,165 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
         }
     }
     rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aggregate::{GroupSummary, SummaryStats};
+    use crate::store::ProfileRow;
+
+    fn empty() -> SummaryStats {
+        SummaryStats::from_options([None]).unwrap()
+    }
+
+    fn group(case: &str, l2: f64, l1: f64, fleet: &str) -> GroupSummary {
+        GroupSummary {
+            l2,
+            l1_mm: l1,
+            fleet: fleet.into(),
+            case: case.into(),
+            replicates: 1,
+            failed_realizations: 0,
+            failure_mode: None,
+            critical_passes: empty(),
+            failure_passes: empty(),
+            plrf_percent: empty(),
+            se_percent: empty(),
+        }
+    }
+
+    fn data(name: &str, groups: Vec<GroupSummary>, profiles: Vec<ProfileRow>) -> ReportData {
+        let mut d = tests_support::data_for_keys(&[]);
+        d.study.name = name.into();
+        d.finals = vec![None; groups.len()];
+        d.groups = groups;
+        d.profiles = profiles;
+        d
+    }
+
+    #[test]
+    fn recognises_the_paper_studies_by_name_and_by_factors() {
+        let mr = |fleet: &str, l2: f64, l1: f64| {
+            ["0", "1", "2", "3"].iter().map(|c| group(c, l2, l1, fleet)).collect::<Vec<_>>()
+        };
+        assert_eq!(recognise(&data("smoke", vec![], vec![])), Some(PaperStudy::MinorRoad));
+        assert_eq!(recognise(&data("simplified_case", vec![], vec![])), Some(PaperStudy::SimplifiedCase));
+        assert_eq!(recognise(&data("mine", mr("minor-road", 3.5, 4.63e6), vec![])), Some(PaperStudy::MinorRoad));
+        assert_eq!(recognise(&data("mine", mr("minor-road", 1.0, 2.47e-3), vec![])), Some(PaperStudy::MinorRoad));
+        // Another fleet or another subgrade law is not the paper's study.
+        assert_eq!(recognise(&data("mine", mr("air", 3.5, 4.63e6), vec![])), None);
+        assert_eq!(recognise(&data("mine", mr("minor-road", 2.0, 1.0), vec![])), None);
+        let ws = vec![group("weak-spots", 2.0, 1.0, "x")];
+        assert_eq!(recognise(&data("mine", ws, vec![])), Some(PaperStudy::SimplifiedCase));
+        assert!(comparisons(&data("mine", vec![], vec![]), PaperStudy::MinorRoad).is_empty());
+    }
+
+    fn point(x: f64, rut: f64, thickness: f64) -> ProfileRow {
+        ProfileRow {
+            case: "weak-spots".into(),
+            l2: 4.0,
+            l1_mm: 3.31e8,
+            fleet: "steel-22.5".into(),
+            replicate: 0,
+            passes: 20.75e6,
+            x_m: x,
+            elevation_m: -rut * 1e-3,
+            rut_mm: rut,
+            rut_asphalt_mm: rut / 2.0,
+            rut_subgrade_mm: rut / 2.0,
+            fatigue: 0.0,
+            thickness_m: thickness,
+            modulus_ratio: 1.0,
+        }
+    }
+
+    #[test]
+    fn depression_of_a_triangular_dip_has_its_closed_form_depth_and_width() {
+        // 20 mm everywhere, a triangular dip 20 mm deeper over 48–52 m where the asphalt is
+        // thinnest: depth 40 mm at x = 50 m; the rut exceeds 20 + 10 mm over |x − 50| ≤ 1 m, i.e.
+        // 2 m wide (21 points at 0.1 m: the discrete measure adds one spacing).
+        let rows: Vec<ProfileRow> = (0..=1000)
+            .map(|i| {
+                let x = i as f64 * 0.1;
+                let dip = (20.0 * (1.0 - (x - 50.0).abs() / 2.0)).max(0.0);
+                let t = if (x - 50.0).abs() <= 2.0 {
+                    0.24
+                } else if x < 30.0 {
+                    0.25
+                } else {
+                    0.26
+                };
+                point(x, 20.0 + dip, t)
+            })
+            .collect();
+        let d = depression(&data("simplified_case", vec![], rows), 4.0, 3.31e8, "weak-spots").unwrap();
+        assert!((d.depth_mm - 40.0).abs() < 1e-9, "{d:?}");
+        assert!((d.x_m - 50.0).abs() < 1e-9);
+        assert!((d.median_rut_mm - 20.0).abs() < 1e-9);
+        assert!((d.length_m - 2.0).abs() <= 0.1 + 1e-9, "{}", d.length_m);
+        assert_eq!((d.level_rank, d.levels), (0, 3));
+        assert!((d.thickness_mm - 240.0).abs() < 1e-9 && (d.thinnest_mm - 240.0).abs() < 1e-9);
+        assert!(depression(&data("s", vec![], vec![]), 4.0, 3.31e8, "weak-spots").is_none());
+    }
+
+    #[test]
+    fn verdicts_report_the_spread_and_the_ratio() {
+        let s = SummaryStats::from_values(&[40.0, 50.0, 60.0, 70.0]).unwrap();
+        assert!(verdict_stats(&s, 48.0).starts_with("inside the spread; mean / paper = 1.15"));
+        assert!(verdict_stats(&s, 90.0).starts_with("outside the spread"));
+        let one = SummaryStats::from_values(&[30.0]).unwrap();
+        assert_eq!(verdict_stats(&one, 40.0), "ours / paper = 0.75");
+        assert_eq!(verdict_stats(&empty(), 40.0), "not reached");
+    }
+}
+
+/// Test helpers shared with the module tests of [`super`].
+#[cfg(test)]
+pub(crate) mod tests_support {
+    use crate::aggregate::{Criteria, GroupSummary, SummaryStats};
+    use crate::report::data::{DirKind, ReportData, StudyInfo};
+
+    /// A run's data with one group per (L2, L1, fleet) key, case "0", and nothing else.
+    pub(crate) fn data_for_keys(keys: &[(f64, f64, &str)]) -> ReportData {
+        let empty = SummaryStats::from_options([None]).unwrap();
+        let groups: Vec<GroupSummary> = keys
+            .iter()
+            .map(|&(l2, l1_mm, fleet)| GroupSummary {
+                l2,
+                l1_mm,
+                fleet: fleet.into(),
+                case: "0".into(),
+                replicates: 1,
+                failed_realizations: 0,
+                failure_mode: None,
+                critical_passes: empty.clone(),
+                failure_passes: empty.clone(),
+                plrf_percent: empty.clone(),
+                se_percent: empty.clone(),
+            })
+            .collect();
+        ReportData {
+            dir: "DIR".into(),
+            kind: DirKind::Run,
+            study: StudyInfo {
+                name: "test".into(),
+                seed: 1,
+                realizations: groups.len() as u64,
+                description: None,
+                criteria: Criteria::default(),
+                criteria_source: None,
+                cases: Vec::new(),
+                file: None,
+            },
+            finals: vec![None; groups.len()],
+            groups,
+            curves: Vec::new(),
+            profiles: Vec::new(),
+            thickness: None,
+            failed: Vec::new(),
+            warnings: Vec::new(),
+            sources: Vec::new(),
+        }
+    }
 }
