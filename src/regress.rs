@@ -177,7 +177,8 @@ pub fn welch_t_test(a: &[f64], b: &[f64]) -> Option<WelchResult> {
     let (na, nb) = (a.len() as f64, b.len() as f64);
     let (qa, qb) = (va / na, vb / nb);
     let se2 = qa + qb;
-    if !(se2 > 0.0) {
+    if se2 <= 0.0 {
+        // Both samples constant (inputs are finite, so se2 is not NaN).
         return None;
     }
     let t = (mean(a)? - mean(b)?) / se2.sqrt();
@@ -409,7 +410,10 @@ pub struct StatId {
 
 impl StatId {
     fn same(&self, o: &StatId) -> bool {
-        self.statistic == o.statistic && self.l2.to_bits() == o.l2.to_bits() && self.fleet == o.fleet && self.case == o.case
+        self.statistic == o.statistic
+            && self.l2.to_bits() == o.l2.to_bits()
+            && self.fleet == o.fleet
+            && self.case == o.case
     }
 
     /// `statistic[l2=…,fleet=…,case=…]`.
@@ -479,7 +483,8 @@ impl Sample {
         summary_json: Vec<u8>,
     ) -> Result<Sample> {
         let replicates = realizations.iter().map(|r| r.replicate + 1).max().unwrap_or(0);
-        let mut names = vec!["critical_passes".to_owned(), "failure_passes".into(), "plrf_percent".into(), "se_percent".into()];
+        let mut names =
+            vec!["critical_passes".to_owned(), "failure_passes".into(), "plrf_percent".into(), "se_percent".into()];
         for &p in &pass_points {
             names.push(point_name("rut_p95_mm", p));
             names.push(point_name("fatigue_p95", p));
@@ -506,7 +511,10 @@ impl Sample {
             groups.iter().position(|g| g.0.to_bits() == l2.to_bits() && g.2 == fleet && g.3 == case)
         };
         let bad = |what: &str, rep: u32| {
-            Error::numerical(format!("regress sample of {study}"), format!("{what} row for replicate {rep} outside the realizations"))
+            Error::numerical(
+                format!("regress sample of {study}"),
+                format!("{what} row for replicate {rep} outside the realizations"),
+            )
         };
         for r in realizations.iter().filter(|r| r.is_ok()) {
             let g = group_of(r.l2, &r.fleet, &r.case).expect("group of its own row");
@@ -538,7 +546,17 @@ impl Sample {
             stats[g * per_group + 4 + 2 * k].values[rep] = c.rut_p95_mm;
             stats[g * per_group + 5 + 2 * k].values[rep] = c.fatigue_p95;
         }
-        Ok(Sample { study: study.to_owned(), seed, replicates, pass_points, realizations, metrics, points, summary_json, stats })
+        Ok(Sample {
+            study: study.to_owned(),
+            seed,
+            replicates,
+            pass_points,
+            realizations,
+            metrics,
+            points,
+            summary_json,
+            stats,
+        })
     }
 
     /// Reads a complete results directory of `wlppm run` (realizations and histories parts,
@@ -571,9 +589,16 @@ impl Sample {
 
 /// Runs `plan` (seed as set in the plan) into `out_dir` on `threads` workers and returns its
 /// sample at `pass_points`. A failed realization is an error (exit 2), not a statistic.
-pub fn run_sample(plan: &StudyPlan, study_bytes: &[u8], out_dir: &Path, threads: Option<usize>, pass_points: Vec<f64>) -> Result<Sample> {
+pub fn run_sample(
+    plan: &StudyPlan,
+    study_bytes: &[u8],
+    out_dir: &Path,
+    threads: Option<usize>,
+    pass_points: Vec<f64>,
+) -> Result<Sample> {
     let influences = StudyInfluences::for_plan(plan)?;
-    let opts = RunOptions { out_dir: out_dir.to_path_buf(), threads, shard: None, resume: false, profile_replicates: 0 };
+    let opts =
+        RunOptions { out_dir: out_dir.to_path_buf(), threads, shard: None, resume: false, profile_replicates: 0 };
     let report = run_study(plan, study_bytes, &influences, &opts, &|_| {})?;
     if let Some((id, msg)) = report.failed.first() {
         return Err(Error::numerical(
@@ -707,7 +732,12 @@ pub fn read_baseline(dir: &Path) -> Result<Baseline> {
     }
     let meta: BaselineMeta = serde_json::from_str(&text).map_err(|e| {
         let field = e.to_string();
-        Error::input(&src, field.split(" at line").next().unwrap_or(&field).to_owned(), "does not parse", Some("re-bless the baseline"))
+        Error::input(
+            &src,
+            field.split(" at line").next().unwrap_or(&field).to_owned(),
+            "does not parse",
+            Some("re-bless the baseline"),
+        )
     })?;
     for name in ["realizations.parquet", "replicate_metrics.parquet", "curve_points.parquet", store::SUMMARY_FILE] {
         let rec = meta.files.iter().find(|f| f.path == name).ok_or_else(|| {
@@ -720,7 +750,15 @@ pub fn read_baseline(dir: &Path) -> Result<Baseline> {
     let points: Vec<CurvePointRow> = store::read_table(&dir.join("curve_points.parquet"))?;
     let summary_path = dir.join(store::SUMMARY_FILE);
     let summary_json = std::fs::read(&summary_path).map_err(|e| Error::io(&summary_path, e))?;
-    let sample = Sample::from_rows(&meta.study, meta.seed, meta.pass_points.clone(), realizations, metrics, points, summary_json)?;
+    let sample = Sample::from_rows(
+        &meta.study,
+        meta.seed,
+        meta.pass_points.clone(),
+        realizations,
+        metrics,
+        points,
+        summary_json,
+    )?;
     if sample.replicates != meta.replicates {
         return Err(Error::input(
             &src,
@@ -735,7 +773,13 @@ pub fn read_baseline(dir: &Path) -> Result<Baseline> {
 /// Checks that `plan` is the baseline's study with the same factors; returns notes on what
 /// differs without making the comparison meaningless (seed, replicates, L1, study-file hash,
 /// wlppm version). `baseline_dir` and `study` name the files in errors.
-pub fn check_compatible(meta: &BaselineMeta, plan: &StudyPlan, study_bytes: &[u8], baseline_dir: &Path, study: &Path) -> Result<Vec<String>> {
+pub fn check_compatible(
+    meta: &BaselineMeta,
+    plan: &StudyPlan,
+    study_bytes: &[u8],
+    baseline_dir: &Path,
+    study: &Path,
+) -> Result<Vec<String>> {
     let src = baseline_dir.join(BASELINE_FILE).display().to_string();
     let fix = Some("regress a study against its own baseline, or re-bless the baseline (`--bless`)");
     let s = study.display().to_string();
@@ -756,23 +800,38 @@ pub fn check_compatible(meta: &BaselineMeta, plan: &StudyPlan, study_bytes: &[u8
         return Err(Error::input(&src, "cases", format!("are {:?}, but {s} has {cases:?}", meta.cases), fix));
     }
     let mut notes = Vec::new();
+    if plan.seed != meta.seed {
+        notes.push(format!(
+            "the study file's seed is {}, the baseline's {}: the rerun uses the baseline's unless --seed is given",
+            plan.seed, meta.seed
+        ));
+    }
     if meta.wlppm_version != crate::version() {
         notes.push(format!("baseline made by wlppm {}, this is {}", meta.wlppm_version, crate::version()));
     }
     let hash = store::fnv1a64_hex(store::fnv1a64(study_bytes));
     if hash != meta.study_file_fnv1a64 {
-        notes.push(format!("study file {s} differs from the one the baseline was made from (FNV-1a {hash} vs {})", meta.study_file_fnv1a64));
+        notes.push(format!(
+            "study file {s} differs from the one the baseline was made from (FNV-1a {hash} vs {})",
+            meta.study_file_fnv1a64
+        ));
     }
     for (l, b) in plan.laws.iter().zip(&meta.laws) {
         if l.l1_mm.to_bits() != b.l1_mm.to_bits() {
-            notes.push(format!("L2 = {}: L1 is {} mm in the study, {} mm in the baseline (a physics change: the tests decide)", l.l2, l.l1_mm, b.l1_mm));
+            notes.push(format!(
+                "L2 = {}: L1 is {} mm in the study, {} mm in the baseline (a physics change: the tests decide)",
+                l.l2, l.l1_mm, b.l1_mm
+            ));
         }
     }
     if plan.replicates != meta.replicates {
         notes.push(format!("{} replicates in the study, {} in the baseline", plan.replicates, meta.replicates));
     }
     if plan.base.traffic.horizon_passes.to_bits() != meta.horizon_passes.to_bits() {
-        notes.push(format!("horizon {} passes in the study, {} in the baseline", plan.base.traffic.horizon_passes, meta.horizon_passes));
+        notes.push(format!(
+            "horizon {} passes in the study, {} in the baseline",
+            plan.base.traffic.horizon_passes, meta.horizon_passes
+        ));
     }
     Ok(notes)
 }
@@ -921,7 +980,10 @@ pub fn exact_check(base: &Sample, new: &Sample) -> ExactCheck {
         largest: None,
     };
     if base.seed != new.seed {
-        ex.lines.push(format!("not applicable: rerun seed {} ≠ baseline seed {} (independent replicates)", new.seed, base.seed));
+        ex.lines.push(format!(
+            "not applicable: rerun seed {} ≠ baseline seed {} (independent replicates)",
+            new.seed, base.seed
+        ));
         return ex;
     }
     if base.replicates != new.replicates {
@@ -1076,7 +1138,8 @@ pub fn compare(base: &Sample, new: &Sample, cfg: &Config) -> Comparison {
             rows.push(row(&a.id, a, b, "ks", k.d, k.p));
         }
     }
-    let family: Vec<usize> = (0..rows.len()).filter(|&i| !matches!(rows[i].test.as_str(), "exact" | "missing")).collect();
+    let family: Vec<usize> =
+        (0..rows.len()).filter(|&i| !matches!(rows[i].test.as_str(), "exact" | "missing")).collect();
     let ps: Vec<f64> = family.iter().map(|&i| rows[i].p).collect();
     let adj = match cfg.correction {
         Correction::Holm => holm(&ps),
@@ -1106,7 +1169,7 @@ pub fn compare(base: &Sample, new: &Sample, cfg: &Config) -> Comparison {
 fn num(x: Option<f64>) -> String {
     match x {
         None => "–".to_owned(),
-        Some(v) if v == 0.0 => "0".to_owned(),
+        Some(0.0) => "0".to_owned(),
         Some(v) if v.abs() >= 1e-3 && v.abs() < 1e7 => {
             let digits = (4 - v.abs().log10().floor() as i32).clamp(0, 7) as usize;
             format!("{v:.digits$}")
@@ -1126,9 +1189,10 @@ fn pval(p: Option<f64>) -> String {
 impl Comparison {
     /// The smallest adjusted p-value of the family and its row.
     pub fn min_adjusted(&self) -> Option<&TestRow> {
-        self.rows.iter().filter(|r| r.p_adjusted.is_some()).min_by(|a, b| {
-            a.p_adjusted.unwrap_or(1.0).total_cmp(&b.p_adjusted.unwrap_or(1.0))
-        })
+        self.rows
+            .iter()
+            .filter(|r| r.p_adjusted.is_some())
+            .min_by(|a, b| a.p_adjusted.unwrap_or(1.0).total_cmp(&b.p_adjusted.unwrap_or(1.0)))
     }
 
     /// True if a row of a stochastic test (Welch, KS, Fisher) drifts.
@@ -1170,7 +1234,10 @@ impl Comparison {
         if self.drift {
             s.push_str(&format!("DRIFT: {} of {} tests moved; {summary}\n", moved.len(), self.rows.len()));
         } else {
-            let min = self.min_adjusted().map(|r| format!("; smallest adjusted p {} ({} {})", pval(r.p_adjusted), r.test, r.id.label())).unwrap_or_default();
+            let min = self
+                .min_adjusted()
+                .map(|r| format!("; smallest adjusted p {} ({} {})", pval(r.p_adjusted), r.test, r.id.label()))
+                .unwrap_or_default();
             s.push_str(&format!("consistent: {summary}{min}\n"));
         }
         let mut shown: Vec<&TestRow> = if all { self.rows.iter().collect() } else { moved };
@@ -1208,7 +1275,15 @@ impl Comparison {
                     r.test,
                     if r.p_adjusted.is_none() { "exact".to_owned() } else { pval(Some(r.p)) },
                     pval(r.p_adjusted),
-                    if all { if r.drift { "  DRIFT" } else { "" } } else { "" }
+                    if all {
+                        if r.drift {
+                            "  DRIFT"
+                        } else {
+                            ""
+                        }
+                    } else {
+                        ""
+                    }
                 ));
             }
         }
@@ -1233,8 +1308,29 @@ pub struct RegressOptions {
     pub config: Config,
 }
 
+/// The rerun directory must not be the baseline directory (the runner clears its tables).
+fn check_out_dir(out_dir: &Path, baseline_dir: &Path) -> Result<()> {
+    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    if canon(out_dir) == canon(baseline_dir) {
+        return Err(Error::input(
+            "command line",
+            "--out",
+            format!("{} is the baseline directory", out_dir.display()),
+            Some("give the rerun its own --out directory"),
+        ));
+    }
+    Ok(())
+}
+
 /// Reruns `plan` and compares it with the baseline in `baseline_dir` (see the module doc).
-pub fn regress(plan: &StudyPlan, study_bytes: &[u8], study: &Path, baseline_dir: &Path, opts: &RegressOptions) -> Result<Comparison> {
+pub fn regress(
+    plan: &StudyPlan,
+    study_bytes: &[u8],
+    study: &Path,
+    baseline_dir: &Path,
+    opts: &RegressOptions,
+) -> Result<Comparison> {
+    check_out_dir(&opts.out_dir, baseline_dir)?;
     let base = read_baseline(baseline_dir)?;
     let notes = check_compatible(&base.meta, plan, study_bytes, baseline_dir, study)?;
     let mut plan = plan.clone();
@@ -1249,7 +1345,14 @@ pub fn regress(plan: &StudyPlan, study_bytes: &[u8], study: &Path, baseline_dir:
 
 /// Runs `plan` (seed `opts.seed`, else the study file's) and writes its baseline into
 /// `baseline_dir`. Refuses to overwrite the baseline of another study.
-pub fn bless(plan: &StudyPlan, study_bytes: &[u8], baseline_dir: &Path, pass_points: Option<Vec<f64>>, opts: &RegressOptions) -> Result<BaselineMeta> {
+pub fn bless(
+    plan: &StudyPlan,
+    study_bytes: &[u8],
+    baseline_dir: &Path,
+    pass_points: Option<Vec<f64>>,
+    opts: &RegressOptions,
+) -> Result<BaselineMeta> {
+    check_out_dir(&opts.out_dir, baseline_dir)?;
     let existing = baseline_dir.join(BASELINE_FILE);
     if let Ok(text) = std::fs::read_to_string(&existing) {
         if let Ok(old) = serde_json::from_str::<serde_json::Value>(&text) {
@@ -1290,7 +1393,8 @@ mod tests {
     // "exact"), fisher_exact) on the same data.
     const A: [f64; 10] = [19.8, 20.4, 19.6, 17.8, 18.5, 18.9, 18.3, 18.9, 19.5, 22.0];
     const B: [f64; 20] = [
-        28.2, 26.6, 20.1, 23.3, 25.2, 22.1, 17.7, 27.6, 20.6, 13.7, 23.2, 17.5, 20.6, 18.0, 23.9, 21.6, 24.3, 20.4, 23.9, 13.3,
+        28.2, 26.6, 20.1, 23.3, 25.2, 22.1, 17.7, 27.6, 20.6, 13.7, 23.2, 17.5, 20.6, 18.0, 23.9, 21.6, 24.3, 20.4,
+        23.9, 13.3,
     ];
 
     #[test]
@@ -1429,7 +1533,11 @@ mod tests {
     }
 
     fn stat(name: &str, case: &str, values: Vec<Option<f64>>) -> StatSample {
-        StatSample { id: StatId { statistic: name.into(), l2: 3.5, fleet: "f".into(), case: case.into() }, l1_mm: 1.0, values }
+        StatSample {
+            id: StatId { statistic: name.into(), l2: 3.5, fleet: "f".into(), case: case.into() },
+            l1_mm: 1.0,
+            values,
+        }
     }
 
     fn sample(seed: u64, stats: Vec<StatSample>) -> Sample {
@@ -1450,7 +1558,9 @@ mod tests {
     fn compare_handles_deterministic_undefined_and_shifted_statistics() {
         let mut rng = crate::rng::rng_from_seed(11);
         let n = 40;
-        let noise = |rng: &mut crate::rng::StreamRng, mu: f64| normals(rng, n, mu, 1.0).into_iter().map(Some).collect::<Vec<_>>();
+        let noise = |rng: &mut crate::rng::StreamRng, mu: f64| {
+            normals(rng, n, mu, 1.0).into_iter().map(Some).collect::<Vec<_>>()
+        };
         let base = sample(
             1,
             vec![
@@ -1486,7 +1596,10 @@ mod tests {
         assert_eq!(c.family, 4, "Welch and KS of the two stochastic statistics");
         assert!(!c.exact.applicable);
         let text = c.render(false);
-        assert!(text.contains("DRIFT") && text.contains("det_moved") && text.contains("shifted") && !text.contains("same "), "{text}");
+        assert!(
+            text.contains("DRIFT") && text.contains("det_moved") && text.contains("shifted") && !text.contains("same "),
+            "{text}"
+        );
     }
 
     #[test]

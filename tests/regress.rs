@@ -31,7 +31,11 @@ fn root() -> PathBuf {
 fn replace_line(text: &str, prefix: &str, with: &str) -> String {
     let n = text.lines().filter(|l| l.starts_with(prefix)).count();
     assert_eq!(n, 1, "expected one line starting with {prefix:?}");
-    text.lines().map(|l| if l.starts_with(prefix) { with.to_owned() } else { l.to_owned() }).collect::<Vec<_>>().join("\n") + "\n"
+    text.lines()
+        .map(|l| if l.starts_with(prefix) { with.to_owned() } else { l.to_owned() })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + "\n"
 }
 
 /// The smoke study with 8 replicates.
@@ -89,13 +93,18 @@ fn shared() -> &'static Shared {
 /// Runs `wlppm regress ARGS`; returns (exit code, stdout, stderr).
 fn wlppm(args: &[&str]) -> (i32, String, String) {
     let o = Command::new(bin()).arg("regress").args(args).output().unwrap();
-    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 fn regress_cli(study: &Path, baseline: &Path, out: &str, extra: &[&str]) -> (i32, String, String) {
     let s = shared();
     let out = s.path.join(out);
-    let mut args = vec![study.to_str().unwrap(), "--baseline", baseline.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let mut args =
+        vec![study.to_str().unwrap(), "--baseline", baseline.to_str().unwrap(), "--out", out.to_str().unwrap()];
     args.extend_from_slice(extra);
     wlppm(&args)
 }
@@ -152,7 +161,10 @@ fn l1_times_1_1_is_detected_and_the_table_names_the_moved_statistics() {
     for l2 in ["3.5", "1"] {
         for p in ["75000", "150000", "300000"] {
             let name = format!("rut_p95_mm@{p}");
-            let r = rows.iter().find(|r| r.0 == name && r.1 == l2 && r.2 == "0").unwrap_or_else(|| panic!("{name} L2 {l2}: {out}"));
+            let r = rows
+                .iter()
+                .find(|r| r.0 == name && r.1 == l2 && r.2 == "0")
+                .unwrap_or_else(|| panic!("{name} L2 {l2}: {out}"));
             let change = r.3.unwrap();
             assert!(change > 0.0 && change < 10.0, "{r:?}");
             if l2 == "3.5" {
@@ -239,6 +251,21 @@ fn damaged_baseline_exits_2_naming_the_file() {
     assert!(err.contains("field `format`"), "{err}");
 }
 
+#[test]
+fn rerun_into_the_baseline_directory_is_refused() {
+    let s = shared();
+    let study = s.write_study("same-out.toml", &tiny_study());
+    let b = s.baseline();
+    for extra in [&[][..], &["--bless"][..]] {
+        let mut args = vec![study.to_str().unwrap(), "--baseline", b.to_str().unwrap(), "--out", b.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let (code, _, err) = wlppm(&args);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("field `--out`"), "{err}");
+    }
+    assert!(regress::read_baseline(&b).is_ok(), "the baseline is untouched");
+}
+
 /// The committed baseline belongs to the committed nightly study: same study-file bytes, intact
 /// files, small. (Fails when studies/nightly.toml is edited without re-blessing.)
 #[test]
@@ -260,7 +287,12 @@ fn committed_baseline_matches_the_nightly_study() {
     assert!(size < 1_000_000, "baseline is {size} bytes");
     // Both L2 values and all four cases are covered, and case 0's critical life at L2 = 3.5
     // (the most sensitive detector) lies inside the horizon.
-    let crit = b.sample.stats.iter().find(|s| s.id.statistic == "critical_passes" && s.id.l2 == 3.5 && s.id.case == "0").unwrap();
+    let crit = b
+        .sample
+        .stats
+        .iter()
+        .find(|s| s.id.statistic == "critical_passes" && s.id.l2 == 3.5 && s.id.case == "0")
+        .unwrap();
     assert!(crit.values.iter().all(Option::is_some));
     for l2 in [3.5, 1.0] {
         for case in ["0", "1", "2", "3"] {
@@ -340,13 +372,15 @@ impl Tally {
 fn power_and_false_alarm_rate_of_the_nightly_study() {
     let pairs = env_usize("WLPPM_POWER_PAIRS", 20);
     let seeds = env_usize("WLPPM_POWER_SEEDS", 8).min(2 * pairs);
-    let cache = std::env::var("WLPPM_POWER_DIR").map(PathBuf::from).unwrap_or_else(|_| root().join("target/regress-power"));
+    let cache =
+        std::env::var("WLPPM_POWER_DIR").map(PathBuf::from).unwrap_or_else(|_| root().join("target/regress-power"));
     std::fs::create_dir_all(&cache).unwrap();
     let text = std::fs::read_to_string(root().join("studies/nightly.toml")).unwrap();
     let seed = |k: usize| 1000 + k as u64;
     let unchanged: Vec<Sample> = (0..2 * pairs).map(|k| nightly_sample(&cache, "unchanged", &text, seed(k))).collect();
     let l1: Vec<Sample> = (0..seeds).map(|k| nightly_sample(&cache, "l1x1.1", &l1_times_1_1(&text), seed(k))).collect();
-    let fat: Vec<Sample> = (0..seeds).map(|k| nightly_sample(&cache, "fatigue+0.1", &fatigue_plus_0_1(&text), seed(k))).collect();
+    let fat: Vec<Sample> =
+        (0..seeds).map(|k| nightly_sample(&cache, "fatigue+0.1", &fatigue_plus_0_1(&text), seed(k))).collect();
 
     let mut report = vec![format!(
         "nightly study, {} replicates, alpha = 0.01; {} disjoint seed pairs, {} changed-physics seeds",
@@ -402,7 +436,10 @@ fn power_and_false_alarm_rate_of_the_nightly_study() {
         }
         report.push(same.line(&format!("{name}, same seed")));
         report.push(fresh.line(&format!("{name}, fresh seed")));
-        report.push(format!("  mean stochastic tests drifting per fresh-seed comparison (Holm): {:.1}", moved_stochastic as f64 / changed.len() as f64));
+        report.push(format!(
+            "  mean stochastic tests drifting per fresh-seed comparison (Holm): {:.1}",
+            moved_stochastic as f64 / changed.len() as f64
+        ));
         tallies.push((same, fresh));
     }
     let text = report.join("\n");

@@ -79,7 +79,10 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         return Err(bad_flag("--threads", "must be >= 1".to_owned()));
     }
     if args.at_passes.is_some() && !args.bless {
-        return Err(bad_flag("--at-passes", "only applies with --bless (a comparison uses the baseline's pass points)".to_owned()));
+        return Err(bad_flag(
+            "--at-passes",
+            "only applies with --bless (a comparison uses the baseline's pass points)".to_owned(),
+        ));
     }
     let bytes = std::fs::read(&args.study).with_context(|| format!("reading {}", args.study.display()))?;
     let plan = spec::load(&args.study)?;
@@ -107,7 +110,10 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
                 size as f64 / 1e3,
                 t0.elapsed().as_secs_f64()
             );
-            eprintln!("commit it with the change that moved the numbers: git add {} && git commit", args.baseline.display());
+            eprintln!(
+                "commit it with the change that moved the numbers: git add {} && git commit",
+                args.baseline.display()
+            );
         }
         return Ok(EXIT_OK);
     }
