@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use wlppm::store::{self, CurveRow, TableMeta};
+use wlppm::store::{self, CurveRow, RealizationRow, TableMeta};
 
 fn wlppm(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wlppm"))
@@ -501,6 +501,17 @@ fn figures_come_from_the_parquet_files() {
         assert!(before[&rut] != after[&rut], "{rut} must follow curves.parquet");
         assert!(before[&fat] == after[&fat], "{fat} must not change");
     }
+
+    // A realization recorded as failed in its part is listed in report.md.
+    let real = store::part_files(&dir, "realizations").unwrap().remove(0);
+    let (mut rows, meta) = store::read_table_with_meta::<RealizationRow>(&real).unwrap();
+    let key = rows[1].key().id();
+    rows[1] = RealizationRow::failed(&rows[1].key(), rows[1].surface_seed, rows[1].thickness_seed, "solver | diverged");
+    let meta = TableMeta { study: meta.study, seed: meta.seed };
+    store::write_table(&real, "realizations/part-000000.parquet", &rows, &meta).unwrap();
+    ok(&report(&dir));
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(md.contains(&format!("| `{key}` | solver \\| diverged |")), "failed realization listed:\n{md}");
 
     // A truncated profiles part: exit 2 naming that file.
     let part = store::part_files(&dir, "profiles").unwrap().remove(0);

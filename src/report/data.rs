@@ -188,6 +188,14 @@ pub fn load(dir: &Path) -> Result<ReportData> {
     match std::fs::metadata(dir) {
         Ok(m) if m.is_dir() => {}
         Ok(_) => return Err(not_wlppm(dir, "is not a directory")),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(Error::input(
+                dir.display().to_string(),
+                "(directory)",
+                "does not exist",
+                Some("run `wlppm run STUDY --out DIR` or `wlppm simulate STUDY --out DIR` first"),
+            ))
+        }
         Err(e) => return Err(Error::io(dir, e)),
     }
     if dir.join("histories.parquet").is_file() {

@@ -624,8 +624,12 @@ where
         .iter()
         .flat_map(|l| l.y.iter().chain(l.extras.iter().flat_map(|e| e.1.iter())))
         .fold(0.0f64, |a, &b| if b.is_finite() { a.max(b) } else { a });
-    let thr_max = f.thresholds.iter().map(|t| t.value).fold(0.0f64, f64::max);
     let paper_max = f.paper.iter().map(|p| p.y).fold(0.0f64, f64::max);
+    // On a linear axis a threshold far above every curve would squash them to the bottom: it is
+    // drawn only when within 2.5× the data (the legend says when it is not).
+    let data_max = lines_max.max(paper_max);
+    let shown_thr = |t: &Threshold| f.log_y || data_max <= 0.0 || t.value <= 2.5 * data_max;
+    let thr_max = f.thresholds.iter().filter(|t| shown_thr(t)).map(|t| t.value).fold(0.0f64, f64::max);
     let band_max = f.lines.iter().filter_map(|l| l.band.as_ref()).flat_map(|b| b.1.iter()).fold(0.0f64, |a, &b| {
         if b.is_finite() {
             a.max(b)
@@ -696,7 +700,7 @@ where
                     }
                 }
             }
-            for t in &f.thresholds {
+            for t in f.thresholds.iter().filter(|t| shown_thr(t)) {
                 let (c, w, d, g) = if t.failure { (FAILURE, 2, 12, 6) } else { (CRITICAL, 2, 6, 6) };
                 chart.draw_series(DashedLineSeries::new(
                     vec![(0.0, t.value), (xmax, t.value)],
@@ -747,7 +751,9 @@ where
     }
     for t in &f.thresholds {
         let (c, d) = if t.failure { (FAILURE, (12, 6)) } else { (CRITICAL, (6, 6)) };
-        items.push(LegendItem::line(t.label.clone(), c, 2, Some(d)));
+        let label =
+            if shown_thr(t) { t.label.clone() } else { format!("{}\n(far above the curves, not drawn)", t.label) };
+        items.push(LegendItem::line(label, c, 2, Some(d)));
     }
     for p in &f.paper {
         let shown = p.x <= xmax && p.y <= ymax;

@@ -260,7 +260,7 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         let _ = writeln!(
             o,
             "This study is recognised as the paper's {name}. **Paper** values are those printed in \"Modelling \
-             Whole-Life Pavement Performance\" (one realization each; DESIGN.md §3); {ours}"
+             Whole-Life Pavement Performance\" (one realization each); {ours}"
         );
         let caveats = paper::caveats(data, which);
         if !caveats.is_empty() {

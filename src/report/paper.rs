@@ -559,10 +559,10 @@ pub(crate) mod tests_support {
                 replicates: 1,
                 failed_realizations: 0,
                 failure_mode: None,
-                critical_passes: empty.clone(),
-                failure_passes: empty.clone(),
-                plrf_percent: empty.clone(),
-                se_percent: empty.clone(),
+                critical_passes: empty,
+                failure_passes: empty,
+                plrf_percent: empty,
+                se_percent: empty,
             })
             .collect();
         ReportData {
