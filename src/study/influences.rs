@@ -114,7 +114,12 @@ impl StudyInfluences {
         let h = plan.base.asphalt.thickness_m;
         let random = plan.cases.iter().any(|c| c.thickness == ThicknessKind::Random);
         let half_width = if random && plan.thickness.cov > 0.0 { 6.0 * plan.thickness.cov * h } else { 0.02 * h };
-        let h_range = ((h - half_width).max(0.2 * h), h + half_width);
+        let mut h_range = ((h - half_width).max(0.2 * h), h + half_width);
+        // A measured thickness (spec: `thickness.thickness_file`) replaces the random fields:
+        // cover its levels and the nominal thickness of the uniform cases, 2 % beyond each.
+        if let (true, Some(m)) = (random, &plan.measured_thickness) {
+            h_range = ((0.98 * h).min(0.98 * m.range_m.0), (1.02 * h).max(1.02 * m.range_m.1));
+        }
         let fleets: Vec<&Fleet> = plan.fleets.iter().map(|f| &f.1).collect();
         Self::build(&plan.base, fleets.iter().copied(), h_range, plan.numerics.table_thickness_nodes, plan.numerics.table_modulus_nodes)
     }
