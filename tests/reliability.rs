@@ -623,3 +623,66 @@ fn results_of_another_study_or_study_file_are_never_touched() {
     assert!(e.contains("field `--resume`") && e.contains("very same file") && e.contains(s(&changed)), "{e}");
     assert_eq!(snapshot(&dir), before);
 }
+
+/// Measured inputs: a measured thickness far outside the random field's range (60 and 200 mm on
+/// a 125 mm pavement) with random roads, then a measured road with random thickness. Every
+/// replicate shares the measured input (cases that only use it have identical histories in every
+/// replicate, the others differ), the `thickness` table holds the measured levels, and no
+/// realization fails on the influence tables' range.
+#[test]
+fn measured_profile_and_thickness_are_shared_by_every_replicate() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut profile = String::from("distance_m,elevation_m\n");
+    for i in 0..2500 {
+        let x = i as f64 * 0.1;
+        profile.push_str(&format!("{x:.1},{:e}\n", 2e-3 * (x / 3.1).sin() + 1e-3 * (x / 0.7).cos()));
+    }
+    std::fs::write(tmp.path().join("road.csv"), profile).unwrap();
+    let mut thickness = String::from("distance_m,thickness_m\n");
+    for i in 0..300 {
+        thickness.push_str(&format!("{:.1},{}\n", i as f64 * 0.1, if i < 150 { 0.060 } else { 0.200 }));
+    }
+    std::fs::write(tmp.path().join("asphalt.csv"), thickness).unwrap();
+    let smoke_text = std::fs::read_to_string(smoke()).unwrap();
+
+    let run = |name: &str, text: String| -> (Vec<RealizationRow>, Vec<store::ThicknessRow>, Vec<store::HistoryRow>) {
+        let study = tmp.path().join(format!("{name}.toml"));
+        std::fs::write(&study, text).unwrap();
+        let dir = tmp.path().join(name);
+        run_ok(&study, &dir, &[]);
+        (store::read_parts(&dir).unwrap(), store::read_parts(&dir).unwrap(), store::read_parts(&dir).unwrap())
+    };
+    let of = |hist: &[store::HistoryRow], case: &str, rep: u32| -> Vec<(u64, u64)> {
+        hist.iter()
+            .filter(|h| h.case == case && h.l2 == 3.5 && h.replicate == rep)
+            .map(|h| (h.passes.to_bits(), h.rut_p95_mm.to_bits()))
+            .collect()
+    };
+
+    // Measured thickness, random roads.
+    let (rows, th, hist) = run(
+        "thickness",
+        smoke_text.replacen("cov = 0.067 ", "thickness_file = \"asphalt.csv\" ", 1).replacen("levels = 6 ", "levels = 2 ", 1),
+    );
+    assert_eq!(rows.len(), 24);
+    assert!(rows.iter().all(|r| r.is_ok()), "{:?}", rows.iter().find(|r| !r.is_ok()).map(|r| r.error.clone()));
+    let measured: Vec<&store::ThicknessRow> = th.iter().filter(|t| t.case == "3" || t.case == "2").collect();
+    assert_eq!(measured.len(), 2 * 2 * 3 * 60, "60 sub-sections of 0.5 m × cases 2, 3 × 2 laws × 3 replicates");
+    for t in measured {
+        let expect = if t.x_m < 15.0 { 0.060 } else { 0.200 };
+        assert!((t.level_thickness_m - expect).abs() < 1e-12, "{t:?}");
+    }
+    assert!(of(&hist, "2", 0).len() > 10);
+    assert_eq!(of(&hist, "2", 0), of(&hist, "2", 1), "case 2 (smooth, measured thickness) is the same in every replicate");
+    assert_eq!(of(&hist, "2", 0), of(&hist, "2", 2));
+    assert_ne!(of(&hist, "3", 0), of(&hist, "3", 1), "case 3 has each replicate's random road");
+
+    // Measured road, random thickness.
+    let (rows, _, hist) = run("road", smoke_text.replacen("initial_iri_mm_per_m = 3.0 ", "profile_file = \"road.csv\" ", 1));
+    assert!(rows.iter().all(|r| r.is_ok()));
+    assert_eq!(of(&hist, "1", 0), of(&hist, "1", 1), "case 1 (measured road, uniform thickness) is the same in every replicate");
+    assert_eq!(of(&hist, "1", 0), of(&hist, "1", 2));
+    assert_ne!(of(&hist, "3", 0), of(&hist, "3", 1), "case 3 has each replicate's random thickness");
+    let flat = of(&hist, "0", 0);
+    assert_ne!(of(&hist, "1", 0), flat, "the measured road loads differently from the smooth one");
+}
