@@ -88,9 +88,18 @@ pub fn run() -> i32 {
     match result {
         Ok(code) => code,
         Err(e) => {
-            // One line on stderr; chains are joined so the root cause is visible.
-            let msg: Vec<String> = e.chain().map(|c| c.to_string()).collect();
-            eprintln!("error: {}", msg.join(": ").replace('\n', " "));
+            // One line on stderr; chains are joined so the root cause is visible, skipping a
+            // cause whose text the message already contains (I/O errors repeat their source).
+            let mut msg = String::new();
+            for part in e.chain().map(|c| c.to_string()) {
+                if !msg.contains(&part) {
+                    if !msg.is_empty() {
+                        msg.push_str(": ");
+                    }
+                    msg.push_str(&part);
+                }
+            }
+            eprintln!("error: {}", msg.replace('\n', " "));
             EXIT_ERROR
         }
     }

@@ -121,6 +121,9 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     }
 
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    // A copy of the study, so `wlppm report` knows the thresholds and the case definitions.
+    let study_bytes = std::fs::read(&args.study).with_context(|| format!("reading {}", args.study.display()))?;
+    store::write_atomic(&args.out.join(super::study::study_copy_name(&args.study)), &study_bytes)?;
     let meta = TableMeta { study: plan.name.clone(), seed: plan.seed };
     store::write_whole(&args.out, &HistoryRow::from_history(&r.key, &outcome.history), &meta)?;
     store::write_whole(&args.out, &runner::profile_rows(&plan, &r.key, &outcome), &meta)?;
