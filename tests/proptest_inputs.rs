@@ -361,10 +361,11 @@ proptest! {
                 let is_input = matches!(e, Error::Input { .. });
                 prop_assert!(is_input, "{}", e);
             }
-            Ok(f) => match f.iri(&y) {
-                Ok(iri) => prop_assert!(iri.is_finite() && iri >= 0.0, "{iri}"),
-                Err(_) => {}
-            },
+            Ok(f) => {
+                if let Ok(iri) = f.iri(&y) {
+                    prop_assert!(iri.is_finite() && iri >= 0.0, "{iri}");
+                }
+            }
         }
     }
 

@@ -10,7 +10,7 @@
 //! `FILE: field `PATH`: problem (fix: …)`, so one edit–run cycle fixes them all:
 //!
 //! 1. **Structure** — the text is parsed into a generic tree (`toml::Value`; JSON is converted to
-//!    the same tree) and walked against [`schema`](self) (the `SCHEMA` table below): unknown
+//!    the same tree) and walked against the schema (the private `SCHEMA` table below): unknown
 //!    fields (with "did you mean" and "belongs in [table]" hints), wrong types (a string where a
 //!    number is expected, `3.0` for a count, `[fleets]` instead of `[[fleets]]`, an unknown enum
 //!    value), missing required fields. Each bad value is *repaired* in the tree — removed when
@@ -281,7 +281,7 @@ impl Default for DamageSpec {
             modulus_feedback: true,
             modulus_residual_ratio: 0.2,
             modulus_levels: 9,
-            viscous_method: ViscousMethod::ElasticViscousAnalogy,
+            viscous_method: ViscousMethod::RigidBaseAnalogy,
         }
     }
 }
@@ -1436,7 +1436,7 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
                 Some(Fleet { vehicles: v.clone() })
             }
             _ => {
-                p.bad(&format!("{path}"), "give exactly one of `preset` and `vehicles`".into(), None);
+                p.bad(&path, "give exactly one of `preset` and `vehicles`".into(), None);
                 None
             }
         };
@@ -1757,6 +1757,21 @@ mod tests {
         }
     }
 
+    fn set(t: &mut Tree, path: &[String], v: V) {
+        if path.len() == 1 {
+            t.insert(path[0].clone(), v);
+            return;
+        }
+        match t.get_mut(&path[0]) {
+            Some(V::Table(sub)) => set(sub, &path[1..], v),
+            Some(V::Array(items)) => match &mut items[path[1].parse::<usize>().unwrap()] {
+                V::Table(sub) => set(sub, &path[2..], v),
+                _ => unreachable!(),
+            },
+            _ => unreachable!(),
+        }
+    }
+
     fn walk(tree: &mut Tree) -> Vec<Error> {
         let mut s = Structure { src: "t.toml", errs: Vec::new(), bad: Vec::new(), present: Default::default() };
         s.table("", tree, SCHEMA, None);
@@ -1783,6 +1798,27 @@ mod tests {
                 let mut t = example_table(fields, true);
                 t.insert(tag.into(), V::String((*name).into()));
                 crate::vehicle::Tyre::deserialize(V::Table(t)).unwrap_or_else(|e| panic!("{name}: {e}"));
+            }
+        }
+        // Every value of every enum field deserializes (the first one is in `full` already).
+        for (path, _) in &locs {
+            let mut fields = SCHEMA;
+            let mut ty = None;
+            for seg in path.iter().filter(|s| s.parse::<usize>().is_err()) {
+                let f = fields.iter().find(|f| f.name == seg.as_str()).unwrap();
+                ty = Some(f.ty);
+                match f.ty {
+                    Ty::Table(sub) | Ty::Tables(sub) => fields = sub,
+                    Ty::Tagged { variants, .. } => fields = variants[0].1,
+                    _ => {}
+                }
+            }
+            if let Some(Ty::Enum(options)) = ty {
+                for o in options {
+                    let mut t = full.clone();
+                    set(&mut t, path, V::String((*o).into()));
+                    assert!(StudyFile::deserialize(V::Table(t)).is_ok(), "{} = {o:?} does not deserialize", path.join("."));
+                }
             }
         }
         // Every field serde writes is in the schema (the walk would call it unknown).
