@@ -636,3 +636,66 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
     let text = std::fs::read_to_string(dir.join(store::SUMMARY_FILE)).map_err(|e| Error::io(dir.join(store::SUMMARY_FILE), e))?;
     serde_json::from_str(&text).map_err(|e| Error::numerical("summary.json", e.to_string()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::simulation::InfluenceSet;
+    use crate::study::influences::StudyInfluences;
+    use crate::study::spec;
+    use crate::vehicle::Tyre;
+
+    /// Influence functions that go wrong for every thickness but the nominal one (so the cases
+    /// with random thickness hit it and the uniform ones do not): an error, or NaN values.
+    struct Faulty<'a> {
+        inner: &'a StudyInfluences,
+        nominal_m: f64,
+        nan: bool,
+    }
+
+    impl InfluenceSource for Faulty<'_> {
+        fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+            self.inner.influence(tyre, h_m, e_mpa, out)?;
+            if (h_m - self.nominal_m).abs() > 1e-12 {
+                if !self.nan {
+                    return Err(Error::numerical("test influence source", format!("no functions for h = {h_m} m")));
+                }
+                out.strain_bottom.iter_mut().for_each(|v| *v = f64::NAN);
+            }
+            Ok(())
+        }
+        fn dx_m(&self) -> f64 {
+            self.inner.dx_m()
+        }
+        fn max_len(&self) -> usize {
+            self.inner.max_len()
+        }
+    }
+
+    /// Numerical trouble (an error, or NaN strains) in some realizations of a group is recorded
+    /// per realization with its key and message; the others give exactly a clean run's rows.
+    #[test]
+    fn numerical_trouble_fails_only_the_affected_realizations() {
+        let plan = spec::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/smoke.toml")).unwrap();
+        let inner = StudyInfluences::for_plan(&plan).unwrap();
+        let group = plan::group(&plan, 0);
+        let clean = run_group(&plan, &group, &inner, 0);
+        assert!(clean.failed.is_empty());
+        for nan in [false, true] {
+            let source = Faulty { inner: &inner, nominal_m: plan.base.asphalt.thickness_m, nan };
+            let out = run_group(&plan, &group, &source, 0);
+            let status: Vec<(&str, &str)> = out.realizations.iter().map(|r| (r.case.as_str(), r.status.as_str())).collect();
+            assert_eq!(status, vec![("0", "ok"), ("1", "ok"), ("2", "error"), ("3", "error")], "nan = {nan}");
+            let ids: Vec<&str> = out.failed.iter().map(|f| f.0.as_str()).collect();
+            assert_eq!(ids, vec!["case=2/l2=3.5/fleet=minor-road/rep=0000", "case=3/l2=3.5/fleet=minor-road/rep=0000"]);
+            for (r, (_, msg)) in out.realizations[2..].iter().zip(&out.failed) {
+                assert_eq!(r.error.as_deref(), Some(msg.as_str()));
+            }
+            if !nan {
+                assert!(out.failed[0].1.contains("no functions for h"), "{}", out.failed[0].1);
+            }
+            let ok = |rows: &[HistoryRow]| rows.iter().filter(|h| h.case == "0" || h.case == "1").cloned().collect::<Vec<_>>();
+            assert_eq!(out.histories, ok(&clean.histories), "nan = {nan}");
+        }
+    }
+}
