@@ -84,8 +84,11 @@ T_INSTALLED=$(elapsed)
 # ---------------------------------------------------------------------------------------------
 
 if [[ -z ${WLPPM:-} ]]; then
-    log "cargo build --release (a no-op after the test suite's release build)"
-    (cd "$ROOT" && cargo build --release --locked --quiet --bin wlppm)
+    # The same build as tests/run.sh (`cargo test --release --locked`), so this is a no-op after
+    # the suite: `cargo build` resolves the dev-dependencies' features differently and would
+    # build (and link as target/release/wlppm) a second variant of every crate.
+    log "cargo test --release --locked --no-run (a no-op after the test suite)"
+    (cd "$ROOT" && cargo test --release --locked --no-run --quiet 2>/dev/null || cargo test --release --locked --no-run)
     WLPPM=$ROOT/target/release/wlppm
 fi
 T_BUILT=$(elapsed)
