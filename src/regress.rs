@@ -65,8 +65,7 @@
 //! adjusted p: sort p₍₁₎ ≤ … ≤ p₍ₘ₎, p̃₍ᵢ₎ = max_{k≤i} min(1, (m−k+1)·p₍ₖ₎); BH:
 //! p̃₍ᵢ₎ = min_{k≥i} min(1, m/k·p₍ₖ₎). A test *drifts* when p̃ ≤ α. Default **α = 0.01
 //! family-wise**: a nightly with independent replicates raises a false alarm at most once in a
-//! hundred runs (measured rate: see tests/nightly/power.sh), and in the default same-seed mode
-//! never (below).
+//! hundred runs (measured: 0.5 %, below), and in the default same-seed mode never (below).
 //!
 //! ## Seeds: exact check and the two modes
 //!
@@ -88,6 +87,25 @@
 //!   one wants an independent opinion.
 //!
 //! The nightly job (tests/nightly/run.sh) runs the same-seed mode.
+//!
+//! ## Measured level and power
+//!
+//! `tests/nightly/power.sh` (the `#[ignore]` test `power_and_false_alarm_rate_of_the_nightly_study`)
+//! on the nightly study (100 replicates, α = 0.01, 130 tests per comparison, 13 exact case-0
+//! statistics), 2 × 20 runs of the unchanged model at seeds 1000–1039 and 8 runs of each change:
+//!
+//! | comparison | drift, Holm | drift, BH | by the stochastic tests alone (Holm) |
+//! |---|---|---|---|
+//! | seed change alone, 20 disjoint (independent) pairs | 0 / 20 | 0 / 20 | 0 / 20 |
+//! | seed change alone, all 780 pairs of 40 seeds (dependent) | 4 / 780 = 0.5 % | 6 / 780 = 0.8 % | 4 / 780 |
+//! | L1 × 1.1, same seed / fresh seed | 8 / 8, 8 / 8 | 8 / 8, 8 / 8 | 8 / 8 (11.6 tests drift on average) |
+//! | fatigue constant −40.7 → −40.6, same / fresh seed | 8 / 8, 8 / 8 | 8 / 8, 8 / 8 | 8 / 8 (57 tests on average) |
+//!
+//! Raw p-values under H₀ (20 disjoint pairs): P(p ≤ 0.05) = 0.034 (Welch, 1140 p), 0.033 (KS,
+//! 1140), 0.025 (Fisher, 286); P(p ≤ 0.01) = 0.005, 0.010, 0 — valid and mildly conservative
+//! (heavy-tailed fatigue damage for Welch; ties and discreteness for KS and Fisher). Every
+//! change is also caught exactly by case 0 (L1 × 1.1: case-0 rut +8.8 … +9.9 %, critical life
+//! −10.9 % at L2 = 3.5; fatigue constant: case-0 fatigue damage −21 … −26 %).
 //!
 //! ## Errors, exit codes
 //!
