@@ -126,8 +126,8 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     store::write_atomic(&args.out.join(super::study::study_copy_name(&args.study)), &study_bytes)?;
     let meta = TableMeta { study: plan.name.clone(), seed: plan.seed };
     store::write_whole(&args.out, &HistoryRow::from_history(&r.key, &outcome.history), &meta)?;
-    store::write_whole(&args.out, &runner::profile_rows(&plan, &r.key, &outcome), &meta)?;
-    store::write_whole(&args.out, &runner::thickness_rows(&plan, &r.key, &inputs), &meta)?;
+    store::write_whole(&args.out, &runner::profile_rows(&plan, &r.key, &outcome)?, &meta)?;
+    store::write_whole(&args.out, &runner::thickness_rows(&plan, &r.key, &inputs)?, &meta)?;
     let last = outcome.last();
     let first = outcome.failure.first();
     let summary = InstanceSummary {

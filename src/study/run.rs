@@ -155,8 +155,8 @@ fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influ
             Ok((
                 row,
                 HistoryRow::from_history(&r.key, &outcome.history),
-                thickness_rows(plan, &r.key, &inputs),
-                profile_rows(plan, &r.key, &outcome),
+                thickness_rows(plan, &r.key, &inputs)?,
+                profile_rows(plan, &r.key, &outcome)?,
             ))
         },
     )
@@ -197,49 +197,18 @@ fn fail(out: &mut GroupOutput, r: &Realization, msg: &str) {
 }
 
 /// The `thickness` rows of one realization: every sub-section's mean and level.
-pub fn thickness_rows(plan: &StudyPlan, key: &RealizationKey, inputs: &crate::simulation::InstanceInputs) -> Vec<ThicknessRow> {
-    let sec = plan.base.section;
+pub fn thickness_rows(plan: &StudyPlan, key: &RealizationKey, inputs: &crate::simulation::InstanceInputs) -> Result<Vec<ThicknessRow>> {
     let lv = &inputs.thickness;
-    (0..lv.index.len())
-        .map(|s| ThicknessRow {
-            case: key.case.clone(),
-            l2: key.l2,
-            l1_mm: key.l1_mm,
-            fleet: key.fleet.clone(),
-            replicate: key.replicate,
-            x_m: ((s as f64 + 0.5) * sec.subsection_m).min(sec.length_m),
-            thickness_m: lv.means[s],
-            level: lv.index[s] as u32,
-            level_thickness_m: lv.values[lv.index[s]],
-        })
-        .collect()
+    ThicknessRow::from_levels(key, &lv.means, lv, plan.base.section.subsection_m)
 }
 
 /// The `profiles` rows of one realization's snapshots.
-pub fn profile_rows(plan: &StudyPlan, key: &RealizationKey, outcome: &Outcome) -> Vec<ProfileRow> {
-    let dx = plan.base.section.dx_m;
+pub fn profile_rows(plan: &StudyPlan, key: &RealizationKey, outcome: &Outcome) -> Result<Vec<ProfileRow>> {
     let mut rows = Vec::new();
     for s in &outcome.snapshots {
-        for j in 0..s.elevation_m.len() {
-            rows.push(ProfileRow {
-                case: key.case.clone(),
-                l2: key.l2,
-                l1_mm: key.l1_mm,
-                fleet: key.fleet.clone(),
-                replicate: key.replicate,
-                passes: s.passes,
-                x_m: j as f64 * dx,
-                elevation_m: s.elevation_m[j],
-                rut_mm: 1e3 * (s.rut_asphalt_m[j] + s.rut_subgrade_m[j]),
-                rut_asphalt_mm: 1e3 * s.rut_asphalt_m[j],
-                rut_subgrade_mm: 1e3 * s.rut_subgrade_m[j],
-                fatigue: s.fatigue[j],
-                thickness_m: s.thickness_m[j],
-                modulus_ratio: s.modulus_ratio[j],
-            });
-        }
+        rows.extend(ProfileRow::from_snapshot(key, s, plan.base.section.dx_m)?);
     }
-    rows
+    Ok(rows)
 }
 
 /// Writes a group's parts (atomically) and returns its manifest record.
