@@ -168,6 +168,8 @@ pub struct ReportData {
     pub thickness: Option<ThicknessPick>,
     /// Realizations that ended in an error.
     pub failed: Vec<FailedRealization>,
+    /// Realizations that reached the model-validity stop (`realizations.stopped_passes` set).
+    pub stopped: usize,
     /// Instance warnings recorded in summary.json.
     pub warnings: Vec<String>,
     /// The files read, relative to DIR, in reading order (listed in report.md).
@@ -430,6 +432,7 @@ fn load_run(dir: &Path) -> Result<ReportData> {
 
     let profiles = read_profile_parts(dir, &study, seed, &mut sources)?;
     let thickness = pick_thickness_parts(dir, &study, seed, &groups, &info, &mut sources)?;
+    let stopped = real_rows.iter().filter(|r| r.stopped_passes.is_some()).count();
 
     Ok(ReportData {
         dir: dir.to_path_buf(),
@@ -441,6 +444,7 @@ fn load_run(dir: &Path) -> Result<ReportData> {
         profiles,
         thickness,
         failed,
+        stopped,
         warnings: Vec::new(),
         sources,
     })
@@ -661,6 +665,7 @@ fn load_instance(dir: &Path) -> Result<ReportData> {
         profiles,
         thickness: thickness_pick(thickness_rows, &info, DirKind::Instance),
         failed: Vec::new(),
+        stopped: 0,
         warnings: s.warnings,
         sources,
     })

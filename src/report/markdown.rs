@@ -306,6 +306,19 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         let _ = writeln!(o, "*How to read:* {} ([SVG]({FIGURES_DIR}/{}.svg))", f.how_to_read, f.stem);
     }
 
+    // Model-validity stop (criteria.stop_rut_mm).
+    if data.stopped > 0 {
+        let _ = writeln!(o, "\n## Model-validity stop\n");
+        let _ = writeln!(
+            o,
+            "{} realizations reached the model-validity stop (`criteria.stop_rut_mm`, see STUDY_FILE.md) \
+             well past failure and stopped accumulating damage there; their later history rows hold \
+             that state, so the rut and fatigue curves flatten after failure. No critical or failure \
+             life is affected.",
+            data.stopped
+        );
+    }
+
     // Failed realizations.
     let _ = writeln!(o, "\n## Failed realizations\n");
     if data.failed.is_empty() {
@@ -318,4 +331,22 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         }
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::paper::tests_support::data_for_keys;
+
+    #[test]
+    fn model_validity_stop_section_appears_only_when_a_realization_stopped() {
+        let mut data = data_for_keys(&[(1.0, 0.0, "minor")]);
+        let none = render(&data, None, &[], &[]);
+        assert!(!none.contains("## Model-validity stop"));
+        data.stopped = 7;
+        let some = render(&data, None, &[], &[]);
+        let at = some.find("## Model-validity stop").expect("section present");
+        assert!(at < some.find("## Failed realizations").unwrap(), "stop section precedes the failures");
+        assert!(some.contains("7 realizations reached the model-validity stop"));
+    }
 }

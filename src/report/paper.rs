@@ -584,6 +584,7 @@ pub(crate) mod tests_support {
             profiles: Vec::new(),
             thickness: None,
             failed: Vec::new(),
+            stopped: 0,
             warnings: Vec::new(),
             sources: Vec::new(),
         }
