@@ -69,9 +69,7 @@ fn bench_percentile(c: &mut Criterion) {
             black_box(percentile_select(&mut scratch, 95.0).unwrap())
         })
     });
-    c.bench_function("p95_1000_points_sort", |b| {
-        b.iter(|| black_box(percentile(black_box(&values), 95.0).unwrap()))
-    });
+    c.bench_function("p95_1000_points_sort", |b| b.iter(|| black_box(percentile(black_box(&values), 95.0).unwrap())));
 }
 
 fn bench_aggregate(c: &mut Criterion) {

@@ -318,12 +318,7 @@ impl Criteria {
             ("failure_fatigue", self.failure_fatigue),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                problems.push(Error::input(
-                    source,
-                    field(name),
-                    format!("must be finite and > 0, got {v}"),
-                    None,
-                ));
+                problems.push(Error::input(source, field(name), format!("must be finite and > 0, got {v}"), None));
             }
         }
         for (name, c, f) in [
@@ -335,9 +330,7 @@ impl Criteria {
                     source,
                     field(name),
                     format!("failure threshold {f} is below the critical threshold {c}"),
-                    Some(
-                        "failure must be at least as severe as critical (paper: 20 mm / 1.0 vs 10 mm / 0.5)",
-                    ),
+                    Some("failure must be at least as severe as critical (paper: 20 mm / 1.0 vs 10 mm / 0.5)"),
                 ));
             }
         }
@@ -463,10 +456,7 @@ pub struct CaseMetrics {
 ///
 /// Errors if a history is empty, the histories do not share one pass grid, or a case appears
 /// twice.
-pub fn replicate_metrics(
-    criteria: &Criteria,
-    cases: &[(&str, &[IncrementRecord])],
-) -> Result<Vec<CaseMetrics>> {
+pub fn replicate_metrics(criteria: &Criteria, cases: &[(&str, &[IncrementRecord])]) -> Result<Vec<CaseMetrics>> {
     let mut seen = BTreeSet::new();
     let mut series = Vec::with_capacity(cases.len());
     let mut grid: Option<(&str, Series)> = None;
@@ -560,10 +550,7 @@ fn check_history(what: &str, s: &Series) -> Result<()> {
 
 fn check_same_grid(first: &str, g: &Series, what: &str, s: &Series) -> Result<()> {
     let same_passes = g.passes.len() == s.passes.len()
-        && g.passes
-            .iter()
-            .zip(&s.passes)
-            .all(|(a, b)| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0));
+        && g.passes.iter().zip(&s.passes).all(|(a, b)| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0));
     if g.increments != s.increments || !same_passes {
         return Err(Error::numerical(
             "aggregate",
@@ -660,8 +647,7 @@ fn student_t_upper_tail(t: f64, dof: f64) -> f64 {
 
 /// Student t density.
 fn student_t_pdf(t: f64, dof: f64) -> f64 {
-    let ln_c =
-        libm::lgamma(0.5 * (dof + 1.0)) - libm::lgamma(0.5 * dof) - 0.5 * (dof * std::f64::consts::PI).ln();
+    let ln_c = libm::lgamma(0.5 * (dof + 1.0)) - libm::lgamma(0.5 * dof) - 0.5 * (dof * std::f64::consts::PI).ln();
     (ln_c - 0.5 * (dof + 1.0) * (t * t / dof).ln_1p()).exp()
 }
 
@@ -840,8 +826,7 @@ pub struct StudySummary {
 impl StudySummary {
     /// Pretty-printed JSON with a trailing newline — the exact bytes of summary.json.
     pub fn to_json_pretty(&self) -> Result<String> {
-        let mut s = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::numerical("summary.json", e.to_string()))?;
+        let mut s = serde_json::to_string_pretty(self).map_err(|e| Error::numerical("summary.json", e.to_string()))?;
         s.push('\n');
         Ok(s)
     }
@@ -1134,9 +1119,7 @@ impl StudyAggregator {
                         failure_passes: SummaryStats::from_options(
                             members.iter().map(|(_, m)| first(&m.lives.failure)),
                         )?,
-                        plrf_percent: SummaryStats::from_options(
-                            members.iter().map(|(_, m)| m.plrf_percent),
-                        )?,
+                        plrf_percent: SummaryStats::from_options(members.iter().map(|(_, m)| m.plrf_percent))?,
                         se_percent: SummaryStats::from_options(members.iter().map(|(_, m)| m.se_percent))?,
                     });
                     for (slot, m) in &members {
@@ -1162,12 +1145,7 @@ impl StudyAggregator {
                             buf.clear();
                             buf.extend(stored.iter().map(|s| s.fatigue_p95[k]));
                             let fat = band(&mut buf)?;
-                            points.push(CurvePoint {
-                                increment: inc,
-                                passes: p,
-                                rut_p95_mm: rut,
-                                fatigue_p95: fat,
-                            });
+                            points.push(CurvePoint { increment: inc, passes: p, rut_p95_mm: rut, fatigue_p95: fat });
                         }
                         curves.push(Curve {
                             l2,
@@ -1305,9 +1283,7 @@ mod tests {
     #[test]
     fn student_t_quantile_matches_tables_and_closed_forms() {
         // Two-sided 95 % critical values (any statistics table, to 3 decimals).
-        for (dof, table) in
-            [(1.0, 12.706), (2.0, 4.303), (5.0, 2.571), (9.0, 2.262), (30.0, 2.042), (120.0, 1.980)]
-        {
+        for (dof, table) in [(1.0, 12.706), (2.0, 4.303), (5.0, 2.571), (9.0, 2.262), (30.0, 2.042), (120.0, 1.980)] {
             let t = student_t_quantile(0.975, dof).unwrap();
             assert_abs_diff_eq!(t, table, epsilon = 5e-4);
         }
@@ -1335,9 +1311,8 @@ mod tests {
         // z = Φ⁻¹(0.975) = 1.959963984540054.
         let z: f64 = 1.959963984540054;
         for dof in [1e3, 1e4, 1e6] {
-            let cf = z
-                + (z.powi(3) + z) / (4.0 * dof)
-                + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * dof * dof);
+            let cf =
+                z + (z.powi(3) + z) / (4.0 * dof) + (5.0 * z.powi(5) + 16.0 * z.powi(3) + 3.0 * z) / (96.0 * dof * dof);
             assert_abs_diff_eq!(student_t_quantile(0.975, dof).unwrap(), cf, epsilon = 1e-8);
         }
     }
@@ -1545,20 +1520,12 @@ mod tests {
         assert_eq!(g[0].plrf_percent.n, 0);
         assert_eq!(g[0].se_percent.n, 2);
         assert_abs_diff_eq!(g[0].se_percent.mean.unwrap(), 50.0, epsilon = 1e-9);
-        assert_abs_diff_eq!(
-            g[0].critical_passes.mean.unwrap(),
-            (10000.0 / 3.0 + 2500.0) / 2.0,
-            epsilon = 1e-9
-        );
+        assert_abs_diff_eq!(g[0].critical_passes.mean.unwrap(), (10000.0 / 3.0 + 2500.0) / 2.0, epsilon = 1e-9);
         // Case "1": PLRF 25, 33.33 → mean 29.17; critical 2500, 1666.67, 3500 → median 2500;
         // one fatigue failure (3333.33), so n = 1 and no CI.
         assert_abs_diff_eq!(g[1].plrf_percent.mean.unwrap(), (25.0 + 100.0 / 3.0) / 2.0, epsilon = 1e-9);
         assert_abs_diff_eq!(g[1].critical_passes.median.unwrap(), 2500.0, epsilon = 1e-9);
-        assert_abs_diff_eq!(
-            g[1].critical_passes.mean.unwrap(),
-            (2500.0 + 5000.0 / 3.0 + 3500.0) / 3.0,
-            epsilon = 1e-9
-        );
+        assert_abs_diff_eq!(g[1].critical_passes.mean.unwrap(), (2500.0 + 5000.0 / 3.0 + 3500.0) / 3.0, epsilon = 1e-9);
         assert_eq!(g[1].failure_mode, Some(FailureMode::Fatigue));
         assert_eq!(g[1].failure_passes.n, 1);
         assert_eq!(g[1].failure_passes.ci95, None);
@@ -1613,16 +1580,9 @@ mod tests {
             assert!(v.get(f).is_some(), "{f}");
         }
         let g = &v["groups"][3];
-        for f in [
-            "l2",
-            "fleet",
-            "case",
-            "failure_mode",
-            "critical_passes",
-            "failure_passes",
-            "plrf_percent",
-            "se_percent",
-        ] {
+        for f in
+            ["l2", "fleet", "case", "failure_mode", "critical_passes", "failure_passes", "plrf_percent", "se_percent"]
+        {
             assert!(g.get(f).is_some(), "{f}");
         }
         assert_eq!(g["failure_mode"], "rut");
@@ -1664,9 +1624,7 @@ mod tests {
         nan[1].fatigue_p95 = f64::NAN;
         assert!(matches!(agg.add_history(&key("3", 0), &nan), Err(Error::Numerical { .. })));
         assert_eq!(agg.len(), 1);
-        assert!(
-            StudyAggregator::new(Criteria::default(), vec![], vec![], vec!["0".into(), "0".into()]).is_err()
-        );
+        assert!(StudyAggregator::new(Criteria::default(), vec![], vec![], vec!["0".into(), "0".into()]).is_err());
     }
 
     #[test]

@@ -85,10 +85,7 @@ impl Climate {
             }
         }
         if self.air_max_c < self.air_min_c {
-            out.push((
-                "air_max_c",
-                format!("must be ≥ air_min_c ({}), got {}", self.air_min_c, self.air_max_c),
-            ));
+            out.push(("air_max_c", format!("must be ≥ air_min_c ({}), got {}", self.air_min_c, self.air_max_c)));
         }
         if !(1..=12).contains(&self.warmest_month) {
             out.push(("warmest_month", format!("must be a month number 1–12, got {}", self.warmest_month)));
@@ -153,7 +150,11 @@ mod tests {
         assert_abs_diff_eq!(asphalt_temperature(10.0, 250.0), 14.52, epsilon = 0.005);
         // Hand evaluation: 10·(1 + 76.2/554.8) − 84.7/554.8 + 3.3.
         let d = 554.8;
-        assert_abs_diff_eq!(asphalt_temperature(10.0, 250.0), 10.0 * (1.0 + 76.2 / d) - 84.7 / d + 3.3, epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            asphalt_temperature(10.0, 250.0),
+            10.0 * (1.0 + 76.2 / d) - 84.7 / d + 3.3,
+            epsilon = 1e-12
+        );
     }
 
     #[test]

@@ -339,7 +339,11 @@ mod tests {
     fn eq6_loading_time_matches_check_value() {
         assert!((loading_time(250.0, 81.0) - 0.0135).abs() < 0.00005);
         // Pure power law in V: doubling the speed divides t_l by 2^0.94.
-        assert_relative_eq!(loading_time(125.0, 40.0) / loading_time(125.0, 80.0), 2f64.powf(0.94), max_relative = 1e-12);
+        assert_relative_eq!(
+            loading_time(125.0, 40.0) / loading_time(125.0, 80.0),
+            2f64.powf(0.94),
+            max_relative = 1e-12
+        );
     }
 
     #[test]
@@ -365,7 +369,11 @@ mod tests {
     fn eq8_ageing_raises_softening_point_by_root_lambda_t() {
         // 10 years at Λ = 1.65e-3 °C²/h: √(1.65e-3 · 87 658.2) = 12.03 °C.
         let hours = 10.0 * crate::climate::HOURS_PER_YEAR;
-        assert_relative_eq!(aged_softening_point(58.56, 1.65e-3, hours) - 58.56, (1.65e-3 * hours).sqrt(), max_relative = 1e-12);
+        assert_relative_eq!(
+            aged_softening_point(58.56, 1.65e-3, hours) - 58.56,
+            (1.65e-3 * hours).sqrt(),
+            max_relative = 1e-12
+        );
         assert!((aged_softening_point(0.0, 1.65e-3, hours) - 12.03).abs() < 0.01);
         let aged = Asphalt::new(MixDesign::default(), Some(1.65e-3));
         let young = aged.state(10.0, 0.25, 22.5, 0.0);
@@ -408,7 +416,11 @@ mod tests {
         assert!((s.bitumen_viscosity_mpa_s / 98.9 - 1.0).abs() < 0.01, "{}", s.bitumen_viscosity_mpa_s);
         let phi1 = 1.86e-3 * 256.0 - 0.165 * 16.0 + 6.98;
         let phi2 = -2.2e-4 * 16.0 + 0.75;
-        assert_relative_eq!(s.mix_viscosity_mpa_s, 10f64.powf(phi1 + phi2 * s.bitumen_viscosity_mpa_s.log10()), max_relative = 1e-12);
+        assert_relative_eq!(
+            s.mix_viscosity_mpa_s,
+            10f64.powf(phi1 + phi2 * s.bitumen_viscosity_mpa_s.log10()),
+            max_relative = 1e-12
+        );
         assert!((s.mix_viscosity_mpa_s / 2.02e6 - 1.0).abs() < 0.02, "{}", s.mix_viscosity_mpa_s);
     }
 

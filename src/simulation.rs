@@ -379,13 +379,37 @@ pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> 
         }
     };
     need(s.dx_m.is_finite() && s.dx_m > 0.0, "section.dx_m", format!("must be > 0, got {}", s.dx_m));
-    need(s.length_m.is_finite() && s.length_m >= 10.0 * s.dx_m, "section.length_m", format!("must be ≥ 10·dx, got {}", s.length_m));
-    need(s.subsection_m.is_finite() && s.subsection_m >= s.dx_m, "section.subsection_m", format!("must be ≥ dx, got {}", s.subsection_m));
-    need(s.lead_in_m.is_finite() && s.lead_in_m >= 0.0, "section.lead_in_m", format!("must be ≥ 0, got {}", s.lead_in_m));
-    need(s.lead_out_m.is_finite() && s.lead_out_m >= 0.0, "section.lead_out_m", format!("must be ≥ 0, got {}", s.lead_out_m));
+    need(
+        s.length_m.is_finite() && s.length_m >= 10.0 * s.dx_m,
+        "section.length_m",
+        format!("must be ≥ 10·dx, got {}", s.length_m),
+    );
+    need(
+        s.subsection_m.is_finite() && s.subsection_m >= s.dx_m,
+        "section.subsection_m",
+        format!("must be ≥ dx, got {}", s.subsection_m),
+    );
+    need(
+        s.lead_in_m.is_finite() && s.lead_in_m >= 0.0,
+        "section.lead_in_m",
+        format!("must be ≥ 0, got {}", s.lead_in_m),
+    );
+    need(
+        s.lead_out_m.is_finite() && s.lead_out_m >= 0.0,
+        "section.lead_out_m",
+        format!("must be ≥ 0, got {}", s.lead_out_m),
+    );
     let t = &config.traffic;
-    need(t.passes_per_year.is_finite() && t.passes_per_year > 0.0, "traffic.passes_per_year", format!("must be > 0, got {}", t.passes_per_year));
-    need(t.horizon_passes.is_finite() && t.horizon_passes > 0.0, "traffic.horizon_passes", format!("must be > 0, got {}", t.horizon_passes));
+    need(
+        t.passes_per_year.is_finite() && t.passes_per_year > 0.0,
+        "traffic.passes_per_year",
+        format!("must be > 0, got {}", t.passes_per_year),
+    );
+    need(
+        t.horizon_passes.is_finite() && t.horizon_passes > 0.0,
+        "traffic.horizon_passes",
+        format!("must be > 0, got {}", t.horizon_passes),
+    );
     match t.increments {
         Increments::Months(m) => need(m > 0, "traffic.increment_months", "must be ≥ 1".into()),
         Increments::Count(n) => need(n > 0, "traffic.increments", "must be ≥ 1".into()),
@@ -397,7 +421,11 @@ pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> 
         need(
             inputs.road_m.len() == s.road_points(),
             "road",
-            format!("has {} samples, the section needs lead-in + section + lead-out = {}", inputs.road_m.len(), s.road_points()),
+            format!(
+                "has {} samples, the section needs lead-in + section + lead-out = {}",
+                inputs.road_m.len(),
+                s.road_points()
+            ),
         );
         need(
             inputs.thickness.index.len() == s.subsections(),
@@ -406,7 +434,11 @@ pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> 
         );
     }
     need(inputs.road_m.iter().all(|v| v.is_finite()), "road", "contains a non-finite elevation".into());
-    need(inputs.thickness.values.iter().all(|v| v.is_finite() && *v > 0.0), "thickness", "every level must be a finite thickness > 0".into());
+    need(
+        inputs.thickness.values.iter().all(|v| v.is_finite() && *v > 0.0),
+        "thickness",
+        "every level must be a finite thickness > 0".into(),
+    );
     match errs.len() {
         0 => Ok(()),
         1 => Err(errs.pop().expect("one error")),
@@ -460,12 +492,21 @@ fn blends(section: &Section) -> Vec<Blend> {
 }
 
 /// Runs one WLPPM instance to the horizon.
-pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences: &dyn InfluenceSource) -> Result<Outcome> {
+pub fn run_instance(
+    config: &InstanceConfig,
+    inputs: &InstanceInputs,
+    influences: &dyn InfluenceSource,
+) -> Result<Outcome> {
     validate(config, inputs)?;
     let sec = config.section;
     let dx = sec.dx_m;
     if (influences.dx_m() - dx).abs() > 1e-12 * dx {
-        return Err(Error::input("instance", "section.dx_m", format!("{dx} m differs from the influence tables' spacing {} m", influences.dx_m()), None));
+        return Err(Error::input(
+            "instance",
+            "section.dx_m",
+            format!("{dx} m differs from the influence tables' spacing {} m", influences.dx_m()),
+            None,
+        ));
     }
     let n = sec.points();
     let n_sub = sec.subsections();
@@ -503,14 +544,38 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
     let mut history = Vec::with_capacity(n_inc as usize + 1);
     let mut scratch = Scratch::default();
     let section_road = |road: &[f64]| road[i0..=i0 + n.min(road.len() - i0 - 1)].to_vec();
-    history.push(record(0, 0.0, 0.0, f64::NAN, &rut_a, &rut_s, &fat, &mod_level, &config.damage.degradation, &config.criteria, iri_filter.iri(&section_road(&road))?, 0, &mut scratch)?);
+    history.push(record(
+        0,
+        0.0,
+        0.0,
+        f64::NAN,
+        &rut_a,
+        &rut_s,
+        &fat,
+        &mod_level,
+        &config.damage.degradation,
+        &config.criteria,
+        iri_filter.iri(&section_road(&road))?,
+        0,
+        &mut scratch,
+    )?);
     history[0].air_temperature_c = config.climate.mean_air_temperature(0, 12);
 
     let mut snapshots = Vec::new();
     let mut pending: Vec<f64> = config.snapshot_passes.clone();
     pending.sort_by(f64::total_cmp);
     if !pending.is_empty() {
-        snapshots.push(snapshot(0.0, &road[i0..i0 + n], &rut_a, &rut_s, &fat, &point_thickness, &blend, &mod_level, &config.damage.degradation));
+        snapshots.push(snapshot(
+            0.0,
+            &road[i0..i0 + n],
+            &rut_a,
+            &rut_s,
+            &fat,
+            &point_thickness,
+            &blend,
+            &mod_level,
+            &config.damage.degradation,
+        ));
         pending.retain(|&p| p > 0.0);
     }
 
@@ -566,7 +631,10 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
             };
             liftoffs += stats.liftoff_events as u64;
             if forces.iter().any(|f| !f.is_finite()) {
-                return Err(Error::numerical("quarter-car", format!("non-finite tyre force for vehicle `{}`", veh.name)));
+                return Err(Error::numerical(
+                    "quarter-car",
+                    format!("non-finite tyre force for vehicle `{}`", veh.name),
+                ));
             }
             for sl in &slices {
                 let weight = sl.passes * veh.share;
@@ -593,8 +661,12 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
                         let e = st.mix_stiffness_mpa * config.damage.degradation.level_ratio(m);
                         let set = table[idx].get_or_insert_with(InfluenceSet::default);
                         influences.influence(&veh.tyre, h, e, set)?;
-                        if set.strain_bottom.is_empty() || set.strain_subgrade.is_empty() || set.viscous_unit.is_empty() {
-                            return Err(Error::numerical("influence functions", format!("empty influence function at h = {h} m, E = {e} MPa")));
+                        if set.strain_bottom.is_empty() || set.strain_subgrade.is_empty() || set.viscous_unit.is_empty()
+                        {
+                            return Err(Error::numerical(
+                                "influence functions",
+                                format!("empty influence function at h = {h} m, E = {e} MPa"),
+                            ));
                         }
                         positive[idx] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
                     }
@@ -637,12 +709,36 @@ pub fn run_instance(config: &InstanceConfig, inputs: &InstanceInputs, influences
         let years = passes_done / config.traffic.passes_per_year;
         let air = config.climate.mean_air_temperature_between(t0, t1);
         let iri = iri_filter.iri(&section_road(&road))?;
-        let row = record(k, passes_done, years, air, &rut_a, &rut_s, &fat, &mod_level, &config.damage.degradation, &config.criteria, iri, liftoffs, &mut scratch)?;
+        let row = record(
+            k,
+            passes_done,
+            years,
+            air,
+            &rut_a,
+            &rut_s,
+            &fat,
+            &mod_level,
+            &config.damage.degradation,
+            &config.criteria,
+            iri,
+            liftoffs,
+            &mut scratch,
+        )?;
         stopped = stopped || config.criteria.stops(&row);
         history.push(row);
         while let Some(&p) = pending.first() {
             if passes_done + 1e-9 * passes_done.max(1.0) >= p {
-                snapshots.push(snapshot(passes_done, &road[i0..i0 + n], &rut_a, &rut_s, &fat, &point_thickness, &blend, &mod_level, &config.damage.degradation));
+                snapshots.push(snapshot(
+                    passes_done,
+                    &road[i0..i0 + n],
+                    &rut_a,
+                    &rut_s,
+                    &fat,
+                    &point_thickness,
+                    &blend,
+                    &mod_level,
+                    &config.damage.degradation,
+                ));
                 pending.remove(0);
             } else {
                 break;
@@ -710,7 +806,10 @@ fn accumulate(
             (p_own.0.max(p_other.0), p_own.1.max(p_other.1))
         };
         let (bottom, subgrade): (&[f64], &[f64]) = if same {
-            (&own.strain_bottom[..nb.min(own.strain_bottom.len())], &own.strain_subgrade[..ns.min(own.strain_subgrade.len())])
+            (
+                &own.strain_bottom[..nb.min(own.strain_bottom.len())],
+                &own.strain_subgrade[..ns.min(own.strain_subgrade.len())],
+            )
         } else {
             blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own, nb);
             blend_into(&mut scratch.b, &own.strain_subgrade, &other.strain_subgrade, b.w_own, ns);
@@ -718,7 +817,12 @@ fn accumulate(
         };
         let d_fat = if rainflow {
             damage::response_history(forces, bottom, i, &mut scratch.hist);
-            damage::miner_damage_of_history(&scratch.hist, CycleCounting::Rainflow, |e| fatigue_law.damage_per_cycle(e), &mut scratch.cycles)
+            damage::miner_damage_of_history(
+                &scratch.hist,
+                CycleCounting::Rainflow,
+                |e| fatigue_law.damage_per_cycle(e),
+                &mut scratch.cycles,
+            )
         } else {
             fatigue_law.damage_per_cycle(damage::peak_response(forces, bottom, i))
         };
@@ -866,18 +970,24 @@ mod tests {
         fn influence(&self, _tyre: &Tyre, h: f64, e: f64, out: &mut InfluenceSet) -> Result<()> {
             let n = 31;
             let s = |k: usize| k as f64 * self.dx;
-            out.strain_bottom = (0..n).map(|k| {
-                let u = s(k) / 0.3;
-                2.0e-9 * (1.0 - 2.0 * u * u) * (-u * u).exp() * (5000.0 / e) * (0.25 / h).powi(2)
-            }).collect();
-            out.strain_subgrade = (0..n).map(|k| {
-                let u = s(k) / 0.6;
-                4.0e-9 * (-u * u).exp() * (5000.0 / e).powf(0.3) * (0.25 / h).powf(1.5)
-            }).collect();
-            out.viscous_unit = (0..n).map(|k| {
-                let u = s(k) / 0.4;
-                1.0e-6 * (-u * u).exp() * h / 0.25
-            }).collect();
+            out.strain_bottom = (0..n)
+                .map(|k| {
+                    let u = s(k) / 0.3;
+                    2.0e-9 * (1.0 - 2.0 * u * u) * (-u * u).exp() * (5000.0 / e) * (0.25 / h).powi(2)
+                })
+                .collect();
+            out.strain_subgrade = (0..n)
+                .map(|k| {
+                    let u = s(k) / 0.6;
+                    4.0e-9 * (-u * u).exp() * (5000.0 / e).powf(0.3) * (0.25 / h).powf(1.5)
+                })
+                .collect();
+            out.viscous_unit = (0..n)
+                .map(|k| {
+                    let u = s(k) / 0.4;
+                    1.0e-6 * (-u * u).exp() * h / 0.25
+                })
+                .collect();
             Ok(())
         }
         fn dx_m(&self) -> f64 {
@@ -892,10 +1002,20 @@ mod tests {
         let section = Section { length_m: 50.0, dx_m: 0.1, subsection_m: 0.5, lead_in_m: 60.0, lead_out_m: 5.0 };
         InstanceConfig {
             asphalt: AsphaltLayer { thickness_m: 0.25, poisson: 0.4, mix: MixDesign::default(), ageing_lambda: None },
-            lower: LowerLayers { granular_thickness_m: 0.2, granular_modulus_mpa: 100.0, granular_poisson: 0.3, subgrade_modulus_mpa: 40.0, subgrade_poisson: 0.4 },
+            lower: LowerLayers {
+                granular_thickness_m: 0.2,
+                granular_modulus_mpa: 100.0,
+                granular_poisson: 0.3,
+                subgrade_modulus_mpa: 40.0,
+                subgrade_poisson: 0.4,
+            },
             section,
             climate: Climate::constant(10.0),
-            traffic: Traffic { passes_per_year: 75_000.0, horizon_passes: horizon, increments: Increments::Count(increments) },
+            traffic: Traffic {
+                passes_per_year: 75_000.0,
+                horizon_passes: horizon,
+                increments: Increments::Count(increments),
+            },
             damage: DamageModel {
                 fatigue_constant: crate::materials::FATIGUE_CONSTANT_LR1132,
                 cycle_counting: CycleCounting::Peak,
@@ -955,7 +1075,12 @@ mod tests {
         let a = run_instance(&c1, &inputs, &Bells { dx: 0.1 }).unwrap();
         let b = run_instance(&c2, &inputs, &Bells { dx: 0.1 }).unwrap();
         let (x, y) = (a.last(), b.last());
-        for (p, q) in [(x.rut_mean_mm, y.rut_mean_mm), (x.rut_max_mm, y.rut_max_mm), (x.fatigue_max, y.fatigue_max), (x.rut_p95_mm, y.rut_p95_mm)] {
+        for (p, q) in [
+            (x.rut_mean_mm, y.rut_mean_mm),
+            (x.rut_max_mm, y.rut_max_mm),
+            (x.fatigue_max, y.fatigue_max),
+            (x.rut_p95_mm, y.rut_p95_mm),
+        ] {
             assert!((p - q).abs() <= 1e-12 * p.abs(), "{p} vs {q}");
         }
         assert!(x.rut_max_mm > x.rut_mean_mm * 1.01, "random thickness must make the rut uneven");
@@ -964,10 +1089,20 @@ mod tests {
     #[test]
     fn rough_road_with_liftoff_gives_finite_damage_everywhere() {
         let mut c = config(LoadMode::Dynamic, 3, 3e5, true);
-        c.fleet = Fleet { vehicles: vec![Vehicle { name: "fast".into(), suspension: QuarterCar::steel(), speed_m_per_s: 26.8, share: 1.0, tyre: Tyre::super_single() }] };
+        c.fleet = Fleet {
+            vehicles: vec![Vehicle {
+                name: "fast".into(),
+                suspension: QuarterCar::steel(),
+                speed_m_per_s: 26.8,
+                share: 1.0,
+                tyre: Tyre::super_single(),
+            }],
+        };
         let mut inputs = random_thickness(&c);
         // A harsh road: 20 mm waves of 1.7 m excite wheel hop (≈ 15.8 Hz at 26.8 m/s): lift-off.
-        inputs.road_m = (0..c.section.road_points()).map(|i| 0.02 * ((i as f64 * 0.1 / 1.7) * std::f64::consts::TAU).sin()).collect();
+        inputs.road_m = (0..c.section.road_points())
+            .map(|i| 0.02 * ((i as f64 * 0.1 / 1.7) * std::f64::consts::TAU).sin())
+            .collect();
         let out = run_instance(&c, &inputs, &Bells { dx: 0.1 }).unwrap();
         assert!(out.history.iter().map(|r| r.liftoff_events).sum::<u64>() > 0, "the wheel should leave the ground");
         for r in &out.history {

@@ -54,7 +54,11 @@ fn json_num(x: f64) -> String {
     if x.is_nan() {
         "NaN".into()
     } else if x.is_infinite() {
-        if x > 0.0 { "Infinity".into() } else { "-Infinity".into() }
+        if x > 0.0 {
+            "Infinity".into()
+        } else {
+            "-Infinity".into()
+        }
     } else {
         format!("{x:?}")
     }
@@ -220,7 +224,11 @@ fn layer() -> impl Strategy<Value = LayerIn> {
     let thickness = prop_oneof![3 => 0.01..1.0f64, 1 => awkward()];
     let modulus = prop_oneof![3 => 1.0..30_000.0f64, 1 => awkward()];
     let poisson = prop_oneof![2 => 0.1..0.5f64, 1 => Just(0.5), 1 => awkward()];
-    (thickness, modulus, poisson).prop_map(|(thickness_m, modulus_mpa, poisson)| LayerIn { thickness_m, modulus_mpa, poisson })
+    (thickness, modulus, poisson).prop_map(|(thickness_m, modulus_mpa, poisson)| LayerIn {
+        thickness_m,
+        modulus_mpa,
+        poisson,
+    })
 }
 
 fn request_json(layers: &[LayerIn], radius: f64, pressure: f64, points: &[(f64, f64, u64)]) -> String {
@@ -241,8 +249,10 @@ fn request_json(layers: &[LayerIn], radius: f64, pressure: f64, points: &[(f64, 
             }
         })
         .collect();
-    let ps: Vec<String> =
-        points.iter().map(|(r, z, k)| format!("{{\"r_m\":{},\"z_m\":{},\"layer\":{k}}}", json_num(*r), json_num(*z))).collect();
+    let ps: Vec<String> = points
+        .iter()
+        .map(|(r, z, k)| format!("{{\"r_m\":{},\"z_m\":{},\"layer\":{k}}}", json_num(*r), json_num(*z)))
+        .collect();
     format!(
         "{{\"layers\":[{}],\"load\":{{\"radius_m\":{},\"pressure_mpa\":{}}},\"points\":[{}]}}",
         ls.join(","),

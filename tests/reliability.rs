@@ -328,7 +328,10 @@ fn failing_realization_is_recorded_and_the_run_goes_on() {
     let clean = tmp.path().join("clean");
     run_ok(&smoke(), &clean, &[]);
     let dir = tmp.path().join("failing");
-    let o = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report"]).env("WLPPM_INJECT_FAILURE", FAILING_ID).output().unwrap();
+    let o = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report"])
+        .env("WLPPM_INJECT_FAILURE", FAILING_ID)
+        .output()
+        .unwrap();
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(e.contains(&format!("realization {FAILING_ID} failed")) && e.contains("failure injected"), "{e}");
@@ -350,9 +353,14 @@ fn failing_realization_is_recorded_and_the_run_goes_on() {
     let hist: Vec<store::HistoryRow> = store::read_parts(&dir).unwrap();
     let clean_hist: Vec<store::HistoryRow> = store::read_parts(&clean).unwrap();
     let others: Vec<&store::HistoryRow> = clean_hist.iter().filter(|h| h.key().id() != FAILING_ID).collect();
-    assert_eq!(hist.iter().collect::<Vec<_>>(), others, "the failed realization has no history rows, the others are unchanged");
+    assert_eq!(
+        hist.iter().collect::<Vec<_>>(),
+        others,
+        "the failed realization has no history rows, the others are unchanged"
+    );
 
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     for g in summary["groups"].as_array().unwrap() {
         let expect = u64::from(g["case"] == "3" && g["l2"] == 3.5);
         assert_eq!(g["failed_realizations"].as_u64(), Some(expect), "{g}");
@@ -377,11 +385,12 @@ fn sharded_and_merged_equals_the_whole_run_for_every_split() {
         let children: Vec<(u32, Child)> = (0..n)
             .map(|i| {
                 let shard = format!("{i}/{n}");
-                let c = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--threads", "1", "--shard", &shard])
-                    .stdout(Stdio::null())
-                    .stderr(Stdio::piped())
-                    .spawn()
-                    .unwrap();
+                let c =
+                    cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--threads", "1", "--shard", &shard])
+                        .stdout(Stdio::null())
+                        .stderr(Stdio::piped())
+                        .spawn()
+                        .unwrap();
                 (i, c)
             })
             .collect();
@@ -392,7 +401,8 @@ fn sharded_and_merged_equals_the_whole_run_for_every_split() {
         for i in 0..n {
             let m = manifest(&dir, &format!("manifest-shard-{i:04}-of-{n:04}.json")).expect("shard manifest");
             assert_eq!(m["complete"], true);
-            let chunks: Vec<u64> = m["chunks"].as_array().unwrap().iter().map(|c| c["chunk"].as_u64().unwrap()).collect();
+            let chunks: Vec<u64> =
+                m["chunks"].as_array().unwrap().iter().map(|c| c["chunk"].as_u64().unwrap()).collect();
             let expect: Vec<u64> = (0..6).filter(|g| g % u64::from(n) == u64::from(i)).collect();
             assert_eq!(chunks, expect, "shard {i}/{n} runs the groups g ≡ i (mod n)");
         }
@@ -430,9 +440,13 @@ fn shard_index_comes_from_the_scheduler_environment() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("r");
     for (var, index) in [("SLURM_ARRAY_TASK_ID", 2), ("JOB_COMPLETION_INDEX", 3)] {
-        let o = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--shard", "4"]).env(var, index.to_string()).output().unwrap();
+        let o = cmd(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--shard", "4"])
+            .env(var, index.to_string())
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        let m = manifest(&dir, &format!("manifest-shard-{index:04}-of-0004.json")).expect("manifest of the shard from {var}");
+        let m = manifest(&dir, &format!("manifest-shard-{index:04}-of-0004.json"))
+            .expect("manifest of the shard from {var}");
         assert_eq!(m["shard"]["index"], index);
     }
     let nothing = tmp.path().join("nothing");
@@ -494,7 +508,11 @@ fn broken_studies(dir: &Path) -> Vec<(String, String, &'static str)> {
     vec![
         ("unknown top-level table", r("[section]", "[sections]"), "sections"),
         ("unknown field", r("dx_m = 0.1 ", "dx = 0.1 "), "section.dx"),
-        ("unknown field in an array of tables", r("preset = \"minor-road\"", "preset = \"minor-road\"\ncolour = 1"), "fleets[0].colour"),
+        (
+            "unknown field in an array of tables",
+            r("preset = \"minor-road\"", "preset = \"minor-road\"\ncolour = 1"),
+            "fleets[0].colour",
+        ),
         ("number as a string", r("length_m = 30.0 ", "length_m = \"30\" "), "section.length_m"),
         ("count as a float", r("replicates = 3 ", "replicates = 3.5 "), "study.replicates"),
         ("negative count", r("replicates = 3 ", "replicates = -3 "), "study.replicates"),
@@ -508,13 +526,25 @@ fn broken_studies(dir: &Path) -> Vec<(String, String, &'static str)> {
         ("missing required table", r("[pavement.asphalt]", "[pavement.asphaltx]"), "pavement.asphalt"),
         ("out of range", r("poisson = 0.3 ", "poisson = 0.7 "), "pavement.granular.poisson"),
         ("NaN value", r("cbr_percent = 4.0 ", "cbr_percent = nan "), "pavement.subgrade.cbr_percent"),
-        ("metres for millimetres", r("thickness_mm = 125.0 ", "thickness_mm = 0.125 "), "pavement.asphalt.thickness_mm"),
+        (
+            "metres for millimetres",
+            r("thickness_mm = 125.0 ", "thickness_mm = 0.125 "),
+            "pavement.asphalt.thickness_mm",
+        ),
         ("percent for a fraction", r("cov = 0.067 ", "cov = 6.7 "), "thickness.cov"),
-        ("both increment kinds", r("increment_months = 1 ", "increment_months = 1\nincrements = 4 "), "traffic.increment_months"),
+        (
+            "both increment kinds",
+            r("increment_months = 1 ", "increment_months = 1\nincrements = 4 "),
+            "traffic.increment_months",
+        ),
         ("criteria case not run", r("baseline_case = \"0\"", "baseline_case = \"7\""), "criteria.baseline_case"),
         ("unknown case", r("run = [\"0\", \"1\", \"2\", \"3\"]", "run = [\"0\", \"4\"]"), "cases.run[1]"),
         ("duplicate law", r("l2 = 1.0", "l2 = 3.5"), "subgrade_laws[1].l2"),
-        ("snapshot beyond the horizon", r("snapshot_passes = [0.15e6, 0.3e6]", "snapshot_passes = [0.15e6, 3e6]"), "output.snapshot_passes[1]"),
+        (
+            "snapshot beyond the horizon",
+            r("snapshot_passes = [0.15e6, 0.3e6]", "snapshot_passes = [0.15e6, 3e6]"),
+            "output.snapshot_passes[1]",
+        ),
         ("profile with NaN", surface("nan.csv"), "surface.profile_file"),
         ("profile too short", surface("short.csv"), "surface.profile_file"),
         ("profile spacing ≠ dx", surface("coarse.csv"), "surface.profile_file"),
@@ -607,7 +637,9 @@ fn results_of_another_study_or_study_file_are_never_touched() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("r");
     run_ok(&smoke(), &dir, &[]);
-    let snapshot = |d: &Path| -> BTreeMap<PathBuf, Vec<u8>> { walkdir(d).into_iter().map(|p| (p.clone(), std::fs::read(&p).unwrap())).collect() };
+    let snapshot = |d: &Path| -> BTreeMap<PathBuf, Vec<u8>> {
+        walkdir(d).into_iter().map(|p| (p.clone(), std::fs::read(&p).unwrap())).collect()
+    };
     let before = snapshot(&dir);
     let good = std::fs::read_to_string(smoke()).unwrap();
     let other = tmp.path().join("other.toml");
@@ -662,7 +694,11 @@ fn measured_profile_and_thickness_are_shared_by_every_replicate() {
     // Measured thickness, random roads.
     let (rows, th, hist) = run(
         "thickness",
-        smoke_text.replacen("cov = 0.067 ", "thickness_file = \"asphalt.csv\" ", 1).replacen("levels = 6 ", "levels = 2 ", 1),
+        smoke_text.replacen("cov = 0.067 ", "thickness_file = \"asphalt.csv\" ", 1).replacen(
+            "levels = 6 ",
+            "levels = 2 ",
+            1,
+        ),
     );
     assert_eq!(rows.len(), 24);
     assert!(rows.iter().all(|r| r.is_ok()), "{:?}", rows.iter().find(|r| !r.is_ok()).map(|r| r.error.clone()));
@@ -673,14 +709,23 @@ fn measured_profile_and_thickness_are_shared_by_every_replicate() {
         assert!((t.level_thickness_m - expect).abs() < 1e-12, "{t:?}");
     }
     assert!(of(&hist, "2", 0).len() > 10);
-    assert_eq!(of(&hist, "2", 0), of(&hist, "2", 1), "case 2 (smooth, measured thickness) is the same in every replicate");
+    assert_eq!(
+        of(&hist, "2", 0),
+        of(&hist, "2", 1),
+        "case 2 (smooth, measured thickness) is the same in every replicate"
+    );
     assert_eq!(of(&hist, "2", 0), of(&hist, "2", 2));
     assert_ne!(of(&hist, "3", 0), of(&hist, "3", 1), "case 3 has each replicate's random road");
 
     // Measured road, random thickness.
-    let (rows, _, hist) = run("road", smoke_text.replacen("initial_iri_mm_per_m = 3.0 ", "profile_file = \"road.csv\" ", 1));
+    let (rows, _, hist) =
+        run("road", smoke_text.replacen("initial_iri_mm_per_m = 3.0 ", "profile_file = \"road.csv\" ", 1));
     assert!(rows.iter().all(|r| r.is_ok()));
-    assert_eq!(of(&hist, "1", 0), of(&hist, "1", 1), "case 1 (measured road, uniform thickness) is the same in every replicate");
+    assert_eq!(
+        of(&hist, "1", 0),
+        of(&hist, "1", 1),
+        "case 1 (measured road, uniform thickness) is the same in every replicate"
+    );
     assert_eq!(of(&hist, "1", 0), of(&hist, "1", 2));
     assert_ne!(of(&hist, "3", 0), of(&hist, "3", 1), "case 3 has each replicate's random thickness");
     let flat = of(&hist, "0", 0);

@@ -106,8 +106,7 @@ fn thickness_rows() -> Vec<ThicknessRow> {
 }
 
 /// Aggregated tables from a small study (2 laws × 4 cases × 3 replicates, one errored).
-fn aggregated(
-) -> (Vec<ReplicateMetricsRow>, Vec<GroupSummaryRow>, Vec<CurveRow>, wlppm::aggregate::StudyAggregates) {
+fn aggregated() -> (Vec<ReplicateMetricsRow>, Vec<GroupSummaryRow>, Vec<CurveRow>, wlppm::aggregate::StudyAggregates) {
     let cases: Vec<String> = ["0", "1", "2", "3"].iter().map(|s| s.to_string()).collect();
     let mut agg = StudyAggregator::new(
         Criteria::default(),
@@ -187,8 +186,7 @@ fn every_table_round_trips() {
     // Empty tables too.
     roundtrip::<HistoryRow>(dir.path(), &[]);
     // Nulls survive: the failed realization has a null failure_mode and final state.
-    let back: Vec<RealizationRow> =
-        store::read_table(&store::whole_path(dir.path(), "realizations")).unwrap();
+    let back: Vec<RealizationRow> = store::read_table(&store::whole_path(dir.path(), "realizations")).unwrap();
     assert_eq!(back[2].status, "error");
     assert_eq!(back[2].passes, None);
     assert_eq!(back[1].failure_mode.as_deref(), Some("fatigue"));
@@ -224,21 +222,15 @@ fn rewriting_the_same_rows_gives_identical_bytes() {
     write_all(b.path());
     let mut n = 0;
     for table in ["realizations", "histories", "profiles", "thickness"] {
-        for (pa, pb) in store::part_files(a.path(), table)
-            .unwrap()
-            .iter()
-            .zip(store::part_files(b.path(), table).unwrap())
+        for (pa, pb) in
+            store::part_files(a.path(), table).unwrap().iter().zip(store::part_files(b.path(), table).unwrap())
         {
             assert_eq!(std::fs::read(pa).unwrap(), std::fs::read(&pb).unwrap(), "{}", pa.display());
             n += 1;
         }
     }
     for name in ["replicate_metrics.parquet", "group_summary.parquet", "curves.parquet", "summary.json"] {
-        assert_eq!(
-            std::fs::read(a.path().join(name)).unwrap(),
-            std::fs::read(b.path().join(name)).unwrap(),
-            "{name}"
-        );
+        assert_eq!(std::fs::read(a.path().join(name)).unwrap(), std::fs::read(b.path().join(name)).unwrap(), "{name}");
         n += 1;
     }
     assert_eq!(n, 9);
@@ -260,10 +252,8 @@ fn no_timestamps_or_paths_in_the_files() {
     let dir = tempfile::tempdir().unwrap();
     write_all(dir.path());
     let tmp = dir.path().to_string_lossy().into_owned();
-    for path in store::part_files(dir.path(), "histories")
-        .unwrap()
-        .into_iter()
-        .chain([store::whole_path(dir.path(), "curves")])
+    for path in
+        store::part_files(dir.path(), "histories").unwrap().into_iter().chain([store::whole_path(dir.path(), "curves")])
     {
         let bytes = std::fs::read(&path).unwrap();
         let text = String::from_utf8_lossy(&bytes);
@@ -282,8 +272,7 @@ fn atomic_write_leaves_no_temporary_file_and_replaces_content() {
     store::write_atomic(&p, b"first").unwrap();
     store::write_atomic(&p, b"second").unwrap();
     assert_eq!(std::fs::read(&p).unwrap(), b"second");
-    let names: Vec<_> =
-        std::fs::read_dir(dir.path().join("sub")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path().join("sub")).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(names, vec![std::ffi::OsString::from("file.json")]);
     // A stale temporary file of a crashed writer is not a part.
     let m = meta();
@@ -397,13 +386,8 @@ fn schema_mismatches_are_errors_naming_the_file() {
 fn manifest_round_trips_and_verifies_chunks() {
     let dir = tempfile::tempdir().unwrap();
     let m = meta();
-    let mut man = Manifest::new(
-        "roundtrip",
-        m.seed,
-        b"[study]\nname = \"roundtrip\"\n",
-        24,
-        Some(Shard { index: 1, count: 4 }),
-    );
+    let mut man =
+        Manifest::new("roundtrip", m.seed, b"[study]\nname = \"roundtrip\"\n", 24, Some(Shard { index: 1, count: 4 }));
     assert_eq!(man.study_hash, format!("{:016x}", store::fnv1a64(b"[study]\nname = \"roundtrip\"\n")));
     man.threads = Some(2);
     man.updated_unix_s = Some(1_700_000_000);
@@ -489,19 +473,13 @@ fn histories_parts_stream_through_the_aggregator() {
 }
 
 fn pyarrow_available() -> bool {
-    Command::new("python3")
-        .args(["-c", "import pyarrow"])
-        .output()
-        .map(|o| o.status.success())
-        .unwrap_or(false)
+    Command::new("python3").args(["-c", "import pyarrow"]).output().map(|o| o.status.success()).unwrap_or(false)
 }
 
 #[test]
 fn pyarrow_reads_every_table_with_the_documented_schema() {
     if !pyarrow_available() {
-        println!(
-            "NOTICE: python3 with pyarrow not found; skipping the pyarrow schema check (pip install pyarrow)"
-        );
+        println!("NOTICE: python3 with pyarrow not found; skipping the pyarrow schema check (pip install pyarrow)");
         return;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("pyarrow_schema.py");

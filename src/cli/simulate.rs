@@ -77,7 +77,13 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         if ok {
             Ok(())
         } else {
-            Err(wlppm::Error::input("command line", format!("--{what}"), format!("not in {src}"), Some(&format!("choose one of {options}"))).into())
+            Err(wlppm::Error::input(
+                "command line",
+                format!("--{what}"),
+                format!("not in {src}"),
+                Some(&format!("choose one of {options}")),
+            )
+            .into())
         }
     };
     let case = match &args.case {

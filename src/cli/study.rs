@@ -100,7 +100,12 @@ pub struct MergeArgs {
 fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
     let bytes = std::fs::read(path).map_err(|e| wlppm::Error::io(path, e))?;
     let text = std::str::from_utf8(&bytes).map_err(|_| {
-        wlppm::Error::input(path.display().to_string(), "(file)", "is not UTF-8 text", Some("save the study file as UTF-8"))
+        wlppm::Error::input(
+            path.display().to_string(),
+            "(file)",
+            "is not UTF-8 text",
+            Some("save the study file as UTF-8"),
+        )
     })?;
     match spec::from_text(text, path) {
         Ok(plan) => Ok((plan, bytes)),
@@ -108,7 +113,11 @@ fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
             for e in &problems {
                 eprintln!("error: {}", e.to_string().replace('\n', " "));
             }
-            Err(anyhow::anyhow!("{} problems in {} (listed above); nothing was written", problems.len(), path.display()))
+            Err(anyhow::anyhow!(
+                "{} problems in {} (listed above); nothing was written",
+                problems.len(),
+                path.display()
+            ))
         }
         Err(e) => Err(e.into()),
     }
@@ -116,7 +125,9 @@ fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
 
 /// Worker threads: `--threads`, else the CPUs Slurm gave the task (`SLURM_CPUS_PER_TASK`).
 fn threads_from(arg: Option<usize>) -> Option<usize> {
-    arg.or_else(|| std::env::var("SLURM_CPUS_PER_TASK").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1))
+    arg.or_else(|| {
+        std::env::var("SLURM_CPUS_PER_TASK").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1)
+    })
 }
 
 /// Runs `wlppm plan`.
@@ -171,10 +182,14 @@ pub fn parse_shard(s: &str) -> anyhow::Result<Shard> {
         ),
         None => {
             let n = s.trim().parse::<u32>().map_err(|_| bad(format!("{s:?} is neither i/n nor a count")))?;
-            let env = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"].iter().find_map(|k| std::env::var(k).ok().map(|v| (k, v)));
+            let env = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"]
+                .iter()
+                .find_map(|k| std::env::var(k).ok().map(|v| (k, v)));
             match env {
                 Some((k, v)) => (v.trim().parse::<u32>().map_err(|_| bad(format!("{k}={v:?} is not an index")))?, n),
-                None => return Err(bad(format!("--shard {n} needs SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX to be set"))),
+                None => {
+                    return Err(bad(format!("--shard {n} needs SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX to be set")))
+                }
             }
         }
     };
@@ -266,7 +281,11 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
 pub fn study_of(dir: &Path, explicit: Option<&Path>) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
     let path = match explicit {
         Some(p) => p.to_path_buf(),
-        None => ["study.toml", "study.json"].iter().map(|n| dir.join(n)).find(|p| p.exists()).unwrap_or_else(|| dir.join("study.toml")),
+        None => ["study.toml", "study.json"]
+            .iter()
+            .map(|n| dir.join(n))
+            .find(|p| p.exists())
+            .unwrap_or_else(|| dir.join("study.toml")),
     };
     if !path.exists() {
         return Err(wlppm::Error::input(

@@ -115,13 +115,7 @@ pub struct Manifest {
 
 impl Manifest {
     /// A manifest with no finished chunk; `study_file` is hashed into `study_hash`.
-    pub fn new(
-        study: &str,
-        seed: u64,
-        study_file: &[u8],
-        realizations: u64,
-        shard: Option<Shard>,
-    ) -> Manifest {
+    pub fn new(study: &str, seed: u64, study_file: &[u8], realizations: u64, shard: Option<Shard>) -> Manifest {
         Manifest {
             study: study.to_owned(),
             seed,
@@ -181,8 +175,8 @@ impl Manifest {
 
     /// Writes the manifest atomically (pretty JSON with a trailing newline).
     pub fn save(&self, path: &Path) -> Result<()> {
-        let mut text = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::numerical("manifest.json", e.to_string()))?;
+        let mut text =
+            serde_json::to_string_pretty(self).map_err(|e| Error::numerical("manifest.json", e.to_string()))?;
         text.push('\n');
         write_atomic(path, text.as_bytes())
     }

@@ -243,8 +243,7 @@ use parquet::file::properties::WriterProperties;
 pub use column::{ColumnSpec, ColumnValue, Table};
 pub use manifest::{ChunkRecord, FileRecord, Manifest, Shard, MANIFEST_FILE};
 pub use tables::{
-    CurveRow, GroupSummaryRow, HistoryRow, Keyed, ProfileRow, RealizationRow, ReplicateMetricsRow,
-    ThicknessRow,
+    CurveRow, GroupSummaryRow, HistoryRow, Keyed, ProfileRow, RealizationRow, ReplicateMetricsRow, ThicknessRow,
 };
 
 use crate::aggregate::StudySummary;
@@ -312,9 +311,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         _ => PathBuf::from("."),
     };
     std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
-    let name = path.file_name().ok_or_else(|| {
-        Error::io(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"))
-    })?;
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::io(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path")))?;
     let seq = TMP_SEQ.fetch_add(1, Ordering::Relaxed);
     let tmp = parent.join(format!("{}.tmp-{}-{}", name.to_string_lossy(), std::process::id(), seq));
     let result = (|| -> std::io::Result<()> {
@@ -410,12 +409,7 @@ pub fn encode_table<T: Table>(rows: &[T], meta: &TableMeta) -> Result<Vec<u8>> {
 
 /// Writes `rows` as a Parquet file at `path` atomically; returns the file's record (with
 /// `relative` as its path) for the manifest.
-pub fn write_table<T: Table>(
-    path: &Path,
-    relative: &str,
-    rows: &[T],
-    meta: &TableMeta,
-) -> Result<FileRecord> {
+pub fn write_table<T: Table>(path: &Path, relative: &str, rows: &[T], meta: &TableMeta) -> Result<FileRecord> {
     let bytes = encode_table(rows, meta)?;
     write_atomic(path, &bytes)?;
     Ok(FileRecord::of_bytes(relative, &bytes))
@@ -474,9 +468,9 @@ pub fn read_table_with_meta<T: Table>(path: &Path) -> Result<(Vec<T>, FileMeta)>
         .map(|v| v.iter().filter_map(|kv| Some((kv.key.clone(), kv.value.clone()?))).collect())
         .unwrap_or_default();
     let get = |k: &str| -> Result<String> {
-        kv.get(k).cloned().ok_or_else(|| {
-            mismatch(path, k, format!("key-value metadata `{k}` is missing: not a wlppm table file"))
-        })
+        kv.get(k)
+            .cloned()
+            .ok_or_else(|| mismatch(path, k, format!("key-value metadata `{k}` is missing: not a wlppm table file")))
     };
     let meta = FileMeta {
         study: get("wlppm.study")?,
@@ -516,11 +510,7 @@ fn check_schema<T: Table>(path: &Path, found: &arrow_schema::Schema) -> Result<(
             return Err(mismatch(path, c.name, format!("column missing (the file has {names:?})")));
         };
         if f.name() != c.name {
-            return Err(mismatch(
-                path,
-                c.name,
-                format!("column {i} is `{}`, expected `{}`", f.name(), c.name),
-            ));
+            return Err(mismatch(path, c.name, format!("column {i} is `{}`, expected `{}`", f.name(), c.name)));
         }
         if *f.data_type() != c.data_type || f.is_nullable() != c.nullable {
             return Err(mismatch(
@@ -540,11 +530,7 @@ fn check_schema<T: Table>(path: &Path, found: &arrow_schema::Schema) -> Result<(
         return Err(mismatch(
             path,
             found.fields()[want.len()].name(),
-            format!(
-                "unexpected extra column(s): the file has {} columns, expected {}",
-                names.len(),
-                want.len()
-            ),
+            format!("unexpected extra column(s): the file has {} columns, expected {}", names.len(), want.len()),
         ));
     }
     Ok(())
@@ -609,11 +595,7 @@ pub fn schema_markdown() -> String {
         whole,
         "Per realization with a history, groups in study order, then replicate.",
     );
-    markdown_of::<GroupSummaryRow>(
-        &mut s,
-        whole,
-        "Per (L2, fleet, case) in study order; the groups of summary.json.",
-    );
+    markdown_of::<GroupSummaryRow>(&mut s, whole, "Per (L2, fleet, case) in study order; the groups of summary.json.");
     markdown_of::<CurveRow>(&mut s, whole, "Per (L2, fleet, case) in study order and increment.");
     s.truncate(s.trim_end().len());
     s.push('\n');
@@ -636,8 +618,8 @@ mod tests {
     #[test]
     fn module_doc_holds_the_generated_schema_reference() {
         let src = include_str!("mod.rs");
-        let begin = src.find("//! SCHEMA-REFERENCE-BEGIN\n").expect("begin marker")
-            + "//! SCHEMA-REFERENCE-BEGIN\n".len();
+        let begin =
+            src.find("//! SCHEMA-REFERENCE-BEGIN\n").expect("begin marker") + "//! SCHEMA-REFERENCE-BEGIN\n".len();
         let end = src.find("//! SCHEMA-REFERENCE-END").expect("end marker");
         let doc: String = src[begin..end]
             .lines()

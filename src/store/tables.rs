@@ -391,12 +391,7 @@ impl RealizationRow {
 
     /// The row of a realization that ended in an error (`message`): everything but the key,
     /// seeds and status is null.
-    pub fn failed(
-        key: &RealizationKey,
-        surface_seed: u64,
-        thickness_seed: u64,
-        message: &str,
-    ) -> RealizationRow {
+    pub fn failed(key: &RealizationKey, surface_seed: u64, thickness_seed: u64, message: &str) -> RealizationRow {
         RealizationRow {
             case: key.case.clone(),
             l2: key.l2,

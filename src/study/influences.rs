@@ -30,7 +30,11 @@ pub fn setup_for(config: &InstanceConfig, tyre: Tyre) -> InfluenceSetup {
     let lower = &config.lower;
     let mut lower_layers = Vec::new();
     if lower.granular_thickness_m > 0.0 {
-        lower_layers.push(Layer { thickness_m: lower.granular_thickness_m, modulus_mpa: lower.granular_modulus_mpa, poisson: lower.granular_poisson });
+        lower_layers.push(Layer {
+            thickness_m: lower.granular_thickness_m,
+            modulus_mpa: lower.granular_modulus_mpa,
+            poisson: lower.granular_poisson,
+        });
     }
     InfluenceSetup {
         lower_layers,
@@ -61,7 +65,11 @@ pub fn tyres_of<'a>(fleets: impl IntoIterator<Item = &'a Fleet>) -> Vec<Tyre> {
 
 /// The modulus range (MPa) a configuration can ask for over thicknesses `h_range`, with all
 /// vehicles of `fleets`.
-pub fn modulus_range<'a>(config: &InstanceConfig, fleets: impl IntoIterator<Item = &'a Fleet>, h_range: (f64, f64)) -> (f64, f64) {
+pub fn modulus_range<'a>(
+    config: &InstanceConfig,
+    fleets: impl IntoIterator<Item = &'a Fleet>,
+    h_range: (f64, f64),
+) -> (f64, f64) {
     let asphalt = Asphalt::new(config.asphalt.mix, config.asphalt.ageing_lambda);
     let horizon_hours = config.traffic.horizon_passes / config.traffic.passes_per_year * crate::climate::HOURS_PER_YEAR;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -121,7 +129,13 @@ impl StudyInfluences {
             h_range = ((0.98 * h).min(0.98 * m.range_m.0), (1.02 * h).max(1.02 * m.range_m.1));
         }
         let fleets: Vec<&Fleet> = plan.fleets.iter().map(|f| &f.1).collect();
-        Self::build(&plan.base, fleets.iter().copied(), h_range, plan.numerics.table_thickness_nodes, plan.numerics.table_modulus_nodes)
+        Self::build(
+            &plan.base,
+            fleets.iter().copied(),
+            h_range,
+            plan.numerics.table_thickness_nodes,
+            plan.numerics.table_modulus_nodes,
+        )
     }
 
     /// The tables, one per tyre.
@@ -151,10 +165,14 @@ impl InfluenceSource for StudyInfluences {
     }
 
     fn max_len(&self) -> usize {
-        self.tables.iter().map(|(_, t)| {
-            let (a, s, v) = t.lengths();
-            a.max(s).max(v)
-        }).max().unwrap_or(0)
+        self.tables
+            .iter()
+            .map(|(_, t)| {
+                let (a, s, v) = t.lengths();
+                a.max(s).max(v)
+            })
+            .max()
+            .unwrap_or(0)
     }
 }
 

@@ -137,7 +137,13 @@ fn guarded<T>(context: impl FnOnce() -> String, f: impl FnOnce() -> Result<T>) -
 type RealizationRows = (RealizationRow, Vec<HistoryRow>, Vec<ThicknessRow>, Vec<ProfileRow>);
 
 /// Runs one realization and builds its rows; a panic anywhere in it becomes its error.
-fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influences: &dyn InfluenceSource, snapshots: bool) -> Result<RealizationRows> {
+fn run_one(
+    plan: &StudyPlan,
+    r: &Realization,
+    rep: &plan::ReplicateInputs,
+    influences: &dyn InfluenceSource,
+    snapshots: bool,
+) -> Result<RealizationRows> {
     let id = r.key.id();
     guarded(
         || format!("realization {id}"),
@@ -151,7 +157,13 @@ fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influ
             }
             let inputs = plan::case_inputs(plan, &plan.cases[r.case], rep);
             let outcome = run_instance(&config, &inputs, influences)?;
-            let row = RealizationRow::finished(&r.key, r.surface_seed, r.thickness_seed, &plan.base.criteria, &outcome.history)?;
+            let row = RealizationRow::finished(
+                &r.key,
+                r.surface_seed,
+                r.thickness_seed,
+                &plan.base.criteria,
+                &outcome.history,
+            )?;
             Ok((
                 row,
                 HistoryRow::from_history(&r.key, &outcome.history),
@@ -164,7 +176,12 @@ fn run_one(plan: &StudyPlan, r: &Realization, rep: &plan::ReplicateInputs, influ
 
 /// Runs every realization of a group (deterministic: depends only on the plan and the group).
 /// A failing realization is recorded (status "error", its message) and the others go on.
-pub fn run_group(plan: &StudyPlan, group: &Group, influences: &dyn InfluenceSource, profile_replicates: u32) -> GroupOutput {
+pub fn run_group(
+    plan: &StudyPlan,
+    group: &Group,
+    influences: &dyn InfluenceSource,
+    profile_replicates: u32,
+) -> GroupOutput {
     let mut out = GroupOutput::default();
     let first = &group.realizations[0];
     let rep = guarded(
@@ -197,7 +214,11 @@ fn fail(out: &mut GroupOutput, r: &Realization, msg: &str) {
 }
 
 /// The `thickness` rows of one realization: every sub-section's mean and level.
-pub fn thickness_rows(plan: &StudyPlan, key: &RealizationKey, inputs: &crate::simulation::InstanceInputs) -> Result<Vec<ThicknessRow>> {
+pub fn thickness_rows(
+    plan: &StudyPlan,
+    key: &RealizationKey,
+    inputs: &crate::simulation::InstanceInputs,
+) -> Result<Vec<ThicknessRow>> {
     let lv = &inputs.thickness;
     ThicknessRow::from_levels(key, &lv.means, lv, plan.base.section.subsection_m)
 }
@@ -240,7 +261,8 @@ fn now_unix_s() -> Option<u64> {
 /// Per-realization tables (one part file per chunk in `DIR/<table>/`).
 const PART_TABLES: [&str; 4] = ["realizations", "histories", "thickness", "profiles"];
 /// Whole files written after the chunks.
-const WHOLE_FILES: [&str; 4] = ["replicate_metrics.parquet", "group_summary.parquet", "curves.parquet", store::SUMMARY_FILE];
+const WHOLE_FILES: [&str; 4] =
+    ["replicate_metrics.parquet", "group_summary.parquet", "curves.parquet", store::SUMMARY_FILE];
 
 /// Whether `name` is something wlppm writes into a results directory.
 fn is_ours(name: &str) -> bool {
@@ -277,7 +299,8 @@ fn clear_previous(dir: &Path) -> Result<()> {
 /// `manifest_name` (never another shard's: shards sharing a directory own disjoint chunks), and
 /// with `whole` those of the aggregated files and the study copy.
 fn remove_stale_temporaries(dir: &Path, chunks: &[u64], manifest_name: &str, whole: bool) -> Result<()> {
-    let mine: std::collections::BTreeSet<String> = chunks.iter().map(|&g| format!("part-{g:06}.parquet.tmp-")).collect();
+    let mine: std::collections::BTreeSet<String> =
+        chunks.iter().map(|&g| format!("part-{g:06}.parquet.tmp-")).collect();
     let mut folders: Vec<PathBuf> = PART_TABLES.iter().map(|t| dir.join(t)).collect();
     folders.push(dir.to_path_buf());
     for folder in folders {
@@ -291,7 +314,9 @@ fn remove_stale_temporaries(dir: &Path, chunks: &[u64], manifest_name: &str, who
             let name = entry.file_name().to_string_lossy().into_owned();
             let stale = match name.split_once(".tmp-") {
                 Some((base, _)) if folder != dir => mine.contains(&format!("{base}.tmp-")),
-                Some((base, _)) => base == manifest_name || (whole && (WHOLE_FILES.contains(&base) || base.starts_with("study."))),
+                Some((base, _)) => {
+                    base == manifest_name || (whole && (WHOLE_FILES.contains(&base) || base.starts_with("study.")))
+                }
                 None => false,
             };
             if stale {
@@ -316,7 +341,12 @@ pub fn check_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) ->
     let shown = dir.display().to_string();
     if let Some(s) = opts.shard {
         if s.count == 0 || s.index >= s.count {
-            return Err(Error::input("command line", "--shard", format!("shard {}/{} does not exist", s.index, s.count), Some("use i/n with 0 ≤ i < n")));
+            return Err(Error::input(
+                "command line",
+                "--shard",
+                format!("shard {}/{} does not exist", s.index, s.count),
+                Some("use i/n with 0 ≤ i < n"),
+            ));
         }
     }
     if opts.threads == Some(0) {
@@ -326,7 +356,12 @@ pub fn check_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) ->
         return Ok(());
     }
     if !dir.is_dir() {
-        return Err(Error::input(shown, "--out", "exists and is not a directory", Some("choose a new or existing results directory")));
+        return Err(Error::input(
+            shown,
+            "--out",
+            "exists and is not a directory",
+            Some("choose a new or existing results directory"),
+        ));
     }
     let manifests = manifests_in(dir)?;
     if manifests.is_empty() {
@@ -343,7 +378,10 @@ pub fn check_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) ->
             return Err(Error::input(
                 shown,
                 "--out",
-                format!("is not empty and holds no wlppm manifest (it has {})", foreign.iter().take(3).cloned().collect::<Vec<_>>().join(", ")),
+                format!(
+                    "is not empty and holds no wlppm manifest (it has {})",
+                    foreign.iter().take(3).cloned().collect::<Vec<_>>().join(", ")
+                ),
                 Some("point --out at a new or empty directory, or at the results directory of this study"),
             ));
         }
@@ -381,7 +419,12 @@ pub fn check_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) ->
             ));
         }
         if opts.resume && m.seed != plan.seed {
-            return Err(Error::input(shown, "--resume", format!("was run with seed {}, the study says {}", m.seed, plan.seed), Some("resume with the original study file")));
+            return Err(Error::input(
+                shown,
+                "--resume",
+                format!("was run with seed {}, the study says {}", m.seed, plan.seed),
+                Some("resume with the original study file"),
+            ));
         }
     }
     Ok(())
@@ -557,7 +600,12 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
         manifests.retain(|(_, m)| m.shard.is_some());
     }
     if manifests.is_empty() {
-        return Err(Error::input(shown, "manifest", "no manifest found", Some("point `merge` at the --out directory of the shards")));
+        return Err(Error::input(
+            shown,
+            "manifest",
+            "no manifest found",
+            Some("point `merge` at the --out directory of the shards"),
+        ));
     }
     let mut merged = expected.clone();
     for (p, m) in &manifests {
@@ -583,7 +631,12 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
         if !unfinished.is_empty() {
             why.push_str(&format!("; unfinished: {}", unfinished.join(", ")));
         }
-        return Err(Error::input(shown, "shards", why, Some("run the missing shards (or rerun unfinished ones with --resume) before merging")));
+        return Err(Error::input(
+            shown,
+            "shards",
+            why,
+            Some("run the missing shards (or rerun unfinished ones with --resume) before merging"),
+        ));
     }
     for g in 0..groups {
         let c = merged.chunk(g).expect("checked above");
@@ -591,7 +644,9 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
             f.verify(dir).map_err(|e| {
                 let owner = manifests.iter().find(|(_, m)| m.chunk(g).is_some()).and_then(|(_, m)| m.shard);
                 let rerun = match owner {
-                    Some(s) => format!("rerun shard {}/{} with --resume (it recomputes the damaged group)", s.index, s.count),
+                    Some(s) => {
+                        format!("rerun shard {}/{} with --resume (it recomputes the damaged group)", s.index, s.count)
+                    }
                     None => "rerun with --resume (it recomputes the damaged group)".to_owned(),
                 };
                 Error::input(shown.clone(), format!("chunk {g}"), format!("{e}"), Some(&rerun))
@@ -602,7 +657,8 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
     merged.complete = true;
     merged.updated_unix_s = now_unix_s();
     merged.save(&dir.join(store::MANIFEST_FILE))?;
-    let text = std::fs::read_to_string(dir.join(store::SUMMARY_FILE)).map_err(|e| Error::io(dir.join(store::SUMMARY_FILE), e))?;
+    let text = std::fs::read_to_string(dir.join(store::SUMMARY_FILE))
+        .map_err(|e| Error::io(dir.join(store::SUMMARY_FILE), e))?;
     serde_json::from_str(&text).map_err(|e| Error::numerical("summary.json", e.to_string()))
 }
 
@@ -653,7 +709,8 @@ mod tests {
         for nan in [false, true] {
             let source = Faulty { inner: &inner, nominal_m: plan.base.asphalt.thickness_m, nan };
             let out = run_group(&plan, &group, &source, 0);
-            let status: Vec<(&str, &str)> = out.realizations.iter().map(|r| (r.case.as_str(), r.status.as_str())).collect();
+            let status: Vec<(&str, &str)> =
+                out.realizations.iter().map(|r| (r.case.as_str(), r.status.as_str())).collect();
             assert_eq!(status, vec![("0", "ok"), ("1", "ok"), ("2", "error"), ("3", "error")], "nan = {nan}");
             let ids: Vec<&str> = out.failed.iter().map(|f| f.0.as_str()).collect();
             assert_eq!(ids, vec!["case=2/l2=3.5/fleet=minor-road/rep=0000", "case=3/l2=3.5/fleet=minor-road/rep=0000"]);
@@ -663,7 +720,9 @@ mod tests {
             if !nan {
                 assert!(out.failed[0].1.contains("no functions for h"), "{}", out.failed[0].1);
             }
-            let ok = |rows: &[HistoryRow]| rows.iter().filter(|h| h.case == "0" || h.case == "1").cloned().collect::<Vec<_>>();
+            let ok = |rows: &[HistoryRow]| {
+                rows.iter().filter(|h| h.case == "0" || h.case == "1").cloned().collect::<Vec<_>>()
+            };
             assert_eq!(out.histories, ok(&clean.histories), "nan = {nan}");
         }
     }

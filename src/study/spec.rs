@@ -603,9 +603,13 @@ const ASPHALT: &[Field] = &[
 ];
 const GRANULAR: &[Field] = &[opt("thickness_mm", Ty::Num), opt("modulus_mpa", Ty::Num), opt("poisson", Ty::Num)];
 const SUBGRADE: &[Field] = &[opt("cbr_percent", Ty::Num), opt("poisson", Ty::Num)];
-const PAVEMENT: &[Field] =
-    &[req("asphalt", Ty::Table(ASPHALT), AUTO), opt("granular", Ty::Table(GRANULAR)), opt("subgrade", Ty::Table(SUBGRADE))];
-const SURFACE: &[Field] = &[opt("initial_iri_mm_per_m", Ty::Num), opt("profile_file", Ty::Str), opt("profile_channel", USIZE)];
+const PAVEMENT: &[Field] = &[
+    req("asphalt", Ty::Table(ASPHALT), AUTO),
+    opt("granular", Ty::Table(GRANULAR)),
+    opt("subgrade", Ty::Table(SUBGRADE)),
+];
+const SURFACE: &[Field] =
+    &[opt("initial_iri_mm_per_m", Ty::Num), opt("profile_file", Ty::Str), opt("profile_channel", USIZE)];
 const THICKNESS: &[Field] = &[opt("cov", Ty::Num), opt("levels", USIZE), opt("thickness_file", Ty::Str)];
 const CLIMATE: &[Field] =
     &[req("air_max_c", Ty::Num, Ph::Num(18.0)), req("air_min_c", Ty::Num, Ph::Num(4.0)), opt("warmest_month", U32)];
@@ -717,7 +721,11 @@ fn placeholder(ty: &Ty, ph: Option<Ph>) -> toml::Value {
 }
 
 fn required_placeholders(fields: &[Field]) -> Tree {
-    fields.iter().filter(|f| f.required.is_some()).map(|f| (f.name.to_owned(), placeholder(&f.ty, f.required))).collect()
+    fields
+        .iter()
+        .filter(|f| f.required.is_some())
+        .map(|f| (f.name.to_owned(), placeholder(&f.ty, f.required)))
+        .collect()
 }
 
 fn describe(v: &toml::Value) -> String {
@@ -830,8 +838,11 @@ impl Structure<'_> {
     }
 
     fn table(&mut self, path: &str, t: &mut Tree, fields: &[Field], tag: Option<&str>) {
-        let unknown: Vec<String> =
-            t.keys().filter(|k| Some(k.as_str()) != tag && !fields.iter().any(|f| f.name == k.as_str())).cloned().collect();
+        let unknown: Vec<String> = t
+            .keys()
+            .filter(|k| Some(k.as_str()) != tag && !fields.iter().any(|f| f.name == k.as_str()))
+            .cloned()
+            .collect();
         for k in unknown {
             let here = if path.is_empty() { "the top level".to_owned() } else { format!("[{path}]") };
             let names: Vec<&str> = fields.iter().map(|f| f.name).chain(tag).collect();
@@ -842,8 +853,11 @@ impl Structure<'_> {
                     if elsewhere.is_empty() {
                         format!("the fields of {here} are: {}", names.join(", "))
                     } else {
-                        let list: Vec<String> =
-                            elsewhere.iter().take(3).map(|p| if p.is_empty() { "the top level".into() } else { format!("[{p}]") }).collect();
+                        let list: Vec<String> = elsewhere
+                            .iter()
+                            .take(3)
+                            .map(|p| if p.is_empty() { "the top level".into() } else { format!("[{p}]") })
+                            .collect();
                         format!("`{k}` belongs in {}", list.join(" or "))
                     }
                 }
@@ -859,16 +873,25 @@ impl Structure<'_> {
                         let fix = match (&f.ty, f.required) {
                             (Ty::Table(_), _) => format!("add a [{p}] table"),
                             (Ty::Tagged { tag, variants }, _) => {
-                                format!("add a `{p}` table with {tag} = one of {}", quoted(&variants.iter().map(|v| v.0).collect::<Vec<_>>()))
+                                format!(
+                                    "add a `{p}` table with {tag} = one of {}",
+                                    quoted(&variants.iter().map(|v| v.0).collect::<Vec<_>>())
+                                )
                             }
                             (Ty::Tables(_), _) => format!("add at least one [[{p}]] entry"),
                             (Ty::List(_), _) => format!("add `{} = [ … ]` to [{path}]", f.name),
-                            (Ty::Enum(o), _) => format!("add `{} = {:?}` (one of {}) to [{path}]", f.name, o[0], quoted(o)),
+                            (Ty::Enum(o), _) => {
+                                format!("add `{} = {:?}` (one of {}) to [{path}]", f.name, o[0], quoted(o))
+                            }
                             (_, Some(Ph::Num(x))) => format!("add `{} = {x:?}` (for example) to [{path}]", f.name),
                             (_, Some(Ph::Int(i))) => format!("add `{} = {i}` (for example) to [{path}]", f.name),
                             (_, _) => format!("add `{} = \"…\"` to [{path}]", f.name),
                         };
-                        self.problem(&p, "is required but missing".into(), Some(fix.replace("to []", "at the top level")));
+                        self.problem(
+                            &p,
+                            "is required but missing".into(),
+                            Some(fix.replace("to []", "at the top level")),
+                        );
                         t.insert(f.name.to_owned(), placeholder(&f.ty, f.required));
                     }
                     continue;
@@ -900,7 +923,11 @@ impl Structure<'_> {
             (Ty::Num, V::Float(_) | V::Integer(_)) => true,
             (Ty::Num, V::String(s)) => {
                 let fix = if s.trim().parse::<f64>().is_ok() {
-                    format!("write the number without quotes: {} = {}", path.rsplit('.').next().unwrap_or(path), s.trim())
+                    format!(
+                        "write the number without quotes: {} = {}",
+                        path.rsplit('.').next().unwrap_or(path),
+                        s.trim()
+                    )
                 } else {
                     "write a number in the unit of the field name's suffix (_mm, _m, _mpa, _percent, …)".to_owned()
                 };
@@ -967,7 +994,11 @@ impl Structure<'_> {
                         false
                     }
                     None => {
-                        self.problem(&tag_path, "is required but missing".into(), Some(format!("add `{tag} = ` one of {}", quoted(&names))));
+                        self.problem(
+                            &tag_path,
+                            "is required but missing".into(),
+                            Some(format!("add `{tag} = ` one of {}", quoted(&names))),
+                        );
                         false
                     }
                 }
@@ -995,15 +1026,22 @@ impl Structure<'_> {
             }
             (Ty::Tables(_), V::Table(_)) => {
                 let name = path.rsplit('.').next().unwrap_or(path);
-                wrong(self, &v.clone(), Some(format!("write each entry as [[{name}]] (double brackets), or `{name} = [{{…}}, …]`")))
+                wrong(
+                    self,
+                    &v.clone(),
+                    Some(format!("write each entry as [[{name}]] (double brackets), or `{name} = [{{…}}, …]`")),
+                )
             }
             (Ty::List(_), V::Integer(_) | V::Float(_) | V::String(_)) => {
-                let fix = format!("write a one-element array: [{}]", match v {
-                    V::String(s) => format!("{s:?}"),
-                    V::Integer(i) => i.to_string(),
-                    V::Float(x) => format!("{x:?}"),
-                    _ => "…".to_owned(),
-                });
+                let fix = format!(
+                    "write a one-element array: [{}]",
+                    match v {
+                        V::String(s) => format!("{s:?}"),
+                        V::Integer(i) => i.to_string(),
+                        V::Float(x) => format!("{x:?}"),
+                        _ => "…".to_owned(),
+                    }
+                );
                 wrong(self, &v.clone(), Some(fix))
             }
             _ => wrong(self, &v.clone(), None),
@@ -1022,7 +1060,11 @@ fn json_to_tree(v: serde_json::Value, path: &str, s: &mut Structure<'_>) -> Opti
         J::Number(n) => match (n.as_i64(), n.as_f64()) {
             (Some(i), _) => V::Integer(i),
             (None, _) if n.is_u64() => {
-                s.problem(path, format!("{n} is beyond the largest supported integer 2^63 − 1"), Some("use a smaller value".into()));
+                s.problem(
+                    path,
+                    format!("{n} is beyond the largest supported integer 2^63 − 1"),
+                    Some("use a smaller value".into()),
+                );
                 V::Integer(i64::MAX)
             }
             (None, Some(x)) => V::Float(x),
@@ -1036,7 +1078,9 @@ fn json_to_tree(v: serde_json::Value, path: &str, s: &mut Structure<'_>) -> Opti
                 .map(|(i, x)| json_to_tree(x, &format!("{path}[{i}]"), s).unwrap_or_else(|| V::String("null".into())))
                 .collect(),
         ),
-        J::Object(m) => V::Table(m.into_iter().filter_map(|(k, x)| json_to_tree(x, &join(path, &k), s).map(|x| (k, x))).collect()),
+        J::Object(m) => {
+            V::Table(m.into_iter().filter_map(|(k, x)| json_to_tree(x, &join(path, &k), s).map(|x| (k, x))).collect())
+        }
     })
 }
 
@@ -1055,18 +1099,27 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
     let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let syntax = |problem: String, loc: String| Parsed {
         file: None,
-        errs: vec![Error::input(&src, loc, problem, Some("fix the syntax first; see the study-file reference in the README"))],
+        errs: vec![Error::input(
+            &src,
+            loc,
+            problem,
+            Some("fix the syntax first; see the study-file reference in the README"),
+        )],
         bad: Vec::new(),
         present: Default::default(),
     };
     let mut root: Tree = if is_json {
         match serde_json::from_str::<serde_json::Value>(text) {
-            Err(e) => return syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column())),
+            Err(e) => {
+                return syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column()))
+            }
             Ok(serde_json::Value::Object(m)) => match json_to_tree(serde_json::Value::Object(m), "", &mut s) {
                 Some(toml::Value::Table(t)) => t,
                 _ => Tree::new(),
             },
-            Ok(other) => return syntax(format!("the document must be a JSON object, got {other}"), "(document)".into()),
+            Ok(other) => {
+                return syntax(format!("the document must be a JSON object, got {other}"), "(document)".into())
+            }
         }
     } else {
         match toml::from_str::<Tree>(text) {
@@ -1086,7 +1139,11 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
         Err(e) => {
             // Not expected once the walk passed: the schema and the types are kept in step by a
             // test. Report it rather than panic.
-            s.problem("(document)", e.message().replace('\n', " "), Some("see the study-file reference in the README".into()));
+            s.problem(
+                "(document)",
+                e.message().replace('\n', " "),
+                Some("see the study-file reference in the README".into()),
+            );
             None
         }
     };
@@ -1095,7 +1152,8 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
 
 /// Whether `field` (a semantic finding's path) is `bad`, inside it, or one of its parents.
 fn related(field: &str, bad: &str) -> bool {
-    let inside = |a: &str, b: &str| a == b || (a.starts_with(b) && matches!(a.as_bytes().get(b.len()), Some(b'.' | b'[')));
+    let inside =
+        |a: &str, b: &str| a == b || (a.starts_with(b) && matches!(a.as_bytes().get(b.len()), Some(b'.' | b'[')));
     inside(field, bad) || inside(bad, field)
 }
 
@@ -1144,7 +1202,8 @@ pub fn from_text(text: &str, path: &Path) -> Result<StudyPlan> {
         }
     }
     into_result(errs)?;
-    let mut plan = plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))?;
+    let mut plan =
+        plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))?;
     plan.file_hash = fnv1a64(text.as_bytes());
     Ok(plan)
 }
@@ -1178,7 +1237,14 @@ pub fn parse_thickness_csv(text: &str, source: &str) -> Result<(f64, Vec<f64>)> 
                 Some("the first line must be exactly `distance_m,thickness_m`, both in metres"),
             ))
         }
-        None => return Err(Error::input(source, "header", "file is empty", Some("write a `distance_m,thickness_m` header and data"))),
+        None => {
+            return Err(Error::input(
+                source,
+                "header",
+                "file is empty",
+                Some("write a `distance_m,thickness_m` header and data"),
+            ))
+        }
     }
     let (mut x, mut t, mut lineno, mut decimals) = (Vec::new(), Vec::new(), Vec::new(), 0usize);
     for (ln, line) in lines {
@@ -1187,19 +1253,45 @@ pub fn parse_thickness_csv(text: &str, source: &str) -> Result<(f64, Vec<f64>)> 
         }
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != 2 {
-            return Err(Error::input(source, format!("line {ln}"), format!("expected 2 comma-separated fields (distance_m,thickness_m), got {}", fields.len()), None));
+            return Err(Error::input(
+                source,
+                format!("line {ln}"),
+                format!("expected 2 comma-separated fields (distance_m,thickness_m), got {}", fields.len()),
+                None,
+            ));
         }
         let mut vals = [0.0; 2];
         for (k, name) in ["distance_m", "thickness_m"].iter().enumerate() {
-            let v: f64 = fields[k].parse().map_err(|_| Error::input(source, format!("line {ln}, field `{name}`"), format!("`{}` is not a number", fields[k]), None))?;
+            let v: f64 = fields[k].parse().map_err(|_| {
+                Error::input(
+                    source,
+                    format!("line {ln}, field `{name}`"),
+                    format!("`{}` is not a number", fields[k]),
+                    None,
+                )
+            })?;
             if !v.is_finite() {
-                return Err(Error::input(source, format!("line {ln}, field `{name}`"), format!("must be finite, got `{}`", fields[k]), Some("remove or interpolate invalid samples")));
+                return Err(Error::input(
+                    source,
+                    format!("line {ln}, field `{name}`"),
+                    format!("must be finite, got `{}`", fields[k]),
+                    Some("remove or interpolate invalid samples"),
+                ));
             }
             vals[k] = v;
         }
         if !(vals[1] > 0.0 && vals[1] <= 2.0) {
-            let fix = if vals[1] > 2.0 { "thickness is in metres: 125 mm is 0.125" } else { "every sample needs a positive asphalt thickness" };
-            return Err(Error::input(source, format!("line {ln}, field `thickness_m`"), format!("must be in (0, 2] m, got {}", vals[1]), Some(fix)));
+            let fix = if vals[1] > 2.0 {
+                "thickness is in metres: 125 mm is 0.125"
+            } else {
+                "every sample needs a positive asphalt thickness"
+            };
+            return Err(Error::input(
+                source,
+                format!("line {ln}, field `thickness_m`"),
+                format!("must be in (0, 2] m, got {}", vals[1]),
+                Some(fix),
+            ));
         }
         let mant = fields[0].split(['e', 'E']).next().unwrap_or("");
         decimals = decimals.max(mant.find('.').map_or(0, |p| mant.len() - p - 1));
@@ -1213,7 +1305,12 @@ pub fn parse_thickness_csv(text: &str, source: &str) -> Result<(f64, Vec<f64>)> 
     }
     let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
     if dx.is_nan() || dx <= 0.0 {
-        return Err(Error::input(source, format!("line {}, field `distance_m`", lineno[n - 1]), format!("distances must increase, first {} m, last {} m", x[0], x[n - 1]), None));
+        return Err(Error::input(
+            source,
+            format!("line {}, field `distance_m`", lineno[n - 1]),
+            format!("distances must increase, first {} m, last {} m", x[0], x[n - 1]),
+            None,
+        ));
     }
     let printed = (0.5 * 10f64.powi(-(decimals.min(300) as i32)) * (1.0 + 1e-6)).min(0.05 * dx);
     let tol = 1e-6 * dx + printed + 1e-12 * x[0].abs().max(x[n - 1].abs());
@@ -1238,7 +1335,11 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
 
 /// [`validate`], with the set of paths the file sets explicitly (from pass 1) when known: some
 /// combination checks only apply to values the user wrote.
-fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::BTreeSet<String>>) -> Result<StudyPlan> {
+fn validate_with(
+    f: &StudyFile,
+    path: &Path,
+    present: Option<&std::collections::BTreeSet<String>>,
+) -> Result<StudyPlan> {
     let given = |p: &str| present.is_some_and(|s| s.contains(p));
     let src = path.display().to_string();
     let mut p = Problems { src: src.clone(), errs: Vec::new() };
@@ -1249,7 +1350,11 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
         p.bad("study.name", format!("must be a non-empty name without slashes, got {:?}", f.study.name), None);
     }
     if f.study.replicates == 0 {
-        p.bad("study.replicates", "must be ≥ 1".into(), Some("the paper used one realization; 100+ gives confidence intervals"));
+        p.bad(
+            "study.replicates",
+            "must be ≥ 1".into(),
+            Some("the paper used one realization; 100+ gives confidence intervals"),
+        );
     }
 
     // [section]
@@ -1261,23 +1366,45 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
         p.bad("section.length_m", format!("must be ≥ 20·dx, got {}", s.length_m), None);
     }
     if !finite_pos(s.subsection_m) || s.subsection_m < s.dx_m || s.subsection_m > s.length_m {
-        p.bad("section.subsection_m", format!("must be between dx and the section length, got {}", s.subsection_m), Some("the paper uses 0.5"));
+        p.bad(
+            "section.subsection_m",
+            format!("must be between dx and the section length, got {}", s.subsection_m),
+            Some("the paper uses 0.5"),
+        );
     }
     if !(s.lead_in_m.is_finite() && s.lead_in_m >= 20.0) {
-        p.bad("section.lead_in_m", format!("must be ≥ 20 m so the vehicle dynamics settle, got {}", s.lead_in_m), Some("200 m is ample"));
+        p.bad(
+            "section.lead_in_m",
+            format!("must be ≥ 20 m so the vehicle dynamics settle, got {}", s.lead_in_m),
+            Some("200 m is ample"),
+        );
     }
     if !(s.lead_out_m.is_finite() && s.lead_out_m >= 5.0) {
-        p.bad("section.lead_out_m", format!("must be ≥ 5 m (the influence functions' reach), got {}", s.lead_out_m), None);
+        p.bad(
+            "section.lead_out_m",
+            format!("must be ≥ 5 m (the influence functions' reach), got {}", s.lead_out_m),
+            None,
+        );
     }
-    for (field, v) in [("section.length_m", s.length_m), ("section.lead_in_m", s.lead_in_m), ("section.lead_out_m", s.lead_out_m)] {
+    for (field, v) in
+        [("section.length_m", s.length_m), ("section.lead_in_m", s.lead_in_m), ("section.lead_out_m", s.lead_out_m)]
+    {
         if v.is_finite() && v > 10_000.0 {
-            p.bad(field, format!("must be at most 10 000 m, got {v}"), Some("lengths are in metres (the paper's section is 100 m)"));
+            p.bad(
+                field,
+                format!("must be at most 10 000 m, got {v}"),
+                Some("lengths are in metres (the paper's section is 100 m)"),
+            );
         }
     }
     if s.dx_m > 0.0 && s.subsection_m > 0.0 {
         let ratio = s.subsection_m / s.dx_m;
         if (ratio - ratio.round()).abs() > 1e-6 {
-            p.bad("section.subsection_m", format!("must be a whole number of point spacings, got {} / {}", s.subsection_m, s.dx_m), None);
+            p.bad(
+                "section.subsection_m",
+                format!("must be a whole number of point spacings, got {} / {}", s.subsection_m, s.dx_m),
+                None,
+            );
         }
     }
 
@@ -1287,24 +1414,43 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
         p.bad("pavement.asphalt.thickness_mm", format!("must be in (0, 1000] mm, got {}", a.thickness_mm), None);
     } else if a.thickness_mm < 10.0 {
         let fix = format!("the unit is mm: {} m is {} mm", a.thickness_mm, a.thickness_mm * 1e3);
-        p.bad("pavement.asphalt.thickness_mm", format!("{} mm is thinner than any structural asphalt layer (≥ 10 mm)", a.thickness_mm), Some(&fix));
+        p.bad(
+            "pavement.asphalt.thickness_mm",
+            format!("{} mm is thinner than any structural asphalt layer (≥ 10 mm)", a.thickness_mm),
+            Some(&fix),
+        );
     }
     if !(a.poisson > 0.0 && a.poisson <= 0.5) {
         p.bad("pavement.asphalt.poisson", format!("must be in (0, 0.5], got {}", a.poisson), None);
     }
-    let mix = MixDesign { initial_penetration: a.initial_penetration, binder_volume_percent: a.binder_volume_percent, air_voids_percent: a.air_voids_percent };
+    let mix = MixDesign {
+        initial_penetration: a.initial_penetration,
+        binder_volume_percent: a.binder_volume_percent,
+        air_voids_percent: a.air_voids_percent,
+    };
     for (field, problem) in mix.problems() {
         p.bad(&format!("pavement.asphalt.{field}"), problem, None);
     }
-    if a.ageing && !(a.ageing_lambda_c2_per_h.is_finite() && a.ageing_lambda_c2_per_h >= 0.0 && a.ageing_lambda_c2_per_h < 1.0) {
-        p.bad("pavement.asphalt.ageing_lambda_c2_per_h", format!("must be in [0, 1) °C²/h, got {}", a.ageing_lambda_c2_per_h), Some("the paper uses 1.65e-3"));
+    if a.ageing
+        && !(a.ageing_lambda_c2_per_h.is_finite() && a.ageing_lambda_c2_per_h >= 0.0 && a.ageing_lambda_c2_per_h < 1.0)
+    {
+        p.bad(
+            "pavement.asphalt.ageing_lambda_c2_per_h",
+            format!("must be in [0, 1) °C²/h, got {}", a.ageing_lambda_c2_per_h),
+            Some("the paper uses 1.65e-3"),
+        );
     }
     let g = f.pavement.granular;
     if !(g.thickness_mm.is_finite() && g.thickness_mm >= 0.0 && g.thickness_mm <= 2000.0) {
         p.bad("pavement.granular.thickness_mm", format!("must be in [0, 2000] mm, got {}", g.thickness_mm), None);
     } else if g.thickness_mm > 0.0 && g.thickness_mm < 10.0 {
-        let fix = format!("the unit is mm: {} m is {} mm; 0 means no granular layer", g.thickness_mm, g.thickness_mm * 1e3);
-        p.bad("pavement.granular.thickness_mm", format!("{} mm is thinner than any granular layer (≥ 10 mm)", g.thickness_mm), Some(&fix));
+        let fix =
+            format!("the unit is mm: {} m is {} mm; 0 means no granular layer", g.thickness_mm, g.thickness_mm * 1e3);
+        p.bad(
+            "pavement.granular.thickness_mm",
+            format!("{} mm is thinner than any granular layer (≥ 10 mm)", g.thickness_mm),
+            Some(&fix),
+        );
     }
     if !finite_pos(g.modulus_mpa) {
         p.bad("pavement.granular.modulus_mpa", format!("must be > 0, got {}", g.modulus_mpa), None);
@@ -1323,11 +1469,19 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
     // [surface] and [thickness]
     let sf = &f.surface;
     if !(sf.initial_iri_mm_per_m.is_finite() && sf.initial_iri_mm_per_m > 0.0 && sf.initial_iri_mm_per_m <= 20.0) {
-        p.bad("surface.initial_iri_mm_per_m", format!("must be in (0, 20] mm/m, got {}", sf.initial_iri_mm_per_m), Some("2 is a new principal road, 3 the paper's minor road"));
+        p.bad(
+            "surface.initial_iri_mm_per_m",
+            format!("must be in (0, 20] mm/m, got {}", sf.initial_iri_mm_per_m),
+            Some("2 is a new principal road, 3 the paper's minor road"),
+        );
     }
     let th = &f.thickness;
     if !(th.cov.is_finite() && (0.0..0.3).contains(&th.cov)) {
-        let fix = if (1.0..30.0).contains(&th.cov) { "cov is a fraction, not a percentage: 6.7 % is 0.067" } else { "the A500T fit gives 0.067" };
+        let fix = if (1.0..30.0).contains(&th.cov) {
+            "cov is a fraction, not a percentage: 6.7 % is 0.067"
+        } else {
+            "the A500T fit gives 0.067"
+        };
         p.bad("thickness.cov", format!("must be in [0, 0.3), got {}", th.cov), Some(fix));
     }
     if th.levels == 0 || th.levels > 100 {
@@ -1355,7 +1509,11 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
             None
         }
         (None, None) => {
-            p.bad("traffic.increment_months", "missing: give increment_months (e.g. 1) or increments (e.g. 80)".into(), None);
+            p.bad(
+                "traffic.increment_months",
+                "missing: give increment_months (e.g. 1) or increments (e.g. 80)".into(),
+                None,
+            );
             None
         }
         _ => {
@@ -1365,25 +1523,43 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
     };
     if let Some(inc) = increments {
         let count = match inc {
-            Increments::Months(m) if finite_pos(t.passes_per_year) => (t.horizon_passes / (t.passes_per_year * f64::from(m) / 12.0)).ceil(),
+            Increments::Months(m) if finite_pos(t.passes_per_year) => {
+                (t.horizon_passes / (t.passes_per_year * f64::from(m) / 12.0)).ceil()
+            }
             Increments::Count(n) => f64::from(n),
             _ => 0.0,
         };
         if count > 100_000.0 {
-            p.bad("traffic.horizon_passes", format!("gives {count} increments, more than 100 000"), Some("use longer increments or a shorter horizon"));
+            p.bad(
+                "traffic.horizon_passes",
+                format!("gives {count} increments, more than 100 000"),
+                Some("use longer increments or a shorter horizon"),
+            );
         }
     }
 
     // [damage]
     let d = f.damage;
     if !(d.fatigue_constant.is_finite() && (-100.0..0.0).contains(&d.fatigue_constant)) {
-        p.bad("damage.fatigue_constant", format!("must be in (−100, 0), got {}", d.fatigue_constant), Some("−40.7 (LR1132) or the printed −46.06"));
+        p.bad(
+            "damage.fatigue_constant",
+            format!("must be in (−100, 0), got {}", d.fatigue_constant),
+            Some("−40.7 (LR1132) or the printed −46.06"),
+        );
     }
     if !(d.modulus_residual_ratio > 0.0 && d.modulus_residual_ratio <= 1.0) {
-        p.bad("damage.modulus_residual_ratio", format!("must be in (0, 1], got {}", d.modulus_residual_ratio), Some("the paper uses 0.2"));
+        p.bad(
+            "damage.modulus_residual_ratio",
+            format!("must be in (0, 1], got {}", d.modulus_residual_ratio),
+            Some("the paper uses 0.2"),
+        );
     }
     if d.modulus_levels == 0 || d.modulus_levels > 100 {
-        p.bad("damage.modulus_levels", format!("must be in 1 … 100, got {}", d.modulus_levels), Some("the paper uses 9"));
+        p.bad(
+            "damage.modulus_levels",
+            format!("must be in 1 … 100, got {}", d.modulus_levels),
+            Some("the paper uses 9"),
+        );
     }
 
     // [criteria]
@@ -1393,7 +1569,11 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
 
     // [[subgrade_laws]]
     if f.subgrade_laws.is_empty() {
-        p.bad("subgrade_laws", "needs at least one [[subgrade_laws]] entry".into(), Some("e.g. l2 = 3.5, l1_mm = 4.63e6"));
+        p.bad(
+            "subgrade_laws",
+            "needs at least one [[subgrade_laws]] entry".into(),
+            Some("e.g. l2 = 3.5, l1_mm = 4.63e6"),
+        );
     }
     for (i, law) in f.subgrade_laws.iter().enumerate() {
         if !(finite_pos(law.l2) && law.l2 <= 20.0) {
@@ -1403,13 +1583,21 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
             p.bad(&format!("subgrade_laws[{i}].l1_mm"), format!("must be > 0, got {}", law.l1_mm), None);
         }
         if f.subgrade_laws[..i].iter().any(|o| o.l2 == law.l2) {
-            p.bad(&format!("subgrade_laws[{i}].l2"), format!("duplicate L2 = {}", law.l2), Some("each L2 value may appear once"));
+            p.bad(
+                &format!("subgrade_laws[{i}].l2"),
+                format!("duplicate L2 = {}", law.l2),
+                Some("each L2 value may appear once"),
+            );
         }
     }
 
     // [[fleets]]
     if f.fleets.is_empty() {
-        p.bad("fleets", "needs at least one [[fleets]] entry".into(), Some("e.g. name = \"minor-road\", preset = \"minor-road\""));
+        p.bad(
+            "fleets",
+            "needs at least one [[fleets]] entry".into(),
+            Some("e.g. name = \"minor-road\", preset = \"minor-road\""),
+        );
     }
     let mut fleets = Vec::new();
     for (i, fs) in f.fleets.iter().enumerate() {
@@ -1425,7 +1613,11 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
                 "minor-road" => Some(Fleet::minor_road()),
                 "simplified-case" => Some(Fleet::simplified_case()),
                 other => {
-                    p.bad(&format!("{path}.preset"), format!("unknown preset {other:?}"), Some("use \"minor-road\" or \"simplified-case\", or list vehicles"));
+                    p.bad(
+                        &format!("{path}.preset"),
+                        format!("unknown preset {other:?}"),
+                        Some("use \"minor-road\" or \"simplified-case\", or list vehicles"),
+                    );
                     None
                 }
             },
@@ -1455,10 +1647,18 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
     }
     for (i, c) in f.cases.custom.iter().enumerate() {
         if c.name.trim().is_empty() || c.name.contains(['/', '\\', '=']) {
-            p.bad(&format!("cases.custom[{i}].name"), format!("must be a non-empty name without / \\ =, got {:?}", c.name), None);
+            p.bad(
+                &format!("cases.custom[{i}].name"),
+                format!("must be a non-empty name without / \\ =, got {:?}", c.name),
+                None,
+            );
         }
         if CaseDef::paper(&c.name).is_some() {
-            p.bad(&format!("cases.custom[{i}].name"), format!("{:?} is one of the paper's cases", c.name), Some("choose another name"));
+            p.bad(
+                &format!("cases.custom[{i}].name"),
+                format!("{:?} is one of the paper's cases", c.name),
+                Some("choose another name"),
+            );
         }
         if f.cases.custom[..i].iter().any(|o| o.name == c.name) {
             p.bad(&format!("cases.custom[{i}].name"), format!("duplicate case name {:?}", c.name), None);
@@ -1471,33 +1671,63 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
         }
         match f.cases.custom.iter().find(|c| &c.name == name).cloned().or_else(|| CaseDef::paper(name)) {
             Some(c) => cases.push(c),
-            None => p.bad(&format!("cases.run[{i}]"), format!("unknown case {name:?}"), Some("use \"0\"–\"3\" or define it under [[cases.custom]]")),
+            None => p.bad(
+                &format!("cases.run[{i}]"),
+                format!("unknown case {name:?}"),
+                Some("use \"0\"–\"3\" or define it under [[cases.custom]]"),
+            ),
         }
     }
 
     // Combinations with the cases.
-    for (field, name) in [("criteria.baseline_case", &f.criteria.baseline_case), ("criteria.reference_case", &f.criteria.reference_case)] {
+    for (field, name) in
+        [("criteria.baseline_case", &f.criteria.baseline_case), ("criteria.reference_case", &f.criteria.reference_case)]
+    {
         if given(field) && !name.is_empty() && !f.cases.run.contains(name) {
             let fix = format!("add {name:?} to cases.run, or name one of {:?}", f.cases.run);
-            p.bad(field, format!("case {name:?} is not in cases.run, so Eq 18/19 would have nothing to compare with"), Some(&fix));
+            p.bad(
+                field,
+                format!("case {name:?} is not in cases.run, so Eq 18/19 would have nothing to compare with"),
+                Some(&fix),
+            );
         }
     }
     let random_profile = cases.iter().any(|c| c.profile == ProfileKind::Random);
     let random_thickness = cases.iter().any(|c| c.thickness == ThicknessKind::Random);
     if sf.profile_channel.is_some() && sf.profile_file.is_none() {
-        p.bad("surface.profile_channel", "is set but surface.profile_file is not".into(), Some("profile_channel selects a channel of a measured ERD profile_file; remove it or add the file"));
+        p.bad(
+            "surface.profile_channel",
+            "is set but surface.profile_file is not".into(),
+            Some("profile_channel selects a channel of a measured ERD profile_file; remove it or add the file"),
+        );
     }
     if sf.profile_file.is_some() && given("surface.initial_iri_mm_per_m") {
-        p.bad("surface.initial_iri_mm_per_m", "cannot be combined with surface.profile_file: a measured profile keeps its own IRI".into(), Some("remove one of the two"));
+        p.bad(
+            "surface.initial_iri_mm_per_m",
+            "cannot be combined with surface.profile_file: a measured profile keeps its own IRI".into(),
+            Some("remove one of the two"),
+        );
     }
     if sf.profile_file.is_some() && !cases.is_empty() && !random_profile {
-        p.bad("surface.profile_file", "is unused: no case in cases.run has profile = \"random\" (the measured profile)".into(), Some("remove it, or run a case with a random profile (\"1\", \"3\")"));
+        p.bad(
+            "surface.profile_file",
+            "is unused: no case in cases.run has profile = \"random\" (the measured profile)".into(),
+            Some("remove it, or run a case with a random profile (\"1\", \"3\")"),
+        );
     }
     if th.thickness_file.is_some() && given("thickness.cov") {
-        p.bad("thickness.cov", "cannot be combined with thickness.thickness_file: a measured thickness has its own variation".into(), Some("remove one of the two"));
+        p.bad(
+            "thickness.cov",
+            "cannot be combined with thickness.thickness_file: a measured thickness has its own variation".into(),
+            Some("remove one of the two"),
+        );
     }
     if th.thickness_file.is_some() && !cases.is_empty() && !random_thickness {
-        p.bad("thickness.thickness_file", "is unused: no case in cases.run has thickness = \"random\" (the measured thickness)".into(), Some("remove it, or run a case with random thickness (\"2\", \"3\")"));
+        p.bad(
+            "thickness.thickness_file",
+            "is unused: no case in cases.run has thickness = \"random\" (the measured thickness)".into(),
+            Some("remove it, or run a case with random thickness (\"2\", \"3\")"),
+        );
     }
     let varies = (random_profile && sf.profile_file.is_none()) || (random_thickness && th.thickness_file.is_none());
     if f.study.replicates > 1 && !cases.is_empty() && !varies {
@@ -1513,7 +1743,11 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
         if !(v.is_finite() && *v >= 0.0) {
             p.bad(&format!("output.snapshot_passes[{i}]"), format!("must be a pass count ≥ 0, got {v}"), None);
         } else if t.horizon_passes.is_finite() && *v > t.horizon_passes {
-            p.bad(&format!("output.snapshot_passes[{i}]"), format!("{v} passes is beyond traffic.horizon_passes = {}", t.horizon_passes), Some("snapshots are taken during the simulation; lower it or raise the horizon"));
+            p.bad(
+                &format!("output.snapshot_passes[{i}]"),
+                format!("{v} passes is beyond traffic.horizon_passes = {}", t.horizon_passes),
+                Some("snapshots are taken during the simulation; lower it or raise the horizon"),
+            );
         } else if f.output.snapshot_passes[..i].contains(v) {
             p.bad(&format!("output.snapshot_passes[{i}]"), format!("duplicate pass count {v}"), None);
         }
@@ -1530,33 +1764,72 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
     }
 
     // Size cap.
-    let count = u64::from(f.study.replicates) * f.subgrade_laws.len() as u64 * f.fleets.len() as u64 * f.cases.run.len() as u64;
+    let count =
+        u64::from(f.study.replicates) * f.subgrade_laws.len() as u64 * f.fleets.len() as u64 * f.cases.run.len() as u64;
     if count > MAX_REALIZATIONS {
-        p.bad("study.replicates", format!("the study expands to {count} realizations, more than {MAX_REALIZATIONS}"), Some("lower the replicate count or split the study"));
+        p.bad(
+            "study.replicates",
+            format!("the study expands to {count} realizations, more than {MAX_REALIZATIONS}"),
+            Some("lower the replicate count or split the study"),
+        );
     }
 
     // Measured surface.
-    let section = Section { length_m: s.length_m, dx_m: s.dx_m, subsection_m: s.subsection_m, lead_in_m: s.lead_in_m, lead_out_m: s.lead_out_m };
+    let section = Section {
+        length_m: s.length_m,
+        dx_m: s.dx_m,
+        subsection_m: s.subsection_m,
+        lead_in_m: s.lead_in_m,
+        lead_out_m: s.lead_out_m,
+    };
     let surface = match &sf.profile_file {
         None => Some(SurfaceSource::Random { iri_mm_per_m: sf.initial_iri_mm_per_m }),
         Some(file) => {
             let resolved = resolve(path, file);
             let is_erd = std::fs::read_to_string(&resolved).is_ok_and(|t| crate::profile::io::is_erd(&t));
             if sf.profile_channel.is_some() && !is_erd && resolved.is_file() {
-                p.bad("surface.profile_channel", format!("is set, but {} is a CSV profile with one elevation column", resolved.display()), Some("remove profile_channel (it selects a channel of an ERD file)"));
+                p.bad(
+                    "surface.profile_channel",
+                    format!("is set, but {} is a CSV profile with one elevation column", resolved.display()),
+                    Some("remove profile_channel (it selects a channel of an ERD file)"),
+                );
             }
             match crate::profile::io::read_profile(&resolved, sf.profile_channel.filter(|_| is_erd)) {
                 Err(e) => {
-                    p.errs.push(Error::input(&src, "surface.profile_file", e.to_string(), Some("check the path (relative to the study file) and the file's format")));
+                    p.errs.push(Error::input(
+                        &src,
+                        "surface.profile_file",
+                        e.to_string(),
+                        Some("check the path (relative to the study file) and the file's format"),
+                    ));
                     None
                 }
                 Ok(prof) => {
                     let need = section.road_points();
                     if (prof.dx_m - s.dx_m).abs() > 1e-6 * s.dx_m {
-                        p.errs.push(Error::input(&src, "surface.profile_file", format!("{}: spacing {} m differs from section.dx_m = {} m", resolved.display(), prof.dx_m, s.dx_m), Some("resample the profile or set section.dx_m to its spacing")));
+                        p.errs.push(Error::input(
+                            &src,
+                            "surface.profile_file",
+                            format!(
+                                "{}: spacing {} m differs from section.dx_m = {} m",
+                                resolved.display(),
+                                prof.dx_m,
+                                s.dx_m
+                            ),
+                            Some("resample the profile or set section.dx_m to its spacing"),
+                        ));
                         None
                     } else if prof.len() < need {
-                        p.errs.push(Error::input(&src, "surface.profile_file", format!("{}: {} samples, but lead-in + section + lead-out need {need}", resolved.display(), prof.len()), Some("use a longer profile or shorten section.lead_in_m")));
+                        p.errs.push(Error::input(
+                            &src,
+                            "surface.profile_file",
+                            format!(
+                                "{}: {} samples, but lead-in + section + lead-out need {need}",
+                                resolved.display(),
+                                prof.len()
+                            ),
+                            Some("use a longer profile or shorten section.lead_in_m"),
+                        ));
                         None
                     } else {
                         Some(SurfaceSource::Measured { road_m: prof.elevation_m[..need].to_vec(), path: resolved })
@@ -1577,19 +1850,42 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
                 .and_then(|text| parse_thickness_csv(&text, &resolved.display().to_string()));
             match read {
                 Err(e) => {
-                    p.errs.push(Error::input(&src, field, e.to_string(), Some("check the path (relative to the study file) and the file's format")));
+                    p.errs.push(Error::input(
+                        &src,
+                        field,
+                        e.to_string(),
+                        Some("check the path (relative to the study file) and the file's format"),
+                    ));
                     None
                 }
                 Ok((dx, values)) => {
                     let need = section.points();
                     if (dx - s.dx_m).abs() > 1e-6 * s.dx_m {
-                        p.errs.push(Error::input(&src, field, format!("{}: spacing {dx} m differs from section.dx_m = {} m", resolved.display(), s.dx_m), Some("resample the thickness or set section.dx_m to its spacing")));
+                        p.errs.push(Error::input(
+                            &src,
+                            field,
+                            format!("{}: spacing {dx} m differs from section.dx_m = {} m", resolved.display(), s.dx_m),
+                            Some("resample the thickness or set section.dx_m to its spacing"),
+                        ));
                         None
                     } else if values.len() < need {
-                        p.errs.push(Error::input(&src, field, format!("{}: {} samples, but the section needs {need} ({} m at {} m)", resolved.display(), values.len(), s.length_m, s.dx_m), Some("use a longer thickness record or shorten section.length_m")));
+                        p.errs.push(Error::input(
+                            &src,
+                            field,
+                            format!(
+                                "{}: {} samples, but the section needs {need} ({} m at {} m)",
+                                resolved.display(),
+                                values.len(),
+                                s.length_m,
+                                s.dx_m
+                            ),
+                            Some("use a longer thickness record or shorten section.length_m"),
+                        ));
                         None
                     } else if (1..=100).contains(&th.levels) && finite_pos(s.subsection_m) {
-                        match crate::profile::subsection_means(&values[..need], s.dx_m, s.subsection_m).and_then(|m| crate::profile::quantize_levels(&m, th.levels)) {
+                        match crate::profile::subsection_means(&values[..need], s.dx_m, s.subsection_m)
+                            .and_then(|m| crate::profile::quantize_levels(&m, th.levels))
+                        {
                             Ok(levels) => {
                                 let lo = levels.values.iter().copied().fold(f64::INFINITY, f64::min);
                                 let hi = levels.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -1626,7 +1922,11 @@ fn validate_with(f: &StudyFile, path: &Path, present: Option<&std::collections::
         },
         section,
         climate: f.climate,
-        traffic: Traffic { passes_per_year: t.passes_per_year, horizon_passes: t.horizon_passes, increments: increments.expect("validated") },
+        traffic: Traffic {
+            passes_per_year: t.passes_per_year,
+            horizon_passes: t.horizon_passes,
+            increments: increments.expect("validated"),
+        },
         damage: DamageModel {
             fatigue_constant: d.fatigue_constant,
             cycle_counting: d.cycle_counting,
@@ -1673,7 +1973,11 @@ fn vehicle_units(p: &mut Problems, path: &str, v: &Vehicle) {
     let speed = v.speed_m_per_s;
     if speed.is_finite() && speed > 45.0 {
         let fix = format!("the unit is m/s: {speed} km/h is {:.1} m/s", speed / 3.6);
-        p.bad(&format!("{path}.speed_m_per_s"), format!("{speed} m/s ({:.0} km/h) is faster than any truck", speed * 3.6), Some(&fix));
+        p.bad(
+            &format!("{path}.speed_m_per_s"),
+            format!("{speed} m/s ({:.0} km/h) is faster than any truck", speed * 3.6),
+            Some(&fix),
+        );
     }
     let q = &v.suspension;
     for (name, value, least, unit) in [
@@ -1684,15 +1988,25 @@ fn vehicle_units(p: &mut Problems, path: &str, v: &Vehicle) {
     ] {
         if value.is_finite() && value > 0.0 && value < least {
             let fix = format!("the unit is {unit}");
-            p.bad(&format!("{path}.suspension.{name}"), format!("{value} is implausibly small for a truck wheel station"), Some(&fix));
+            p.bad(
+                &format!("{path}.suspension.{name}"),
+                format!("{value} is implausibly small for a truck wheel station"),
+                Some(&fix),
+            );
         }
     }
     let r = match v.tyre {
-        crate::vehicle::Tyre::SuperSingle { radius_m } | crate::vehicle::Tyre::Single { radius_m } | crate::vehicle::Tyre::Dual { radius_m, .. } => radius_m,
+        crate::vehicle::Tyre::SuperSingle { radius_m }
+        | crate::vehicle::Tyre::Single { radius_m }
+        | crate::vehicle::Tyre::Dual { radius_m, .. } => radius_m,
     };
     if r.is_finite() && r > 1.0 {
         let fix = format!("the unit is m: {r} mm is {} m", r * 1e-3);
-        p.bad(&format!("{path}.tyre.radius_m"), format!("a contact radius of {r} m is larger than any tyre"), Some(&fix));
+        p.bad(
+            &format!("{path}.tyre.radius_m"),
+            format!("a contact radius of {r} m is larger than any tyre"),
+            Some(&fix),
+        );
     }
 }
 
@@ -1721,7 +2035,11 @@ mod tests {
     }
 
     fn example_table(fields: &[Field], all: bool) -> Tree {
-        fields.iter().filter(|f| all || f.required.is_some()).map(|f| (f.name.to_owned(), example(&f.ty, all))).collect()
+        fields
+            .iter()
+            .filter(|f| all || f.required.is_some())
+            .map(|f| (f.name.to_owned(), example(&f.ty, all)))
+            .collect()
     }
 
     /// Every (path, required) of the full example, descending into the first array element.
@@ -1781,7 +2099,8 @@ mod tests {
     #[test]
     fn schema_and_serde_types_agree_on_every_field() {
         let full = example_table(SCHEMA, true);
-        let file = StudyFile::deserialize(V::Table(full.clone())).expect("every schema field is a serde field of the right type");
+        let file = StudyFile::deserialize(V::Table(full.clone()))
+            .expect("every schema field is a serde field of the right type");
         StudyFile::deserialize(V::Table(example_table(SCHEMA, false))).expect("the optional fields are optional");
         let mut locs = Vec::new();
         locations(SCHEMA, Vec::new(), &mut locs);
@@ -1817,7 +2136,11 @@ mod tests {
                 for o in options {
                     let mut t = full.clone();
                     set(&mut t, path, V::String((*o).into()));
-                    assert!(StudyFile::deserialize(V::Table(t)).is_ok(), "{} = {o:?} does not deserialize", path.join("."));
+                    assert!(
+                        StudyFile::deserialize(V::Table(t)).is_ok(),
+                        "{} = {o:?} does not deserialize",
+                        path.join(".")
+                    );
                 }
             }
         }
@@ -1873,7 +2196,10 @@ run = ["0", "1", "2", "3"]
         let tree: Tree = toml::from_str(GOOD).unwrap();
         let json = serde_json::to_string(&tree).unwrap();
         assert_eq!(problems(&json, "t.json"), vec![]);
-        assert_eq!(from_text(&json, Path::new("t.json")).unwrap().base, from_text(GOOD, Path::new("t.toml")).unwrap().base);
+        assert_eq!(
+            from_text(&json, Path::new("t.json")).unwrap().base,
+            from_text(GOOD, Path::new("t.toml")).unwrap().base
+        );
     }
 
     #[test]
@@ -1914,7 +2240,9 @@ run = ["0", "1", "2", "3"]
 
     #[test]
     fn misplaced_fields_and_tables_get_hints() {
-        let text = GOOD.replace("[climate]", "[climate]\ncbr_percent = 4").replace("[[fleets]]", "[fleetz]\nname = \"a\"\n[[fleets]]");
+        let text = GOOD
+            .replace("[climate]", "[climate]\ncbr_percent = 4")
+            .replace("[[fleets]]", "[fleetz]\nname = \"a\"\n[[fleets]]");
         let got = problems(&text, "t.toml");
         let cbr = got.iter().find(|p| p.0 == "climate.cbr_percent").unwrap();
         assert!(cbr.2.as_deref().unwrap().contains("[pavement.subgrade]"), "{cbr:?}");
@@ -1922,10 +2250,20 @@ run = ["0", "1", "2", "3"]
         assert_eq!(fz.2.as_deref(), Some("did you mean `fleets`?"));
         let single = GOOD.replace("[[subgrade_laws]]", "[subgrade_laws]");
         let got = problems(&single, "t.toml");
-        assert!(got.iter().any(|p| p.0 == "subgrade_laws" && p.2.as_deref().unwrap().contains("[[subgrade_laws]]")), "{got:?}");
+        assert!(
+            got.iter().any(|p| p.0 == "subgrade_laws" && p.2.as_deref().unwrap().contains("[[subgrade_laws]]")),
+            "{got:?}"
+        );
         let enum_typo = GOOD.replace("[cases]", "[damage]\ncycle_counting = \"Peak\"\n[cases]");
         let got = problems(&enum_typo, "t.toml");
-        assert_eq!(got, vec![("damage.cycle_counting".into(), "unknown value \"Peak\"".into(), Some("did you mean \"peak\"?".into()))]);
+        assert_eq!(
+            got,
+            vec![(
+                "damage.cycle_counting".into(),
+                "unknown value \"Peak\"".into(),
+                Some("did you mean \"peak\"?".into())
+            )]
+        );
     }
 
     #[test]
@@ -1951,7 +2289,11 @@ run = ["0", "1", "2", "3"]
         let got: Vec<String> = problems(&kmh, "t.toml").into_iter().map(|p| p.0).collect();
         assert_eq!(
             got,
-            vec!["fleets[0].vehicles[0].speed_m_per_s", "fleets[0].vehicles[0].suspension.sprung_mass_kg", "fleets[0].vehicles[0].tyre.radius_m"]
+            vec![
+                "fleets[0].vehicles[0].speed_m_per_s",
+                "fleets[0].vehicles[0].suspension.sprung_mass_kg",
+                "fleets[0].vehicles[0].tyre.radius_m"
+            ]
         );
     }
 
@@ -2001,7 +2343,10 @@ run = ["0", "1", "2", "3"]
             csv.push_str(&format!("{:.1},{}\n", i as f64 * 0.1, if i < 100 { 0.10 } else { 0.15 }));
         }
         std::fs::write(dir.path().join("h.csv"), &csv).unwrap();
-        let text = GOOD.replace("[cases]", "[section]\nlength_m = 30\n[thickness]\nthickness_file = \"h.csv\"\nlevels = 2\n[cases]");
+        let text = GOOD.replace(
+            "[cases]",
+            "[section]\nlength_m = 30\n[thickness]\nthickness_file = \"h.csv\"\nlevels = 2\n[cases]",
+        );
         let study = dir.path().join("s.toml");
         let plan = from_text(&text, &study).unwrap();
         let m = plan.measured_thickness.as_ref().unwrap();

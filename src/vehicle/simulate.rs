@@ -362,7 +362,11 @@ impl QuarterCarSim {
             out[i] = if air { 0.0 } else { kt * delta.max(0.0) };
             if Some(i) == capture {
                 let shift = y0 - road_m[i];
-                captured = Some(VehicleState { x: [x[0] + shift, x[1], x[2] + shift, x[3]], airborne: air, tyre_deflection_m: delta });
+                captured = Some(VehicleState {
+                    x: [x[0] + shift, x[1], x[2] + shift, x[3]],
+                    airborne: air,
+                    tyre_deflection_m: delta,
+                });
             }
         })?;
         Ok((stats, captured))
@@ -409,7 +413,12 @@ impl QuarterCarSim {
     }
 
     /// [`Self::run`] from a given state (positions relative to `road_m[0]`).
-    fn run_from<F: FnMut(usize, &[f64; 4], bool, f64)>(&self, start: &VehicleState, road_m: &[f64], mut sink: F) -> Result<RunStats> {
+    fn run_from<F: FnMut(usize, &[f64; 4], bool, f64)>(
+        &self,
+        start: &VehicleState,
+        road_m: &[f64],
+        mut sink: F,
+    ) -> Result<RunStats> {
         let mut stats = RunStats { points: road_m.len(), ..RunStats::default() };
         let Some(&y_ref) = road_m.first() else {
             return Ok(stats);
@@ -672,7 +681,9 @@ mod tests {
         // A rough road with lift-off; the lead-in (before the capture point) is then lowered by
         // 12 mm, as the whole-life loop does with the rut at the section entrance.
         let sim = QuarterCarSim::new(&QuarterCar::steel(), 26.8, 0.1, 1).unwrap();
-        let road: Vec<f64> = (0..3000).map(|i| 0.02 * (i as f64 * 0.1 / 1.7 * std::f64::consts::TAU).sin() + 1e-3 * (i as f64 * 0.37).cos()).collect();
+        let road: Vec<f64> = (0..3000)
+            .map(|i| 0.02 * (i as f64 * 0.1 / 1.7 * std::f64::consts::TAU).sin() + 1e-3 * (i as f64 * 0.37).cos())
+            .collect();
         let cap = 2000;
         let mut full = Vec::new();
         let (stats, state) = sim.tyre_forces_resumable(None, &road, Some(cap), &mut full).unwrap();
