@@ -62,6 +62,8 @@ impl Climate {
     /// Time-weighted mean air temperature over months [t0, t1) of the simulation (fractional
     /// months allowed; each calendar month contributes its Eq 1 value for the time it covers).
     pub fn mean_air_temperature_between(&self, t0_months: f64, t1_months: f64) -> f64 {
+        // Written so that a NaN bound also takes the single-month branch.
+        #[allow(clippy::neg_cmp_op_on_partial_ord)]
         if !(t1_months > t0_months) {
             return self.air_temperature(t0_months.max(0.0).floor() as u64);
         }

@@ -177,9 +177,9 @@ pub fn response_history(force: &[f64], half: &[f64], j: usize, out: &mut Vec<f64
     if let Some(&f) = force.get(j) {
         out.push(f * half[0]);
     }
-    for k in 1..n {
+    for (k, &w) in half.iter().enumerate().skip(1) {
         if let Some(&f) = force.get(j + k) {
-            out.push(f * half[k]);
+            out.push(f * w);
         }
     }
 }

@@ -69,7 +69,7 @@ impl MixDesign {
             out.push(("binder_volume_percent", format!("must be in (0, 40) %, got {vb}")));
         }
         let vv = self.air_voids_percent;
-        if !(vv.is_finite() && vv >= 0.0 && vv < 30.0) {
+        if !((0.0..30.0).contains(&vv)) {
             out.push(("air_voids_percent", format!("must be in [0, 30) %, got {vv}")));
         }
         // Eq 7 needs VMA > 3 (its denominator) and Eq 7's numerator 257.5 − 2.5 VMA > 0.

@@ -643,8 +643,7 @@ pub fn run_instance(
                 }
                 // Influence functions for every present level pair.
                 let mut lambda_by_t = vec![0.0; n_t];
-                for t in 0..n_t {
-                    let h = levels.values[t];
+                for (t, &h) in levels.values.iter().enumerate().take(n_t) {
                     let st = asphalt.state(sl.air_c, h, veh.speed_m_per_s, sl.hours);
                     for w in &st.warnings {
                         let msg = format!("{}: {}", w.equation, w.message);

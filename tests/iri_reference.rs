@@ -166,6 +166,7 @@ impl C {
 }
 
 /// Solves (z I − ST) w = pr for complex z by Gaussian elimination with partial pivoting.
+#[allow(clippy::needless_range_loop)] // Gaussian elimination reads clearer with explicit indices.
 fn steady_state(st: &[[f64; 4]; 4], pr: &[f64; 4], z: C) -> [C; 4] {
     let mut m = [[C(0.0, 0.0); 4]; 4];
     let mut r = [C(0.0, 0.0); 4];
