@@ -140,6 +140,80 @@ pub fn peak_response(force: &[f64], half: &[f64], j: usize) -> f64 {
     best
 }
 
+/// Tail bound of a half influence function: `cap[k] = max(0, max over k' ≥ k of half[k'])`.
+///
+/// With forces in [0, f_max], every product F·I at offset k or beyond is ≤ f_max·cap[k]: the
+/// bound that lets [`peak_response_blend`] stop early.
+pub fn tail_cap(half: &[f64], cap: &mut Vec<f64>) {
+    cap.clear();
+    cap.resize(half.len(), 0.0);
+    let mut m = 0.0f64;
+    for (c, &h) in cap.iter_mut().zip(half).rev() {
+        m = if h > m { h } else { m };
+        *c = m;
+    }
+}
+
+/// [`peak_response`] of the blend `w·a + (1 − w)·b` over the first `n` offsets (a shorter
+/// function padded with zeros), for forces that are ≥ 0 and ≤ `f_max`.
+///
+/// The search walks outward from the point and stops once `f_max · (w·cap_a + (1 − w)·cap_b)`
+/// (see [`tail_cap`]) cannot beat the best product so far. The result is the same number a
+/// full scan of the blended function gives: rounding is monotone, so every skipped product is
+/// ≤ the bound ≤ the best. With `w = 1` and `b = a` it is the peak of `a` itself.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn peak_response_blend(
+    force: &[f64],
+    a: &[f64],
+    cap_a: &[f64],
+    b: &[f64],
+    cap_b: &[f64],
+    w: f64,
+    n: usize,
+    j: usize,
+    f_max: f64,
+) -> f64 {
+    let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
+    if w >= 1.0 {
+        peak_scan(force, j, n.min(a.len()), f_max, |k| a[k], |k| cap_a[k])
+    } else {
+        let wb = 1.0 - w;
+        peak_scan(force, j, n, f_max, |k| w * at(a, k) + wb * at(b, k), |k| w * at(cap_a, k) + wb * at(cap_b, k))
+    }
+}
+
+/// The outward search of [`peak_response_blend`] over offsets `0..n` of `h`, ended by `bound`.
+#[inline(always)]
+fn peak_scan(
+    force: &[f64],
+    j: usize,
+    n: usize,
+    f_max: f64,
+    h: impl Fn(usize) -> f64,
+    bound: impl Fn(usize) -> f64,
+) -> f64 {
+    if n == 0 {
+        return f64::NEG_INFINITY;
+    }
+    let mut best = force.get(j).map_or(f64::NEG_INFINITY, |f| f * h(0));
+    for k in 1..n {
+        if f_max * bound(k) <= best {
+            break;
+        }
+        let hk = h(k);
+        if let Some(&f) = force.get(j + k) {
+            let x = f * hk;
+            best = if x > best { x } else { best };
+        }
+        if k <= j {
+            let y = force[j - k] * hk;
+            best = if y > best { y } else { best };
+        }
+    }
+    best
+}
+
 /// Σ_ξ F(ξ)·I(x − ξ) over the samples around index `j` (the discrete convolution at one point).
 ///
 /// Multiply by dx/V for the viscous rut per pass.
@@ -323,6 +397,47 @@ mod tests {
                 assert!((m.level_ratio(l) - r).abs() <= (m.level_ratio(other) - r).abs() + 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn bounded_blended_peak_is_exactly_the_full_scan() {
+        // Bell-shaped functions with negative tails and random dips (so tail_cap is not just
+        // the function), random forces in [0, f_max] and blend weights, points at both ends.
+        use rand_core::{RngCore, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut u = move || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let (mut cap_a, mut cap_b, mut blended) = (Vec::new(), Vec::new(), Vec::new());
+        for trial in 0..400 {
+            let len_a = 1 + (u() * 30.0) as usize;
+            let len_b = 1 + (u() * 30.0) as usize;
+            let bell = |k: usize, w: f64, dip: f64| (-(k as f64 / w).powi(2)).exp() - 0.2 + dip;
+            let (wa, wb) = (1.0 + 8.0 * u(), 1.0 + 8.0 * u());
+            let a: Vec<f64> = (0..len_a).map(|k| bell(k, wa, 0.3 * (u() - 0.5))).collect();
+            let b: Vec<f64> = (0..len_b).map(|k| bell(k, wb, 0.3 * (u() - 0.5))).collect();
+            tail_cap(&a, &mut cap_a);
+            tail_cap(&b, &mut cap_b);
+            let force: Vec<f64> = (0..80).map(|_| if u() < 0.05 { 0.0 } else { 4e4 * (0.6 + 0.8 * u()) }).collect();
+            let f_max = force.iter().fold(0.0f64, |m, &f| m.max(f));
+            let w = if trial % 5 == 0 { 1.0 } else { u() };
+            let n = len_a.max(len_b);
+            if w >= 1.0 {
+                blended.clear();
+                blended.extend_from_slice(&a);
+            } else {
+                blended.clear();
+                blended.extend(
+                    (0..n).map(|k| w * a.get(k).copied().unwrap_or(0.0) + (1.0 - w) * b.get(k).copied().unwrap_or(0.0)),
+                );
+            }
+            for j in [0, 1, 5, 29, 40, 70, 79] {
+                let full = peak_response(&force, &blended, j);
+                let fast = peak_response_blend(&force, &a, &cap_a, &b, &cap_b, w, n, j, f_max);
+                assert_eq!(fast.to_bits(), full.to_bits(), "trial {trial} j {j}: {fast} vs {full}");
+            }
+        }
+        // tail_cap: the running maximum from the tail, floored at 0.
+        tail_cap(&[1.0, -2.0, 0.5, -1.0], &mut cap_a);
+        assert_eq!(cap_a, vec![1.0, 0.5, 0.5, 0.0]);
     }
 
     #[test]

@@ -582,6 +582,7 @@ pub fn run_instance(
     // Per-(thickness level, modulus level) influence functions for the current vehicle/slice.
     let mut table: Vec<Option<InfluenceSet>> = vec![None; n_t * n_m];
     let mut positive: Vec<(usize, usize)> = vec![(1, 1); n_t * n_m];
+    let mut caps: Vec<PeakCaps> = (0..n_t * n_m).map(|_| PeakCaps::default()).collect();
     let mut forces: Vec<f64> = Vec::with_capacity(road.len());
     let mut full_forces: Vec<f64> = Vec::with_capacity(road.len());
     // Forces are needed from `reach` samples before the section (the influence functions' reach).
@@ -636,6 +637,8 @@ pub fn run_instance(
                     format!("non-finite tyre force for vehicle `{}`", veh.name),
                 ));
             }
+            // Forces are finite and ≥ 0 here: the bound that ends the peak searches early.
+            let f_max = forces.iter().fold(0.0f64, |m, &f| m.max(f));
             for sl in &slices {
                 let weight = sl.passes * veh.share;
                 if weight <= 0.0 {
@@ -668,6 +671,8 @@ pub fn run_instance(
                             ));
                         }
                         positive[idx] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
+                        damage::tail_cap(&set.strain_bottom, &mut caps[idx].bottom);
+                        damage::tail_cap(&set.strain_subgrade, &mut caps[idx].subgrade);
                     }
                 }
                 accumulate(
@@ -679,6 +684,8 @@ pub fn run_instance(
                     n_m,
                     &table,
                     &positive,
+                    &caps,
+                    f_max,
                     &lambda_by_t,
                     dx / veh.speed_m_per_s,
                     weight,
@@ -749,10 +756,16 @@ pub fn run_instance(
     Ok(Outcome { history, critical: lives.critical, failure: lives.failure, snapshots, warnings })
 }
 
+/// Tail bounds ([`damage::tail_cap`]) of one level pair's strain influence functions.
+#[derive(Default)]
+struct PeakCaps {
+    bottom: Vec<f64>,
+    subgrade: Vec<f64>,
+}
+
 #[derive(Default)]
 struct Scratch {
     a: Vec<f64>,
-    b: Vec<f64>,
     hist: Vec<f64>,
     cycles: Vec<RainflowCycle>,
     work: Vec<f64>,
@@ -774,6 +787,8 @@ fn accumulate(
     n_m: usize,
     table: &[Option<InfluenceSet>],
     positive: &[(usize, usize)],
+    caps: &[PeakCaps],
+    f_max: f64,
     lambda_by_t: &[f64],
     dt: f64,
     weight: f64,
@@ -784,37 +799,34 @@ fn accumulate(
     rut_a: &mut [f64],
     scratch: &mut Scratch,
 ) {
-    let get = |s: usize| -> (&InfluenceSet, usize, (usize, usize)) {
+    let get = |s: usize| -> (&InfluenceSet, usize, (usize, usize), &PeakCaps) {
         let t = thick_level[s];
         let idx = t * n_m + mod_level[s];
         let set = table[idx].as_ref().expect("influence functions of every present level pair are filled");
-        (set, t, positive[idx])
+        (set, t, positive[idx], &caps[idx])
     };
     let law = damage_model.subgrade;
+    let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
     for (j, b) in blend.iter().enumerate() {
         let i = i0 + j;
-        let (own, t_own, p_own) = get(b.own);
-        let (other, t_other, p_other) = get(b.other);
+        let (own, t_own, p_own, c_own) = get(b.own);
+        let (other, t_other, p_other, c_other) = get(b.other);
         let same = std::ptr::eq(own, other) || b.w_own >= 1.0;
-        // Peak-type responses need the blended influence functions themselves — but only up to
-        // the last positive value of either (see `positive_len`); rainflow needs them whole.
-        let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
-        let (nb, ns) = if rainflow {
-            (own.strain_bottom.len().max(other.strain_bottom.len()), p_own.1.max(p_other.1))
-        } else {
-            (p_own.0.max(p_other.0), p_own.1.max(p_other.1))
-        };
-        let (bottom, subgrade): (&[f64], &[f64]) = if same {
-            (
-                &own.strain_bottom[..nb.min(own.strain_bottom.len())],
-                &own.strain_subgrade[..ns.min(own.strain_subgrade.len())],
-            )
-        } else {
-            blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own, nb);
-            blend_into(&mut scratch.b, &own.strain_subgrade, &other.strain_subgrade, b.w_own, ns);
-            (&scratch.a, &scratch.b)
+        // Peaks need the blended influence functions only up to the last positive value of
+        // either (see `positive_len`), and only until the tail bound ends the search.
+        let w = if same { 1.0 } else { b.w_own };
+        let peak = |a: &[f64], cap_a: &[f64], o: &[f64], cap_o: &[f64], n: usize| {
+            damage::peak_response_blend(forces, a, cap_a, o, cap_o, w, n, i, f_max)
         };
         let d_fat = if rainflow {
+            // Rainflow needs the whole blended function.
+            let nb = own.strain_bottom.len().max(other.strain_bottom.len());
+            let bottom: &[f64] = if same {
+                &own.strain_bottom
+            } else {
+                blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own, nb);
+                &scratch.a
+            };
             damage::response_history(forces, bottom, i, &mut scratch.hist);
             damage::miner_damage_of_history(
                 &scratch.hist,
@@ -823,9 +835,17 @@ fn accumulate(
                 &mut scratch.cycles,
             )
         } else {
-            fatigue_law.damage_per_cycle(damage::peak_response(forces, bottom, i))
+            let nb = p_own.0.max(p_other.0);
+            fatigue_law.damage_per_cycle(peak(
+                &own.strain_bottom,
+                &c_own.bottom,
+                &other.strain_bottom,
+                &c_other.bottom,
+                nb,
+            ))
         };
-        let peak_sub = damage::peak_response(forces, subgrade, i);
+        let ns = p_own.1.max(p_other.1);
+        let peak_sub = peak(&own.strain_subgrade, &c_own.subgrade, &other.strain_subgrade, &c_other.subgrade, ns);
         let d_sub = law.rut_per_pass_m(peak_sub);
         // The convolution is linear in I_v: blend the results (identical, and cheaper).
         let mut conv = damage::convolve_at(forces, &own.viscous_unit, i) / lambda_by_t[t_own];
