@@ -302,24 +302,18 @@ pub fn save(figure: &Figure, dir: &Path, stem: &str) -> Result<[PathBuf; 2]> {
     let fail =
         |path: &Path, e: DrawError| Error::io(path, std::io::Error::other(format!("drawing the figure failed: {e}")));
 
-    // PNG: the bitmap backend encodes by file extension, so draw to a temporary `.png` beside
-    // the target and rename it (a crash never leaves a half-written figure under its name).
-    let tmp = dir.join(format!(".{stem}.tmp-{}.png", std::process::id()));
-    let drawn = (|| -> DrawResult {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+    // PNG: drawn into an RGB buffer, encoded, then written atomically (a crash never leaves a
+    // half-written figure under its name).
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    (|| -> DrawResult {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
         root.fill(&WHITE)?;
         draw(figure, &root)?;
         root.present()?;
         Ok(())
-    })();
-    if let Err(e) = drawn {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(fail(&png, e));
-    }
-    std::fs::rename(&tmp, &png).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(&png, e)
-    })?;
+    })()
+    .map_err(|e| fail(&png, e))?;
+    crate::store::write_atomic(&png, &encode_png(&rgb, size).map_err(|e| fail_png(&png, e))?)?;
 
     let mut text = String::new();
     (|| -> DrawResult {
@@ -335,6 +329,23 @@ pub fn save(figure: &Figure, dir: &Path, stem: &str) -> Result<[PathBuf; 2]> {
     }
     crate::store::write_atomic(&svg, text.as_bytes())?;
     Ok([png, svg])
+}
+
+/// An 8-bit RGB image as PNG bytes (default compression and filter: the same input gives the
+/// same bytes).
+fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> std::result::Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    let mut enc = png::Encoder::new(&mut out, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header()?;
+    writer.write_image_data(rgb)?;
+    writer.finish()?;
+    Ok(out)
+}
+
+fn fail_png(path: &Path, e: png::EncodingError) -> Error {
+    Error::io(path, std::io::Error::other(format!("encoding the PNG failed: {e}")))
 }
 
 fn draw<DB: DrawingBackend>(figure: &Figure, root: &DrawingArea<DB, Shift>) -> DrawResult
