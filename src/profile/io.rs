@@ -92,16 +92,56 @@ fn decimals(field: &str) -> Option<usize> {
 
 /// Parses profile CSV text; `source` names it in errors.
 pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
+    let (dx, y) = parse_spaced_csv(
+        text,
+        source,
+        &SpacedCsv {
+            header: CSV_HEADER,
+            header_fix: "the first line must be exactly `distance_m,elevation_m`, distances and elevations in metres",
+            non_finite_fix: "remove or interpolate invalid samples before computing IRI",
+            spacing_fix: "resample the profile to a constant spacing",
+        },
+        |_| Ok(()),
+    )?;
+    Profile::new(dx, y)
+}
+
+/// The layout of a two-column CSV of equally spaced samples, `distance_m,<value>`, and the
+/// fixes its errors suggest.
+pub struct SpacedCsv<'a> {
+    /// The exact header, e.g. `distance_m,elevation_m`.
+    pub header: &'a str,
+    /// The fix for a wrong header.
+    pub header_fix: &'a str,
+    /// The fix for a NaN or infinite value.
+    pub non_finite_fix: &'a str,
+    /// The fix for unequal spacing.
+    pub spacing_fix: &'a str,
+}
+
+/// Reads a two-column CSV of equally spaced samples (profiles, thickness fields): the header,
+/// then `distance,value` rows in metres; blank lines and a byte-order mark are ignored.
+///
+/// Every value must be finite and pass `check` (which returns the problem and its fix). The
+/// distances must increase and be equally spaced: the spacing is (last − first)/(n − 1) and each
+/// distance may deviate from its place by 1e-6·dx plus half a unit of the last printed decimal
+/// (capped at 5 % of dx). Returns (spacing m, values); errors name `source`, line and field.
+pub fn parse_spaced_csv(
+    text: &str,
+    source: &str,
+    layout: &SpacedCsv,
+    check: impl Fn(f64) -> std::result::Result<(), (String, &'static str)>,
+) -> Result<(f64, Vec<f64>)> {
+    let names: Vec<&str> = layout.header.split(',').collect();
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_start_matches('\u{feff}').trim()));
-    let header = lines.by_ref().find(|(_, l)| !l.is_empty());
-    match header {
-        Some((_, h)) if h.split(',').map(str::trim).eq(CSV_HEADER.split(',')) => {}
+    match lines.by_ref().find(|(_, l)| !l.is_empty()) {
+        Some((_, h)) if h.split(',').map(str::trim).eq(names.iter().copied()) => {}
         Some((ln, h)) => {
             return Err(Error::input(
                 source,
                 format!("line {ln}: header"),
-                format!("expected `{CSV_HEADER}`, got `{h}`"),
-                Some("the first line must be exactly `distance_m,elevation_m`, distances and elevations in metres"),
+                format!("expected `{}`, got `{h}`", layout.header),
+                Some(layout.header_fix),
             ))
         }
         None => {
@@ -109,14 +149,11 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
                 source,
                 "header",
                 "file is empty",
-                Some("write a `distance_m,elevation_m` header and data"),
+                Some(&format!("write a `{}` header and data", layout.header)),
             ))
         }
     }
-    let mut x = Vec::new();
-    let mut y = Vec::new();
-    let mut lineno = Vec::new();
-    let mut max_dec = 0usize;
+    let (mut x, mut y, mut lineno, mut max_dec) = (Vec::new(), Vec::new(), Vec::new(), 0usize);
     for (ln, line) in lines {
         if line.is_empty() {
             continue;
@@ -126,29 +163,28 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
             return Err(Error::input(
                 source,
                 format!("line {ln}"),
-                format!("expected 2 comma-separated fields (distance_m,elevation_m), got {}", fields.len()),
+                format!("expected 2 comma-separated fields ({}), got {}", layout.header, fields.len()),
                 None,
             ));
         }
         let mut vals = [0.0; 2];
-        for (k, name) in ["distance_m", "elevation_m"].iter().enumerate() {
-            let v: f64 = fields[k].parse().map_err(|_| {
-                Error::input(
-                    source,
-                    format!("line {ln}, field `{name}`"),
-                    format!("`{}` is not a number", fields[k]),
-                    None,
-                )
-            })?;
+        for (k, name) in names.iter().enumerate() {
+            let at = || format!("line {ln}, field `{name}`");
+            let v: f64 = fields[k]
+                .parse()
+                .map_err(|_| Error::input(source, at(), format!("`{}` is not a number", fields[k]), None))?;
             if !v.is_finite() {
                 return Err(Error::input(
                     source,
-                    format!("line {ln}, field `{name}`"),
+                    at(),
                     format!("value must be finite, got `{}`", fields[k]),
-                    Some("remove or interpolate invalid samples before computing IRI"),
+                    Some(layout.non_finite_fix),
                 ));
             }
             vals[k] = v;
+        }
+        if let Err((problem, fix)) = check(vals[1]) {
+            return Err(Error::input(source, format!("line {ln}, field `{}`", names[1]), problem, Some(fix)));
         }
         max_dec = max_dec.max(decimals(fields[0]).unwrap_or(0));
         x.push(vals[0]);
@@ -157,7 +193,7 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
     }
     let n = x.len();
     if n < 2 {
-        return Err(Error::input(source, "data", format!("a profile needs at least 2 samples, got {n}"), None));
+        return Err(Error::input(source, "data", format!("needs at least 2 samples, got {n}"), None));
     }
     let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
     if dx.is_nan() || dx <= 0.0 {
@@ -184,11 +220,11 @@ pub fn parse_profile_csv(text: &str, source: &str) -> Result<Profile> {
                      from the first and last distances)",
                     x[i]
                 ),
-                Some("resample the profile to a constant spacing"),
+                Some(layout.spacing_fix),
             ));
         }
     }
-    Profile::new(dx, y)
+    Ok((dx, y))
 }
 
 /// The CSV text of a profile (see [`write_profile_csv`]).

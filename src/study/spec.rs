@@ -1226,106 +1226,25 @@ pub const THICKNESS_CSV_HEADER: &str = "distance_m,thickness_m";
 /// thickness finite, > 0 and ≤ 2 m (a larger value is taken for millimetres). Blank lines are
 /// ignored. Returns (spacing m, thickness m); errors name `source`, the line and the fix.
 pub fn parse_thickness_csv(text: &str, source: &str) -> Result<(f64, Vec<f64>)> {
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_start_matches('\u{feff}').trim()));
-    match lines.by_ref().find(|(_, l)| !l.is_empty()) {
-        Some((_, h)) if h.split(',').map(str::trim).eq(THICKNESS_CSV_HEADER.split(',')) => {}
-        Some((ln, h)) => {
-            return Err(Error::input(
-                source,
-                format!("line {ln}: header"),
-                format!("expected `{THICKNESS_CSV_HEADER}`, got `{h}`"),
-                Some("the first line must be exactly `distance_m,thickness_m`, both in metres"),
-            ))
-        }
-        None => {
-            return Err(Error::input(
-                source,
-                "header",
-                "file is empty",
-                Some("write a `distance_m,thickness_m` header and data"),
-            ))
-        }
-    }
-    let (mut x, mut t, mut lineno, mut decimals) = (Vec::new(), Vec::new(), Vec::new(), 0usize);
-    for (ln, line) in lines {
-        if line.is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-        if fields.len() != 2 {
-            return Err(Error::input(
-                source,
-                format!("line {ln}"),
-                format!("expected 2 comma-separated fields (distance_m,thickness_m), got {}", fields.len()),
-                None,
-            ));
-        }
-        let mut vals = [0.0; 2];
-        for (k, name) in ["distance_m", "thickness_m"].iter().enumerate() {
-            let v: f64 = fields[k].parse().map_err(|_| {
-                Error::input(
-                    source,
-                    format!("line {ln}, field `{name}`"),
-                    format!("`{}` is not a number", fields[k]),
-                    None,
-                )
-            })?;
-            if !v.is_finite() {
-                return Err(Error::input(
-                    source,
-                    format!("line {ln}, field `{name}`"),
-                    format!("must be finite, got `{}`", fields[k]),
-                    Some("remove or interpolate invalid samples"),
-                ));
-            }
-            vals[k] = v;
-        }
-        if !(vals[1] > 0.0 && vals[1] <= 2.0) {
-            let fix = if vals[1] > 2.0 {
-                "thickness is in metres: 125 mm is 0.125"
+    crate::profile::io::parse_spaced_csv(
+        text,
+        source,
+        &crate::profile::io::SpacedCsv {
+            header: THICKNESS_CSV_HEADER,
+            header_fix: "the first line must be exactly `distance_m,thickness_m`, both in metres",
+            non_finite_fix: "remove or interpolate invalid samples",
+            spacing_fix: "resample the thickness to a constant spacing equal to section.dx_m",
+        },
+        |t| {
+            if t > 0.0 && t <= 2.0 {
+                Ok(())
+            } else if t > 2.0 {
+                Err((format!("must be in (0, 2] m, got {t}"), "thickness is in metres: 125 mm is 0.125"))
             } else {
-                "every sample needs a positive asphalt thickness"
-            };
-            return Err(Error::input(
-                source,
-                format!("line {ln}, field `thickness_m`"),
-                format!("must be in (0, 2] m, got {}", vals[1]),
-                Some(fix),
-            ));
-        }
-        let mant = fields[0].split(['e', 'E']).next().unwrap_or("");
-        decimals = decimals.max(mant.find('.').map_or(0, |p| mant.len() - p - 1));
-        x.push(vals[0]);
-        t.push(vals[1]);
-        lineno.push(ln);
-    }
-    let n = x.len();
-    if n < 2 {
-        return Err(Error::input(source, "data", format!("needs at least 2 samples, got {n}"), None));
-    }
-    let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
-    if dx.is_nan() || dx <= 0.0 {
-        return Err(Error::input(
-            source,
-            format!("line {}, field `distance_m`", lineno[n - 1]),
-            format!("distances must increase, first {} m, last {} m", x[0], x[n - 1]),
-            None,
-        ));
-    }
-    let printed = (0.5 * 10f64.powi(-(decimals.min(300) as i32)) * (1.0 + 1e-6)).min(0.05 * dx);
-    let tol = 1e-6 * dx + printed + 1e-12 * x[0].abs().max(x[n - 1].abs());
-    for i in 0..n {
-        let expect = x[0] + i as f64 * dx;
-        if (x[i] - expect).abs() > tol || (i > 0 && x[i] <= x[i - 1]) {
-            return Err(Error::input(
-                source,
-                format!("line {}, field `distance_m`", lineno[i]),
-                format!("samples must be equally spaced: got {} m, expected {expect} m (spacing {dx} m from the first and last distances)", x[i]),
-                Some("resample the thickness to a constant spacing equal to section.dx_m"),
-            ));
-        }
-    }
-    Ok((dx, t))
+                Err((format!("must be in (0, 2] m, got {t}"), "every sample needs a positive asphalt thickness"))
+            }
+        },
+    )
 }
 
 /// Validates a parsed study file, reporting every problem at once.
