@@ -148,7 +148,7 @@ use crate::aggregate::student_t_cdf;
 use crate::store::column::table;
 use crate::store::{self, FileRecord, HistoryRow, RealizationRow, ReplicateMetricsRow, TableMeta};
 use crate::study::influences::StudyInfluences;
-use crate::study::run::{run_study, RunOptions};
+use crate::study::run::{open_out_dir, run_study, RunOptions};
 use crate::study::spec::StudyPlan;
 use crate::{Error, Result};
 
@@ -617,7 +617,11 @@ pub fn run_sample(
     let influences = StudyInfluences::for_plan(plan)?;
     let opts =
         RunOptions { out_dir: out_dir.to_path_buf(), threads, shard: None, resume: false, profile_replicates: 0 };
-    let report = run_study(plan, study_bytes, &influences, &opts, &|_| {})?;
+    let lock = open_out_dir(plan, study_bytes, &opts)?;
+    if let Some(w) = &lock.warning {
+        eprintln!("warning: {w}");
+    }
+    let report = run_study(plan, study_bytes, &influences, &opts, &lock, &|_| {})?;
     if let Some((id, msg)) = report.failed.first() {
         return Err(Error::numerical(
             format!("regress run of {} in {}", plan.name, out_dir.display()),
@@ -1041,7 +1045,7 @@ pub fn exact_check(base: &Sample, new: &Sample) -> ExactCheck {
                 (Some(x), Some(y)) => {
                     ex.values_differing += 1;
                     let d = rel_diff(*x, *y);
-                    if ex.largest.as_ref().map_or(true, |l| d > l.1) {
+                    if ex.largest.as_ref().is_none_or(|l| d > l.1) {
                         ex.largest = Some((s.id.label(), d));
                     }
                 }

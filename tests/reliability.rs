@@ -731,3 +731,40 @@ fn measured_profile_and_thickness_are_shared_by_every_replicate() {
     let flat = of(&hist, "0", 0);
     assert_ne!(of(&hist, "1", 0), flat, "the measured road loads differently from the smooth one");
 }
+
+/// A results directory is locked while a run, a shard or a merge writes it: the same shard
+/// twice, a whole run over a running shard and a merge while a shard runs are refused with
+/// exit 2 and write nothing, while another shard runs beside it. The lock goes with its
+/// holder (here this test process's open file; the kill -9 tests above show a killed run
+/// leaves none behind).
+#[test]
+fn a_second_writer_is_refused_while_the_directory_is_locked() {
+    use wlppm::store::lock::{lock_dir, LockRole};
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    std::fs::create_dir_all(&dir).unwrap();
+    let held = lock_dir(&dir, LockRole::Shard(store::Shard { index: 1, count: 2 })).unwrap();
+    let listing = |d: &Path| -> Vec<PathBuf> {
+        let mut v = walkdir(d);
+        v.sort();
+        v
+    };
+    let before = listing(&dir);
+    for (args, says) in [
+        (vec!["run", s(&smoke()), "--out", s(&dir), "--no-report", "--shard", "1/2"], "shard 1/2 is already running"),
+        (vec!["run", s(&smoke()), "--out", s(&dir), "--no-report"], "cannot run the whole study here"),
+        (vec!["merge", s(&dir), "--study", s(&smoke()), "--no-report"], "cannot merge here"),
+    ] {
+        let o = wlppm(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(says) && e.contains(".wlppm") && e.lines().count() <= 2, "{args:?}: {e}");
+        assert_eq!(listing(&dir), before, "{args:?} wrote something");
+    }
+    // Another shard of the same run may work beside the held one.
+    run_ok(&smoke(), &dir, &["--shard", "0/2"]);
+    drop(held);
+    run_ok(&smoke(), &dir, &["--shard", "1/2"]);
+    let o = wlppm(&["merge", s(&dir), "--no-report"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

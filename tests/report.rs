@@ -229,8 +229,8 @@ fn zlib_inflate(data: &[u8]) -> Vec<u8> {
                                 lengths.push(prev);
                             }
                         }
-                        17 => lengths.extend(std::iter::repeat(0).take(3 + b.get(3) as usize)),
-                        _ => lengths.extend(std::iter::repeat(0).take(11 + b.get(7) as usize)),
+                        17 => lengths.extend(std::iter::repeat_n(0, 3 + b.get(3) as usize)),
+                        _ => lengths.extend(std::iter::repeat_n(0, 11 + b.get(7) as usize)),
                     }
                 }
                 let (ll, dl) = lengths.split_at(nlen);

@@ -235,12 +235,17 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     if v == Verbosity::Verbose {
         eprintln!("influence tables built in {:.2} s", t0.elapsed().as_secs_f64());
     }
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    // Creates the directory and locks it against a second process (the same shard twice, a
+    // whole run over shards, a merge); checks it again under the lock.
+    let lock = runner::open_out_dir(&p, &bytes, &opts)?;
+    if let Some(w) = &lock.warning {
+        eprintln!("warning: {w}");
+    }
     wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
     let total = runner::shard_groups(&p, shard).len() as u64 * p.cases.len() as u64;
     let bar = progress_bar(total, v);
     let t1 = Instant::now();
-    let report = runner::run_study(&p, &bytes, &influences, &opts, &|n| bar.inc(n))?;
+    let report = runner::run_study(&p, &bytes, &influences, &opts, &lock, &|n| bar.inc(n))?;
     bar.finish_and_clear();
     let secs = t1.elapsed().as_secs_f64();
     let computed = report.groups_run * p.cases.len() as u64;

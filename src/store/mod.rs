@@ -14,6 +14,7 @@
 //!   replicate_metrics.parquet      aggregated tables, written after a complete run or a merge
 //!   group_summary.parquet
 //!   curves.parquet
+//!   .wlppm.lock, .wlppm-shard-IIII-of-NNNN.lock   empty lock files (see [`lock`])
 //! ```
 //!
 //! A single instance (`wlppm simulate`) writes its tables whole as `DIR/<table>.parquet`. Part
@@ -225,6 +226,7 @@
 //! SCHEMA-REFERENCE-END
 
 pub mod column;
+pub mod lock;
 pub mod manifest;
 pub mod tables;
 

@@ -56,6 +56,7 @@ use rayon::prelude::*;
 
 use crate::aggregate::{StudyAggregator, StudySummary};
 use crate::simulation::{run_instance, InfluenceSource, Outcome};
+use crate::store::lock::{DirLock, LockRole};
 use crate::store::{
     self, ChunkRecord, CurveRow, FileRecord, GroupSummaryRow, HistoryRow, Manifest, ProfileRow, RealizationRow,
     ReplicateMetricsRow, Shard, TableMeta, ThicknessRow,
@@ -273,6 +274,7 @@ fn is_ours(name: &str) -> bool {
         || name.starts_with("summary.json.tmp-")
         || name.contains(".parquet.tmp-")
         || ["report.md", "figures"].contains(&name)
+        || store::lock::is_lock_file(name)
 }
 
 /// Removes the outputs of an earlier run of this study from `dir` (a fresh, non-resumed run).
@@ -436,19 +438,31 @@ fn chunk_has_failures(dir: &Path, g: u64) -> Result<bool> {
     Ok(rows.iter().any(|r| !r.is_ok()))
 }
 
-/// Runs a study (or one shard of it) into `opts.out_dir`. `on_group` is called after each
-/// finished group with its realization count (for a progress bar). Checks the request with
-/// [`check_out_dir`] before writing anything.
+/// Checks a run request ([`check_out_dir`]), creates the output directory and locks it for
+/// this run or shard (see [`store::lock`]); checks again under the lock, since another process
+/// may have written between the first check and the lock. Nothing else is written.
+pub fn open_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) -> Result<DirLock> {
+    check_out_dir(plan, study_bytes, opts)?;
+    let dir = &opts.out_dir;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let lock = store::lock::lock_dir(dir, opts.shard.map_or(LockRole::Whole, LockRole::Shard))?;
+    check_out_dir(plan, study_bytes, opts)?;
+    Ok(lock)
+}
+
+/// Runs a study (or one shard of it) into `opts.out_dir`, which `lock` (from [`open_out_dir`])
+/// holds. `on_group` is called after each finished group with its realization count (for a
+/// progress bar).
 pub fn run_study(
     plan: &StudyPlan,
     study_bytes: &[u8],
     influences: &dyn InfluenceSource,
     opts: &RunOptions,
+    lock: &DirLock,
     on_group: &(dyn Fn(u64) + Sync),
 ) -> Result<RunReport> {
-    check_out_dir(plan, study_bytes, opts)?;
+    assert_eq!(lock.dir(), opts.out_dir, "run_study needs the lock of its own output directory");
     let dir = &opts.out_dir;
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let manifest_name = Manifest::file_name(opts.shard);
     let manifest_path = dir.join(&manifest_name);
     let fresh = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), opts.shard);
@@ -594,6 +608,19 @@ pub fn aggregate_dir(plan: &StudyPlan, dir: &Path) -> Result<Vec<FileRecord>> {
 /// or whole run is then ignored); otherwise `manifest.json` itself (re-merging a whole run).
 pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySummary> {
     let shown = dir.display().to_string();
+    if !dir.is_dir() {
+        return Err(Error::input(
+            shown,
+            "DIR",
+            "is not a directory",
+            Some("point `merge` at the --out directory of the shards"),
+        ));
+    }
+    // No shard may still be writing, and no second merge.
+    let lock = store::lock::lock_dir(dir, LockRole::Merge)?;
+    if let Some(w) = &lock.warning {
+        eprintln!("warning: {w}");
+    }
     let expected = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), None);
     let mut manifests = manifests_in(dir)?;
     if manifests.iter().any(|(_, m)| m.shard.is_some()) {

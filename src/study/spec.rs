@@ -784,7 +784,7 @@ fn closest<'a>(word: &str, options: impl IntoIterator<Item = &'a str>) -> Option
         } else {
             edit_distance(&lower, o)
         };
-        if d <= (word.len() / 3).max(2) && best.map_or(true, |(bd, _)| d < bd) {
+        if d <= (word.len() / 3).max(2) && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, o));
         }
     }
