@@ -768,3 +768,32 @@ fn a_second_writer_is_refused_while_the_directory_is_locked() {
     let o = wlppm(&["merge", s(&dir), "--no-report"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+/// A study whose measured thickness file is given by a relative path: its shards merge without
+/// `--study` (the manifests record where the study file was, and the copy's relative paths are
+/// resolved there), from any working directory, into the bytes of a whole run.
+#[test]
+fn shards_of_a_study_with_relative_measured_files_merge_without_study() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut thickness = String::from("distance_m,thickness_m\n");
+    for i in 0..300 {
+        thickness.push_str(&format!("{:.1},{}\n", i as f64 * 0.1, if i < 150 { 0.110 } else { 0.140 }));
+    }
+    std::fs::write(tmp.path().join("asphalt.csv"), thickness).unwrap();
+    let text = std::fs::read_to_string(smoke())
+        .unwrap()
+        .replacen("cov = 0.067 ", "thickness_file = \"asphalt.csv\" ", 1)
+        .replacen("levels = 6 ", "levels = 2 ", 1);
+    assert!(text.contains("thickness_file = \"asphalt.csv\""));
+    let study = tmp.path().join("s.toml");
+    std::fs::write(&study, text).unwrap();
+    let whole = tmp.path().join("whole");
+    run_ok(&study, &whole, &[]);
+    let sharded = tmp.path().join("out").join("sharded");
+    for i in ["0/2", "1/2"] {
+        run_ok(&study, &sharded, &["--shard", i]);
+    }
+    let o = cmd(&["merge", s(&sharded), "--no-report"]).current_dir("/").output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_same_results(&results(&whole), &results(&sharded), "merged shards with a relative thickness_file");
+}

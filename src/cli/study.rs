@@ -86,8 +86,9 @@ pub struct RunArgs {
 pub struct MergeArgs {
     /// The shared results directory of the shards.
     pub dir: PathBuf,
-    /// The study file (default: the copy `wlppm run` left in DIR; pass the original when the
-    /// study refers to files by relative paths).
+    /// The study file (default: the copy `wlppm run` left in DIR, with its relative file paths
+    /// resolved where the study file was, as the manifests record; pass the study here when
+    /// that folder is gone or has moved).
     #[arg(long)]
     pub study: Option<PathBuf>,
     /// Do not draw figures and report.md after merging.
@@ -99,6 +100,12 @@ pub struct MergeArgs {
 /// file, the field, the problem and the fix) and summarised in the returned error.
 fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
     let bytes = std::fs::read(path).map_err(|e| wlppm::Error::io(path, e))?;
+    study_from_bytes(bytes, path)
+}
+
+/// Parses and validates study-file bytes; `path` names them in errors and is the base of their
+/// relative file paths.
+fn study_from_bytes(bytes: Vec<u8>, path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
     let text = std::str::from_utf8(&bytes).map_err(|_| {
         wlppm::Error::input(
             path.display().to_string(),
@@ -301,7 +308,18 @@ pub fn study_of(dir: &Path, explicit: Option<&Path>) -> anyhow::Result<(spec::St
         )
         .into());
     }
-    load_study(&path)
+    if explicit.is_some() {
+        return load_study(&path);
+    }
+    // The copy holds the very bytes that were run; its relative file paths (measured profiles
+    // and thickness) are relative to where the study file was, which the manifests record.
+    let bytes = std::fs::read(&path).map_err(|e| wlppm::Error::io(&path, e))?;
+    let recorded = wlppm::store::Manifest::find(dir)?
+        .iter()
+        .filter_map(|m| wlppm::store::Manifest::load(m).ok()?.study_file)
+        .map(PathBuf::from)
+        .find(|p| p.parent().is_some_and(Path::is_dir));
+    study_from_bytes(bytes, recorded.as_deref().unwrap_or(&path))
 }
 
 /// Runs `wlppm merge`.

@@ -111,6 +111,10 @@ pub struct Manifest {
     /// Files written after the chunks (aggregated tables, summary.json).
     #[serde(default)]
     pub outputs: Vec<FileRecord>,
+    /// Where the study file was when the run started (canonical path) — informational for
+    /// people, and the base `merge` resolves the study copy's relative file paths against.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study_file: Option<String>,
 }
 
 impl Manifest {
@@ -128,6 +132,7 @@ impl Manifest {
             complete: false,
             chunks: Vec::new(),
             outputs: Vec::new(),
+            study_file: None,
         }
     }
 

@@ -465,7 +465,8 @@ pub fn run_study(
     let dir = &opts.out_dir;
     let manifest_name = Manifest::file_name(opts.shard);
     let manifest_path = dir.join(&manifest_name);
-    let fresh = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), opts.shard);
+    let mut fresh = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), opts.shard);
+    fresh.study_file = std::fs::canonicalize(&plan.source).ok().map(|p| p.display().to_string());
     let mine = shard_groups(plan, opts.shard);
 
     // Finished chunks a resume may keep: this run's manifest first, then those of the other
@@ -635,6 +636,7 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
         ));
     }
     let mut merged = expected.clone();
+    merged.study_file = manifests.iter().find_map(|(_, m)| m.study_file.clone());
     for (p, m) in &manifests {
         expected.check_compatible(m, p)?;
         for c in &m.chunks {
