@@ -100,12 +100,17 @@
 //! | seed change alone, all 780 pairs of 40 seeds (dependent) | 4 / 780 = 0.5 % | 6 / 780 = 0.8 % | 4 / 780 |
 //! | L1 × 1.1, same seed / fresh seed | 8 / 8, 8 / 8 | 8 / 8, 8 / 8 | 8 / 8 (11.6 tests drift on average) |
 //! | fatigue constant −40.7 → −40.6, same / fresh seed | 8 / 8, 8 / 8 | 8 / 8, 8 / 8 | 8 / 8 (57 tests on average) |
+//! | L1 × 1.03, same / fresh seed | 8 / 8, 8 / 8 | 8 / 8, 8 / 8 | 4 / 8, 3 / 8 (0.9 tests) |
+//! | fatigue constant −40.7 → −40.68 (Nf × 0.955), same / fresh seed | 8 / 8, 8 / 8 | 8 / 8, 8 / 8 | 0 / 8, 3 / 8 (2.6 tests) |
 //!
 //! Raw p-values under H₀ (20 disjoint pairs): P(p ≤ 0.05) = 0.034 (Welch, 1140 p), 0.033 (KS,
 //! 1140), 0.025 (Fisher, 286); P(p ≤ 0.01) = 0.005, 0.010, 0 — valid and mildly conservative
 //! (heavy-tailed fatigue damage for Welch; ties and discreteness for KS and Fisher). Every
 //! change is also caught exactly by case 0 (L1 × 1.1: case-0 rut +8.8 … +9.9 %, critical life
-//! −10.9 % at L2 = 3.5; fatigue constant: case-0 fatigue damage −21 … −26 %).
+//! −10.9 % at L2 = 3.5; fatigue constant: case-0 fatigue damage −21 … −26 %). Changes of a
+//! few per cent are caught only by that exact check: with 100 replicates the stochastic tests
+//! alone find L1 × 1.03 or Nf × 0.955 in at most half the comparisons (a change that leaves
+//! case 0 untouched, e.g. in the quarter-car alone, needs ≳ 10 % to be seen reliably).
 //!
 //! ## Errors, exit codes
 //!

@@ -53,6 +53,16 @@ fn fatigue_plus_0_1(text: &str) -> String {
     replace_line(text, "fatigue_constant = -40.7", "fatigue_constant = -40.6")
 }
 
+/// Smaller changes, for the power table only: L1 × 1.03 and log10 k1 + 0.02 (Nf × 0.955).
+fn l1_times_1_03(text: &str) -> String {
+    let t = replace_line(text, "l1_mm = 4.63e6", "l1_mm = 4.7689e6");
+    replace_line(&t, "l1_mm = 2.47e-3", "l1_mm = 2.5441e-3")
+}
+
+fn fatigue_plus_0_02(text: &str) -> String {
+    replace_line(text, "fatigue_constant = -40.7", "fatigue_constant = -40.68")
+}
+
 struct Shared {
     _dir: tempfile::TempDir,
     path: PathBuf,
@@ -364,9 +374,10 @@ impl Tally {
 /// Measures, on the nightly study, the false-alarm rate of a change of seed alone (independent
 /// replicates of the unchanged model, disjoint seed pairs and all pairs), the calibration of
 /// the raw p-values under H₀, and the detection rate of L1 × 1.1 and of the fatigue constant
-/// −40.7 → −40.6, in the same-seed mode (the nightly's) and the fresh-seed mode. Runs
-/// 2·PAIRS + 2·SEEDS studies (WLPPM_POWER_PAIRS, default 20; WLPPM_POWER_SEEDS, default 8),
-/// cached in WLPPM_POWER_DIR (default target/regress-power) so a rerun only re-analyses.
+/// −40.7 → −40.6 (both must be caught), and of L1 × 1.03 and −40.7 → −40.68 (measured), in the
+/// same-seed mode (the nightly's) and the fresh-seed mode. Runs 2·PAIRS + 4·SEEDS studies
+/// (WLPPM_POWER_PAIRS, default 20; WLPPM_POWER_SEEDS, default 8), cached in WLPPM_POWER_DIR
+/// (default target/regress-power) so a rerun only re-analyses.
 #[test]
 #[ignore = "long: ~30 min on 2 cores; run tests/nightly/power.sh"]
 fn power_and_false_alarm_rate_of_the_nightly_study() {
@@ -381,6 +392,10 @@ fn power_and_false_alarm_rate_of_the_nightly_study() {
     let l1: Vec<Sample> = (0..seeds).map(|k| nightly_sample(&cache, "l1x1.1", &l1_times_1_1(&text), seed(k))).collect();
     let fat: Vec<Sample> =
         (0..seeds).map(|k| nightly_sample(&cache, "fatigue+0.1", &fatigue_plus_0_1(&text), seed(k))).collect();
+    let l1_small: Vec<Sample> =
+        (0..seeds).map(|k| nightly_sample(&cache, "l1x1.03", &l1_times_1_03(&text), seed(k))).collect();
+    let fat_small: Vec<Sample> =
+        (0..seeds).map(|k| nightly_sample(&cache, "fatigue+0.02", &fatigue_plus_0_02(&text), seed(k))).collect();
 
     let mut report = vec![format!(
         "nightly study, {} replicates, alpha = 0.01; {} disjoint seed pairs, {} changed-physics seeds",
@@ -426,7 +441,12 @@ fn power_and_false_alarm_rate_of_the_nightly_study() {
     report.push(format!("  family size (tests per comparison): {family}"));
     // Detection.
     let mut tallies = Vec::new();
-    for (name, changed) in [("L1 x 1.1", &l1), ("fatigue constant -40.7 -> -40.6", &fat)] {
+    for (name, changed) in [
+        ("L1 x 1.1", &l1),
+        ("fatigue constant -40.7 -> -40.6", &fat),
+        ("L1 x 1.03", &l1_small),
+        ("fatigue constant -40.7 -> -40.68", &fat_small),
+    ] {
         let (mut same, mut fresh) = (Tally::default(), Tally::default());
         let mut moved_stochastic = 0usize;
         for (k, c) in changed.iter().enumerate() {
@@ -447,9 +467,9 @@ fn power_and_false_alarm_rate_of_the_nightly_study() {
     std::fs::write(cache.join("power.txt"), format!("{text}\n")).unwrap();
 
     // Acceptance. With a true family-wise rate ≤ 0.01, P(≥ 3 false alarms in 20 independent
-    // pairs) < 0.001.
+    // pairs) < 0.001. The 10 % changes must always be caught; the small ones are measured only.
     assert!(disjoint.holm * 20 <= 2 * pairs, "{text}");
-    for (same, fresh) in &tallies {
+    for (same, fresh) in &tallies[..2] {
         assert_eq!(same.holm, same.n, "{text}");
         assert_eq!(fresh.holm, fresh.n, "{text}");
     }

@@ -3,9 +3,10 @@
 # (studies/nightly.toml): 2·PAIRS runs of the unchanged model at seeds 1000, 1001, … (false alarms
 # over PAIRS disjoint seed pairs and over all pairs; calibration of the raw p-values), and SEEDS
 # runs each of L1 × 1.1 and of the fatigue constant −40.7 → −40.6 (detection in the same-seed mode
-# of the nightly and in the fresh-seed mode). Prints the table and writes it to
+# of the nightly and in the fresh-seed mode; must be 100 %), and of the smaller L1 × 1.03 and
+# −40.7 → −40.68 (measured only). Prints the table and writes it to
 # $WLPPM_POWER_DIR/power.txt. Runs are cached in $WLPPM_POWER_DIR (default target/regress-power):
-# delete it after a change of the model. ~56 runs of ~20-45 s each on 2 cores.
+# delete it after a change of the model. ~72 runs of ~20-45 s each on 2 cores.
 #
 #   tests/nightly/power.sh                                   # 20 pairs, 8 seeds
 #   WLPPM_POWER_PAIRS=5 WLPPM_POWER_SEEDS=2 tests/nightly/power.sh   # quick look
