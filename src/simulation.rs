@@ -26,6 +26,9 @@
 //!    per-pass fatigue (peak or rainflow, Eq 10–12), subgrade rut (Eq 15, peak counting) and
 //!    viscous asphalt rut ((1/V)·∫F·I_v dξ), weighted by the slice's passes × the vehicle's share.
 //!    For the convolution (linear in I) the blend is applied to the results, which is identical.
+//!    The peak searches walk outward from the point and stop once the forces' maximum times
+//!    the influence functions' tail bound cannot beat the best product so far
+//!    ([`damage::peak_response_blend`]): the same number as a full scan, at a fraction of it.
 //! 4. The rut (asphalt + subgrade) is subtracted from the section's profile. The lead-in is
 //!    lowered by the rut at the section entrance and the lead-out by the rut at its exit, so the
 //!    road stays continuous and no artificial step excites the vehicles (a constant offset of
