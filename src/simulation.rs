@@ -634,13 +634,14 @@ pub fn run_instance(
                 },
             };
             liftoffs += stats.liftoff_events as u64;
-            if forces.iter().any(|f| !f.is_finite()) {
+            // A tyre force is finite and never negative (lift-off gives 0): the peak searches'
+            // early end relies on it (`damage::peak_response_blend`).
+            if forces.iter().any(|f| !(f.is_finite() && *f >= 0.0)) {
                 return Err(Error::numerical(
                     "quarter-car",
-                    format!("non-finite tyre force for vehicle `{}`", veh.name),
+                    format!("non-finite or negative tyre force for vehicle `{}`", veh.name),
                 ));
             }
-            // Forces are finite and ≥ 0 here: the bound that ends the peak searches early.
             let f_max = forces.iter().fold(0.0f64, |m, &f| m.max(f));
             for sl in &slices {
                 let weight = sl.passes * veh.share;
