@@ -567,18 +567,22 @@ pub fn run_instance(
     let mut snapshots = Vec::new();
     let mut pending: Vec<f64> = config.snapshot_passes.clone();
     pending.sort_by(f64::total_cmp);
-    if !pending.is_empty() {
-        snapshots.push(snapshot(
-            0.0,
+    // The section's state (the damage arrays change every increment; the rest is fixed).
+    let snap = |passes, road: &[f64], rut_a: &[f64], rut_s: &[f64], fat: &[f64], mod_level: &[usize]| {
+        snapshot(
+            passes,
             &road[i0..i0 + n],
-            &rut_a,
-            &rut_s,
-            &fat,
+            rut_a,
+            rut_s,
+            fat,
             &point_thickness,
             &blend,
-            &mod_level,
+            mod_level,
             &config.damage.degradation,
-        ));
+        )
+    };
+    if !pending.is_empty() {
+        snapshots.push(snap(0.0, &road, &rut_a, &rut_s, &fat, &mod_level));
         pending.retain(|&p| p > 0.0);
     }
 
@@ -738,17 +742,7 @@ pub fn run_instance(
         history.push(row);
         while let Some(&p) = pending.first() {
             if passes_done + 1e-9 * passes_done.max(1.0) >= p {
-                snapshots.push(snapshot(
-                    passes_done,
-                    &road[i0..i0 + n],
-                    &rut_a,
-                    &rut_s,
-                    &fat,
-                    &point_thickness,
-                    &blend,
-                    &mod_level,
-                    &config.damage.degradation,
-                ));
+                snapshots.push(snap(passes_done, &road, &rut_a, &rut_s, &fat, &mod_level));
                 pending.remove(0);
             } else {
                 break;
