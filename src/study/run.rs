@@ -610,12 +610,8 @@ pub fn aggregate_dir(plan: &StudyPlan, dir: &Path) -> Result<Vec<FileRecord>> {
 pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySummary> {
     let shown = dir.display().to_string();
     if !dir.is_dir() {
-        return Err(Error::input(
-            shown,
-            "DIR",
-            "is not a directory",
-            Some("point `merge` at the --out directory of the shards"),
-        ));
+        let problem = if dir.exists() { "is not a directory" } else { "does not exist" };
+        return Err(Error::input(shown, "DIR", problem, Some("point `merge` at the --out directory of the shards")));
     }
     // No shard may still be writing, and no second merge.
     let lock = store::lock::lock_dir(dir, LockRole::Merge)?;
