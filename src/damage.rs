@@ -113,6 +113,9 @@ impl ModulusDegradation {
 /// `force[i]` is the tyre force (N) with the wheel at sample `i`; `half[k]` the influence
 /// function at offsets ±k·dx; only offsets `0..half.len()` with both samples inside `force`
 /// contribute. Returns the largest value (it may be negative only if I < 0 everywhere).
+///
+/// This is the plain full scan; the whole-life loop calls [`peak_response_blend`], which gives
+/// the same number with an early end (and is tested against this).
 #[inline]
 pub fn peak_response(force: &[f64], half: &[f64], j: usize) -> f64 {
     let n = half.len();

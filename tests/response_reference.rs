@@ -505,7 +505,8 @@ fn reference_pavement_consistency_checks() {
 /// twice the cap: the viscous integral Σ I_v·dx (what the rut uses) and Σ|I_v| change by
 /// < 0.1 %; for the strains the extreme values (main lobe and opposite-sign lobe) change by
 /// < 0.1 % of the peak, and the peak response under a dynamic tyre force (what fatigue and
-/// subgrade rut use, `damage::peak_response`) is unchanged.
+/// subgrade rut use: `damage::peak_response`, the full scan that the loop's
+/// `peak_response_blend` equals) is unchanged.
 #[test]
 fn influence_truncation_keeps_what_the_damage_laws_use() {
     for (tyre, h, e) in
