@@ -241,6 +241,31 @@ pub fn convolve_at(force: &[f64], half: &[f64], j: usize) -> f64 {
     s
 }
 
+/// [`convolve_at`] of two influence functions at once, in one pass over the forces (each sum
+/// is accumulated in the same order as by [`convolve_at`], so the results are the same numbers).
+#[inline]
+pub fn convolve_pair_at(force: &[f64], a: &[f64], b: &[f64], j: usize) -> (f64, f64) {
+    let n = a.len().min(b.len());
+    let m = a.len().max(b.len());
+    if n == 0 || !(j + 1 >= m && j + m <= force.len()) {
+        return (convolve_at(force, a, j), convolve_at(force, b, j));
+    }
+    let (mut sa, mut sb) = (force[j] * a[0], force[j] * b[0]);
+    let fwd = &force[j + 1..j + n];
+    let back = &force[j + 1 - n..j];
+    for (((&f, &g), &ha), &hb) in fwd.iter().zip(back.iter().rev()).zip(&a[1..n]).zip(&b[1..n]) {
+        let s = f + g;
+        sa += s * ha;
+        sb += s * hb;
+    }
+    // The longer function's remaining offsets.
+    let (long, acc) = if a.len() > n { (a, &mut sa) } else { (b, &mut sb) };
+    for (k, &h) in long.iter().enumerate().skip(n) {
+        *acc += (force[j + k] + force[j - k]) * h;
+    }
+    (sa, sb)
+}
+
 /// The full response history F(ξ)·I(x − ξ) at sample `j`, ordered by wheel position ξ
 /// (for rainflow counting).
 pub fn response_history(force: &[f64], half: &[f64], j: usize, out: &mut Vec<f64>) {
@@ -441,6 +466,20 @@ mod tests {
         // tail_cap: the running maximum from the tail, floored at 0.
         tail_cap(&[1.0, -2.0, 0.5, -1.0], &mut cap_a);
         assert_eq!(cap_a, vec![1.0, 0.5, 0.5, 0.0]);
+    }
+
+    #[test]
+    fn paired_convolution_is_exactly_two_single_ones() {
+        let force: Vec<f64> = (0..60).map(|i| 4e4 + 5e3 * (i as f64 * 0.37).sin()).collect();
+        for (la, lb) in [(1, 1), (5, 19), (19, 5), (19, 19), (30, 2)] {
+            let a: Vec<f64> = (0..la).map(|k| (-(k as f64) / 4.0).exp() - 0.01 * k as f64).collect();
+            let b: Vec<f64> = (0..lb).map(|k| 1.0 / (1.0 + k as f64 * k as f64)).collect();
+            for j in [0, 3, 18, 29, 30, 31, 40, 58, 59] {
+                let (x, y) = convolve_pair_at(&force, &a, &b, j);
+                assert_eq!(x.to_bits(), convolve_at(&force, &a, j).to_bits(), "({la}, {lb}) j {j}");
+                assert_eq!(y.to_bits(), convolve_at(&force, &b, j).to_bits(), "({la}, {lb}) j {j}");
+            }
+        }
     }
 
     #[test]

@@ -846,11 +846,12 @@ fn accumulate(
         let peak_sub = peak(&own.strain_subgrade, &c_own.subgrade, &other.strain_subgrade, &c_other.subgrade, ns);
         let d_sub = law.rut_per_pass_m(peak_sub);
         // The convolution is linear in I_v: blend the results (identical, and cheaper).
-        let mut conv = damage::convolve_at(forces, &own.viscous_unit, i) / lambda_by_t[t_own];
-        if !same {
-            let c_other = damage::convolve_at(forces, &other.viscous_unit, i) / lambda_by_t[t_other];
-            conv = b.w_own * conv + (1.0 - b.w_own) * c_other;
-        }
+        let conv = if same {
+            damage::convolve_at(forces, &own.viscous_unit, i) / lambda_by_t[t_own]
+        } else {
+            let (c_own, c_other) = damage::convolve_pair_at(forces, &own.viscous_unit, &other.viscous_unit, i);
+            b.w_own * (c_own / lambda_by_t[t_own]) + (1.0 - b.w_own) * (c_other / lambda_by_t[t_other])
+        };
         fat[j] += weight * d_fat;
         rut_s[j] += weight * d_sub;
         rut_a[j] += weight * dt * conv;
