@@ -6,7 +6,7 @@
 //! U0 = 7 July, the warmest month by default). Increments longer than a month average the monthly
 //! temperatures they span (paper, "Temperature of the asphalt layer").
 //!
-//! Eq 2 is the empirical relation of the paper's reference [9] between mean air temperature
+//! Eq 2 is the empirical relation of the paper's reference \[9\] between mean air temperature
 //! (°C) and the effective temperature of an asphalt layer of thickness `h` (mm).
 
 use serde::{Deserialize, Serialize};

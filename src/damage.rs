@@ -145,7 +145,7 @@ pub fn peak_response(force: &[f64], half: &[f64], j: usize) -> f64 {
 
 /// Tail bound of a half influence function: `cap[k] = max(0, max over k' ≥ k of half[k'])`.
 ///
-/// With forces in [0, f_max], every product F·I at offset k or beyond is ≤ f_max·cap[k]: the
+/// With forces in [0, f_max], every product F·I at offset k or beyond is ≤ f_max·cap\[k\]: the
 /// bound that lets [`peak_response_blend`] stop early.
 pub fn tail_cap(half: &[f64], cap: &mut Vec<f64>) {
     cap.clear();

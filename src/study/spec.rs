@@ -11,7 +11,7 @@
 //!
 //! 1. **Structure** — the text is parsed into a generic tree (`toml::Value`; JSON is converted to
 //!    the same tree) and walked against the schema (the private `SCHEMA` table below): unknown
-//!    fields (with "did you mean" and "belongs in [table]" hints), wrong types (a string where a
+//!    fields (with "did you mean" and "belongs in \[table\]" hints), wrong types (a string where a
 //!    number is expected, `3.0` for a count, `[fleets]` instead of `[[fleets]]`, an unknown enum
 //!    value), missing required fields. Each bad value is *repaired* in the tree — removed when
 //!    serde has a default, replaced by a placeholder when required — so the typed [`StudyFile`]
