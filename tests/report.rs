@@ -605,3 +605,32 @@ fn report_errors_name_the_directory_or_file() {
     assert!(stderr(&o).contains("empty") && stderr(&o).contains("wlppm run"), "{}", stderr(&o));
     assert!(!empty.join("figures").exists() && !empty.join("report.md").exists(), "nothing written");
 }
+
+/// The simplified case study's report checks case 0 against the paper's "≈ 20 mm, about half
+/// in the asphalt" on the case the paper states it for (no modulus degradation) and on case 0
+/// with feedback; the issue's acceptance bands (14–26 mm, 35–65 %) hold for the former.
+#[test]
+fn simplified_case_report_checks_case_0_without_and_with_feedback() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("sc");
+    ok(&wlppm(&["run", "studies/simplified_case.toml", "--out", dir.to_str().unwrap(), "--quiet"]));
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    // `| setting | quantity | paper | ours | spread | verdict |` → the number in "ours".
+    let ours = |l2: &str, quantity: &str| -> f64 {
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| simplified case, L2 = {l2} | {quantity}")))
+            .unwrap_or_else(|| panic!("no row L2 = {l2}, {quantity:?} in\n{md}"));
+        let cell = row.split('|').nth(4).unwrap().trim();
+        cell.split([' ', '%']).next().unwrap().parse().unwrap_or_else(|_| panic!("{row}"))
+    };
+    for l2 in ["1", "4"] {
+        let no_fb = "case 0 without modulus feedback (static, uniform, flat)";
+        let rut = ours(l2, &format!("{no_fb}: mean rut"));
+        let share = ours(l2, &format!("{no_fb}: share of the mean rut in the asphalt"));
+        assert!((14.0..=26.0).contains(&rut), "L2 = {l2}: {rut} mm");
+        assert!((35.0..=65.0).contains(&share), "L2 = {l2}: {share} %");
+        let with_fb = ours(l2, "case 0 with modulus feedback (static, uniform, flat): mean rut");
+        assert!(with_fb > rut, "feedback softens the asphalt, so it can only add rut: {with_fb} vs {rut}");
+    }
+}

@@ -54,7 +54,9 @@ pub mod minor_road {
 
 /// The paper's simplified-case values.
 pub mod simplified {
-    /// Mean rut (mm) of the static, uniform, flat case after 20.75 M passes.
+    /// Mean rut (mm) of the static, uniform, flat case after 20.75 M passes — stated of the
+    /// runs without modulus degradation (Fig 7, solid line), hence checked on the study's
+    /// `0-no-feedback` case when it has one, and on case 0 (with feedback) as well.
     pub const CASE0_MEAN_RUT_MM: f64 = 20.0;
     /// Share of that rut in the asphalt.
     pub const CASE0_ASPHALT_SHARE: f64 = 0.5;
@@ -341,12 +343,16 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
     }
     for &(l2, l1) in &laws {
         let setting = format!("simplified case, L2 = {}", fmt_l2(l2));
-        if let Some((i, _)) = group(data, l2, l1, "0") {
+        for (case, label) in [
+            ("0-no-feedback", "case 0 without modulus feedback (static, uniform, flat)"),
+            ("0", "case 0 with modulus feedback (static, uniform, flat)"),
+        ] {
+            let Some((i, _)) = group(data, l2, l1, case) else { continue };
             if let Some(f) = &data.finals[i] {
                 let at = f.passes.mean.map(fmt_passes).unwrap_or_default();
                 rows.push(Comparison {
                     setting: setting.clone(),
-                    quantity: format!("case 0 (static, uniform, flat): mean rut after {at} passes"),
+                    quantity: format!("{label}: mean rut after {at} passes"),
                     paper: format!("≈ {} mm after 20.75 M", fmt_mm(s::CASE0_MEAN_RUT_MM)),
                     ours: fmt_stats(&f.rut_mean_mm, &fmt_mm, " mm"),
                     spread: fmt_spread(&f.rut_mean_mm, &fmt_mm, " mm"),
@@ -356,7 +362,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                     if t > 0.0 {
                         rows.push(Comparison {
                             setting: setting.clone(),
-                            quantity: "case 0: share of the mean rut in the asphalt".to_owned(),
+                            quantity: format!("{label}: share of the mean rut in the asphalt"),
                             paper: "≈ half".to_owned(),
                             ours: format!("{} % ({} of {} mm)", fmt_pct(100.0 * a / t), fmt_mm(a), fmt_mm(t)),
                             spread: "–".to_owned(),
