@@ -4,8 +4,9 @@
 //! A figure is first built as plain data ([`Figure`]) from the tables of a results directory
 //! (see [`super::data`]); drawing does no I/O besides writing the two files. Text is rendered
 //! with the DejaVu Sans face shipped in `assets/fonts/` (compiled into the binary, registered
-//! with plotters' pure-Rust `ab_glyph` path), so figures look the same on every machine and need
-//! no system fonts; the SVG names the family `sans-serif`.
+//! with plotters' pure-Rust `ab_glyph` path for layout; PNG glyphs are placed by
+//! [`super::glyphs::GlyphBackend`], which corrects plotters' dropped side bearings), so figures
+//! look the same on every machine and need no system fonts; the SVG names the family `sans-serif`.
 //!
 //! Conventions shared by every figure: one colour per case (colour-blind-safe Okabe–Ito palette,
 //! in study order, the same in every figure); legends in a strip right of the plot so they never
@@ -25,7 +26,7 @@ use crate::{Error, Result};
 pub const FONT: &str = "sans-serif";
 
 /// DejaVu Sans (Bitstream Vera licence, see `assets/fonts/DejaVuSans-LICENSE.txt`).
-static FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+pub(crate) static FONT_TTF: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Registers the shipped font with plotters (idempotent).
 pub fn register_font() -> Result<()> {
@@ -306,7 +307,9 @@ pub fn save(figure: &Figure, dir: &Path, stem: &str) -> Result<[PathBuf; 2]> {
     // half-written figure under its name).
     let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
     (|| -> DrawResult {
-        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        let backend = super::glyphs::GlyphBackend::new(BitMapBackend::with_buffer(&mut rgb, size), FONT_TTF)
+            .ok_or_else(|| -> DrawError { "the shipped DejaVuSans.ttf does not parse".into() })?;
+        let root = backend.into_drawing_area();
         root.fill(&WHITE)?;
         draw(figure, &root)?;
         root.present()?;

@@ -25,6 +25,7 @@
 
 pub mod data;
 pub mod figures;
+pub mod glyphs;
 pub mod markdown;
 pub mod paper;
 
