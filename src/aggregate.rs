@@ -1234,6 +1234,16 @@ mod tests {
     }
 
     proptest! {
+        // A fixed seed unless PROPTEST_RNG_SEED is set (see tests/proptest_inputs.rs).
+        #![proptest_config(proptest::test_runner::Config {
+            rng_seed: if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+                proptest::test_runner::Config::default().rng_seed
+            } else {
+                proptest::test_runner::RngSeed::Fixed(20261213)
+            },
+            failure_persistence: None,
+            ..proptest::test_runner::Config::default()
+        })]
         #[test]
         fn percentile_select_equals_sorted_definition(
             values in proptest::collection::vec(-1e3f64..1e3, 1..300),

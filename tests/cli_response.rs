@@ -120,6 +120,10 @@ fn bad_inputs_exit_2_with_one_line_naming_the_field() {
         ("no points", GOOD[..GOOD.find("\"points\"").unwrap()].to_string() + "\"points\": []}", "points"),
         ("unknown field", GOOD.replace("\"load\": {", "\"load\": {\"x_m\": 0, "), "load.x_m"),
         ("malformed JSON", GOOD.replace("]}", "]"), "(document)"),
+        // Finite inputs whose response overflows f64 (found by proptest).
+        ("overflowing response", r#"{"layers": [{"thickness_m": 0.01, "modulus_mpa": 1e-300, "poisson": 0.1}, {"modulus_mpa": 1.0, "poisson": 0.1}], "load": {"radius_m": 0.05, "pressure_mpa": 1e300}, "points": [{"r_m": 0.0, "z_m": 0.0, "layer": 0}]}"#.into(), "points[0]"),
+        // Far from the load and 34 µm deep: beyond what the quadrature resolves (found by proptest).
+        ("depth too close to the surface", r#"{"layers": [{"modulus_mpa": 1.0, "poisson": 0.15}], "load": {"radius_m": 0.05, "pressure_mpa": 0.1}, "points": [{"r_m": 15.07, "z_m": 3.36e-5, "layer": 0}]}"#.into(), "points"),
     ];
     for (what, json, field) in cases {
         let (code, out, err) = run(&json);

@@ -18,8 +18,17 @@ use wlppm::response::request::Request;
 use wlppm::study::spec;
 use wlppm::Error;
 
+/// A fixed RNG seed, so CI runs the same cases every time (a failure reproduces); set
+/// PROPTEST_RNG_SEED to explore others, e.g. `for s in $(seq 1 50); do PROPTEST_RNG_SEED=$s
+/// cargo test --release --test proptest_inputs; done`.
 fn config(cases: u32) -> Config {
-    Config { cases, failure_persistence: None, ..Config::default() }
+    let base = Config::default();
+    let rng_seed = if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+        base.rng_seed
+    } else {
+        proptest::test_runner::RngSeed::Fixed(20261213)
+    };
+    Config { cases, failure_persistence: None, rng_seed, ..base }
 }
 
 /// Every input error (also inside `Error::Inputs`) names `source`.
@@ -327,6 +336,9 @@ proptest! {
             .iter()
             .map(|&(r, frac, on_interface, upper)| {
                 let z = if on_interface { tops[((frac * tops.len() as f64) as usize).min(tops.len() - 1)] } else { frac * deepest };
+                // Depths in (0, 1 mm) are outside what the quadrature supports (the solver says
+                // so with an input error, tested in tests/cli_response.rs): take the surface.
+                let z = if z < 1e-3 { 0.0 } else { z };
                 // The layer containing z (an interface belongs to both).
                 let below = tops.iter().filter(|&&t| t <= z).count().max(1) - 1;
                 let k = if on_interface && upper && below > 0 { below - 1 } else { below };

@@ -274,7 +274,20 @@ impl Request {
                 eps_r: r.eps_r,
                 eps_t: r.eps_t,
             })
-            .collect();
+            .collect::<Vec<OutputPoint>>();
+        // Finite inputs can still overflow f64 (e.g. a 1e-300 MPa layer under 1e300 MPa): say
+        // so instead of printing inf.
+        for (i, p) in points.iter().enumerate() {
+            let values = [p.u_z_m, p.sigma_z_mpa, p.sigma_r_mpa, p.sigma_t_mpa, p.eps_z, p.eps_r, p.eps_t];
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(Error::input(
+                    source,
+                    format!("points[{i}]"),
+                    "the response overflows (it is not finite in double precision)",
+                    Some("check the units: moduli and pressure in MPa, lengths in m"),
+                ));
+            }
+        }
         Ok((Output { points }, sol.work))
     }
 }
