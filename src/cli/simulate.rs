@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use serde::Serialize;
 
 use super::{Verbosity, EXIT_OK};
 use wlppm::simulation::run_instance;
@@ -39,34 +38,6 @@ pub struct Args {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
-}
-
-/// The summary.json of one instance.
-#[derive(Debug, Serialize)]
-struct InstanceSummary {
-    study: String,
-    seed: u64,
-    case: String,
-    l2: f64,
-    l1_mm: f64,
-    fleet: String,
-    replicate: u32,
-    surface_seed: u64,
-    thickness_seed: u64,
-    passes: f64,
-    rut_mean_mm: f64,
-    rut_p95_mm: f64,
-    rut_max_mm: f64,
-    rut_asphalt_mean_mm: f64,
-    rut_subgrade_mean_mm: f64,
-    fatigue_p95: f64,
-    fatigue_max: f64,
-    iri_mm_per_m: f64,
-    liftoff_events: u64,
-    critical_passes: Option<f64>,
-    failure_passes: Option<f64>,
-    failure_mode: Option<&'static str>,
-    warnings: Vec<String>,
 }
 
 /// Runs the subcommand.
@@ -136,7 +107,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     store::write_whole(&args.out, &runner::thickness_rows(&plan, &r.key, &inputs)?, &meta)?;
     let last = outcome.last();
     let first = outcome.failure.first();
-    let summary = InstanceSummary {
+    let summary = store::InstanceSummary {
         study: plan.name.clone(),
         seed: plan.seed,
         case: r.key.case.clone(),
@@ -158,7 +129,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         liftoff_events: outcome.history.iter().map(|h| h.liftoff_events).sum(),
         critical_passes: outcome.critical.first().map(|(p, _)| p),
         failure_passes: first.map(|(p, _)| p),
-        failure_mode: first.map(|(_, m)| m.as_str()),
+        failure_mode: first.map(|(_, m)| m.as_str().to_owned()),
         warnings: outcome.warnings.clone(),
     };
     let mut text = serde_json::to_string_pretty(&summary)?;

@@ -26,12 +26,12 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
 
 use crate::aggregate::{value_at, Criteria, GroupSummary, StudySummary, SummaryStats};
 use crate::simulation::FailureMode;
 use crate::store::{
-    self, CurveRow, GroupSummaryRow, HistoryRow, ProfileRow, RealizationRow, Table, ThicknessRow, SUMMARY_FILE,
+    self, CurveRow, GroupSummaryRow, HistoryRow, InstanceSummary, ProfileRow, RealizationRow, Table, ThicknessRow,
+    SUMMARY_FILE,
 };
 use crate::study::spec::{self, CaseDef, StudyFile};
 use crate::{Error, Result};
@@ -553,27 +553,6 @@ fn pick_thickness_parts(
     Ok(thickness_pick(found, info, DirKind::Run))
 }
 
-/// summary.json of `wlppm simulate` (the fields the report uses).
-#[derive(Debug, Deserialize)]
-struct InstanceSummaryIn {
-    study: String,
-    seed: u64,
-    case: String,
-    l2: f64,
-    l1_mm: f64,
-    fleet: String,
-    replicate: u32,
-    passes: f64,
-    rut_mean_mm: f64,
-    rut_p95_mm: f64,
-    rut_asphalt_mean_mm: f64,
-    critical_passes: Option<f64>,
-    failure_passes: Option<f64>,
-    failure_mode: Option<String>,
-    #[serde(default)]
-    warnings: Vec<String>,
-}
-
 fn single(v: Option<f64>) -> Result<SummaryStats> {
     SummaryStats::from_options([v])
 }
@@ -581,7 +560,7 @@ fn single(v: Option<f64>) -> Result<SummaryStats> {
 fn load_instance(dir: &Path) -> Result<ReportData> {
     let mut sources = Vec::new();
     let summary_path = dir.join(SUMMARY_FILE);
-    let s: InstanceSummaryIn = serde_json::from_str(&read_text(&summary_path)?).map_err(|e| {
+    let s: InstanceSummary = serde_json::from_str(&read_text(&summary_path)?).map_err(|e| {
         Error::input(
             summary_path.display().to_string(),
             "(file)",

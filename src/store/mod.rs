@@ -258,6 +258,59 @@ pub const SCHEMA_VERSION: &str = "1";
 /// File name of the summary document.
 pub const SUMMARY_FILE: &str = "summary.json";
 
+/// The summary.json of one instance (`wlppm simulate`): written by the CLI, read by
+/// `wlppm report` (one definition of the file, so the two cannot drift apart).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InstanceSummary {
+    /// Study name.
+    pub study: String,
+    /// Study seed.
+    pub seed: u64,
+    /// Case name.
+    pub case: String,
+    /// Subgrade rut exponent L2.
+    pub l2: f64,
+    /// Subgrade rut constant L1 (mm).
+    pub l1_mm: f64,
+    /// Fleet name.
+    pub fleet: String,
+    /// Replicate number.
+    pub replicate: u32,
+    /// Seed of the surface profile.
+    pub surface_seed: u64,
+    /// Seed of the thickness field.
+    pub thickness_seed: u64,
+    /// Cumulative passes at the end of the run.
+    pub passes: f64,
+    /// Final mean rut (mm).
+    pub rut_mean_mm: f64,
+    /// Final 95th-percentile rut (mm).
+    pub rut_p95_mm: f64,
+    /// Final largest rut (mm).
+    pub rut_max_mm: f64,
+    /// Final mean asphalt (viscous) rut (mm).
+    pub rut_asphalt_mean_mm: f64,
+    /// Final mean subgrade rut (mm).
+    pub rut_subgrade_mean_mm: f64,
+    /// Final 95th-percentile fatigue damage.
+    pub fatigue_p95: f64,
+    /// Final largest fatigue damage.
+    pub fatigue_max: f64,
+    /// Final IRI of the section (mm/m).
+    pub iri_mm_per_m: f64,
+    /// Wheel lift-off events over the whole run.
+    pub liftoff_events: u64,
+    /// Passes to critical conditions; null if not reached.
+    pub critical_passes: Option<f64>,
+    /// Passes to failure; null if not reached.
+    pub failure_passes: Option<f64>,
+    /// "rut" or "fatigue"; null if not failed.
+    pub failure_mode: Option<String>,
+    /// Distinct material-range warnings of the run.
+    #[serde(default)]
+    pub warnings: Vec<String>,
+}
+
 /// The per-study values recorded in every file's key-value metadata.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct TableMeta {
