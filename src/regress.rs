@@ -623,9 +623,6 @@ pub fn run_sample(
     let opts =
         RunOptions { out_dir: out_dir.to_path_buf(), threads, shard: None, resume: false, profile_replicates: 0 };
     let lock = open_out_dir(plan, study_bytes, &opts)?;
-    if let Some(w) = &lock.warning {
-        eprintln!("warning: {w}");
-    }
     let report = run_study(plan, study_bytes, &influences, &opts, &lock, &|_| {})?;
     if let Some((id, msg)) = report.failed.first() {
         return Err(Error::numerical(

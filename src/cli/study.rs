@@ -245,9 +245,6 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     // Creates the directory and locks it against a second process (the same shard twice, a
     // whole run over shards, a merge); checks it again under the lock.
     let lock = runner::open_out_dir(&p, &bytes, &opts)?;
-    if let Some(w) = &lock.warning {
-        eprintln!("warning: {w}");
-    }
     wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
     let total = runner::shard_groups(&p, shard).len() as u64 * p.cases.len() as u64;
     let bar = progress_bar(total, v);

@@ -26,7 +26,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-
 use crate::aggregate::{value_at, Criteria, GroupSummary, StudySummary, SummaryStats};
 use crate::simulation::FailureMode;
 use crate::store::{

@@ -440,13 +440,23 @@ fn chunk_has_failures(dir: &Path, g: u64) -> Result<bool> {
 
 /// Checks a run request ([`check_out_dir`]), creates the output directory and locks it for
 /// this run or shard (see [`store::lock`]); checks again under the lock, since another process
-/// may have written between the first check and the lock. Nothing else is written.
+/// may have written between the first check and the lock. Nothing else is written; a file
+/// system without lock support gets a warning on stderr.
 pub fn open_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) -> Result<DirLock> {
     check_out_dir(plan, study_bytes, opts)?;
     let dir = &opts.out_dir;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let lock = store::lock::lock_dir(dir, opts.shard.map_or(LockRole::Whole, LockRole::Shard))?;
+    let lock = lock_out_dir(dir, opts.shard.map_or(LockRole::Whole, LockRole::Shard))?;
     check_out_dir(plan, study_bytes, opts)?;
+    Ok(lock)
+}
+
+/// [`store::lock::lock_dir`], saying on stderr when the file system could not lock.
+fn lock_out_dir(dir: &Path, role: LockRole) -> Result<DirLock> {
+    let lock = store::lock::lock_dir(dir, role)?;
+    if let Some(w) = &lock.warning {
+        eprintln!("warning: {w}");
+    }
     Ok(lock)
 }
 
@@ -614,10 +624,7 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
         return Err(Error::input(shown, "DIR", problem, Some("point `merge` at the --out directory of the shards")));
     }
     // No shard may still be writing, and no second merge.
-    let lock = store::lock::lock_dir(dir, LockRole::Merge)?;
-    if let Some(w) = &lock.warning {
-        eprintln!("warning: {w}");
-    }
+    let _lock = lock_out_dir(dir, LockRole::Merge)?;
     let expected = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), None);
     let mut manifests = manifests_in(dir)?;
     if manifests.iter().any(|(_, m)| m.shard.is_some()) {
