@@ -808,7 +808,7 @@ pub struct GroupSummary {
     pub se_percent: SummaryStats,
 }
 
-/// The `DIR/summary.json` document of `wlppm run` / `wlppm merge` (DESIGN.md §5). Contains only
+/// The `DIR/summary.json` document of `wlppm run` / `wlppm merge` (docs/model.md §5). Contains only
 /// deterministic values (no timestamps, paths or thread counts).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

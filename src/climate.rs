@@ -148,7 +148,7 @@ mod tests {
 
     #[test]
     fn eq2_matches_design_check_value() {
-        // DESIGN.md §2: air 10 °C in 250 mm asphalt → 14.52 °C.
+        // docs/model.md §2: air 10 °C in 250 mm asphalt → 14.52 °C.
         assert_abs_diff_eq!(asphalt_temperature(10.0, 250.0), 14.52, epsilon = 0.005);
         // Hand evaluation: 10·(1 + 76.2/554.8) − 84.7/554.8 + 3.3.
         let d = 554.8;

@@ -12,7 +12,7 @@
 //!   (ASTM E1049-85 §5.4.4) is offered as an option and counts every closed cycle of the history
 //!   with its range as the strain level. Miner's rule sums 1/Nf.
 //! * Subgrade rut (Eq 15): δ = L1·ε^L2 per pass (δ in mm, ε the peak vertical compressive strain
-//!   at the top of the subgrade **in strain**, DESIGN.md §2), with peak counting.
+//!   at the top of the subgrade **in strain**, docs/model.md §2), with peak counting.
 //! * Asphalt viscous rut: Δw(x) = (1/V)·∫F(ξ)·I_v(x − ξ) dξ with I_v the rate of permanent
 //!   surface deflection per newton (m/s/N) — evaluated by the rectangle rule at the profile
 //!   spacing (exact to the accuracy of the sampled force, since I_v decays to zero at both ends).
@@ -390,7 +390,7 @@ mod tests {
 
     #[test]
     fn eq15_matches_design_consistency_pairs() {
-        // DESIGN.md §2: all three (L1, L2) pairs give ≈ 4.8e-7 mm per pass at ε ≈ 1.95e-4.
+        // docs/model.md §2: all three (L1, L2) pairs give ≈ 4.8e-7 mm per pass at ε ≈ 1.95e-4.
         for (l1, l2) in [(2.47e-3, 1.0), (3.31e8, 4.0), (4.63e6, 3.5)] {
             let law = SubgradeRutLaw { l1_mm: l1, l2 };
             let mm = 1e3 * law.rut_per_pass_m(1.95e-4);

@@ -13,18 +13,18 @@
 //!   n = 0.83 log10(4e4/E_b), VMA = V_V + V_B (%). The fit is valid for E_b ≳ 5 MPa; outside it
 //!   we evaluate it anyway and raise a [`MaterialWarning`].
 //! * Eq 8: ageing T_RB^(R)(t) = T_RB^(R)(0) + √(Λ t), Λ in °C²/h, t in **hours**. It feeds Eq 4
-//!   and Eq 13 only (DESIGN.md §2): the fatigue constants use the initial T_RB^(I).
+//!   and Eq 13 only (docs/model.md §2): the fatigue constants use the initial T_RB^(I).
 //! * Eq 9: subgrade modulus E = 10·CBR (MPa).
 //! * Eq 10–11: fatigue Nf = k1 ε^−k2 with ε in **microstrain**; log10 k1 = 14.39 log10 V_B +
 //!   24.2 log10 T_RB^(I) + C, k2 = 5.13 log10 V_B + 8.63 log10 T_RB^(I) − 15.8. The paper prints
 //!   C = −46.06, which gives Nf(100 µε) ≈ 100 cycles and contradicts its own results; the
-//!   standard LR1132 form has C = −40.7 (Nf(100 µε) ≈ 2.3e7), our default (DESIGN.md §2). The
+//!   standard LR1132 form has C = −40.7 (Nf(100 µε) ≈ 2.3e7), our default (docs/model.md §2). The
 //!   factor 440 (rest periods, crack propagation, lateral wander) is already inside Eq 11.
 //! * Eq 13: bitumen extensional viscosity λ_b = 3e-6 · 1.3 · 10^(3 + (T_RB^(R) − T_asp)/10) MPa·s.
 //! * Eq 14: mix extensional viscosity log10 λ_a = Φ1(VMA) + Φ2(VMA) log10 λ_b, with
 //!   Φ1 = 1.86e-3 VMA² − 0.165 VMA + 6.98 and Φ2 = −2.2e-4 VMA + 0.75, in MPa·s **as printed**.
 //!
-//! Check values (DESIGN.md §2; 50 pen, V_B 12 %, V_V 4 %): T_RB^(R) 58.56 °C, PI^(R) −0.235,
+//! Check values (docs/model.md §2; 50 pen, V_B 12 %, V_V 4 %): T_RB^(R) 58.56 °C, PI^(R) −0.235,
 //! T_RB^(I) 53.63 °C; 250 mm, air 10 °C, 81 km/h → T_asp 14.52 °C, t_l 0.0135 s, E_b 118 MPa,
 //! E_m ≈ 11 800 MPa.
 
@@ -175,7 +175,7 @@ pub fn mix_viscosity(lambda_b: f64, vma: f64) -> f64 {
 
 /// The paper's printed constant in log10 k1 of Eq 11 (gives Nf(100 µε) ≈ 100; see module doc).
 pub const FATIGUE_CONSTANT_AS_PRINTED: f64 = -46.06;
-/// The LR1132 constant in log10 k1 of Eq 11, our default (DESIGN.md §2).
+/// The LR1132 constant in log10 k1 of Eq 11, our default (docs/model.md §2).
 pub const FATIGUE_CONSTANT_LR1132: f64 = -40.7;
 
 /// Fatigue law Nf = k1 ε^−k2, ε in microstrain (Eq 10).
@@ -390,7 +390,7 @@ mod tests {
     #[test]
     fn eq11_fatigue_constants() {
         let law = reference().fatigue_law(FATIGUE_CONSTANT_LR1132);
-        // DESIGN.md §2: with −40.7, Nf(100 µε) ≈ 2.3e7.
+        // docs/model.md §2: with −40.7, Nf(100 µε) ≈ 2.3e7.
         let nf = law.cycles_to_failure(100.0);
         assert!((nf / 2.3e7 - 1.0).abs() < 0.03, "Nf(100) = {nf:e}");
         // As printed (−46.06): Nf(100 µε) ≈ 100 cycles.

@@ -1,5 +1,5 @@
 //! Statistical regression of the model against a committed baseline (`wlppm regress`,
-//! DESIGN.md §5; issue 8): rerun a study, compare every summary statistic with the baseline's
+//! docs/model.md §5; issue 8): rerun a study, compare every summary statistic with the baseline's
 //! replicate-level values by two-sample tests with a multiple-comparison correction, and check
 //! that identical seeds reproduce identical numbers.
 //!

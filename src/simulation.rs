@@ -1,4 +1,4 @@
-//! One WLPPM instance: the whole-life loop (paper Fig 1; DESIGN.md §2 "One increment",
+//! One WLPPM instance: the whole-life loop (paper Fig 1; docs/model.md §2 "One increment",
 //! "Criteria").
 //!
 //! ## Geometry

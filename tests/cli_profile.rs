@@ -1,4 +1,4 @@
-//! End-to-end tests of `wlppm profile` and `wlppm iri` (DESIGN.md §5) through the binary.
+//! End-to-end tests of `wlppm profile` and `wlppm iri` (docs/model.md §5) through the binary.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

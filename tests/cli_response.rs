@@ -1,4 +1,4 @@
-//! `wlppm response FILE.json` through the built binary: the JSON contract of DESIGN.md §5 on the
+//! `wlppm response FILE.json` through the built binary: the JSON contract of docs/model.md §5 on the
 //! shared reference cases, and bad input → exit code 2 with a one-line message naming the field.
 
 use serde_json::Value;

@@ -1,7 +1,7 @@
 //! Reliability of the study engine through the binary (issue 7): crash safety and resume after
 //! `kill -9`, detection of damaged parts, failing realizations, sharding and merging, scheduler
 //! indices, and validation that writes nothing. Every comparison of results is byte for byte
-//! against an uninterrupted single-process run of the same study (DESIGN.md §4, STYLE.md
+//! against an uninterrupted single-process run of the same study (docs/model.md §4; the house style
 //! "all paths agree").
 
 use std::collections::BTreeMap;

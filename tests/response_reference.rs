@@ -450,7 +450,7 @@ fn surface_values_are_the_limit_of_interior_values() {
 }
 
 // ------------------------------------------------------------------------------------------
-// Influence functions: consistency checks of the chain (DESIGN.md §2), truncation, table
+// Influence functions: consistency checks of the chain (docs/model.md §2), truncation, table
 // ------------------------------------------------------------------------------------------
 
 use wlppm::materials::{Asphalt, MixDesign};
@@ -462,7 +462,7 @@ use wlppm::vehicle::Tyre;
 /// 10·CBR 4 = 40 MPa ν 0.4; super-single r = 0.135 m, 49 050 N.
 ///
 /// These are checks of the chain, not targets (nothing is tuned to them); the bands are
-/// generous. DESIGN.md expects a peak subgrade strain near 1.95e-4 (the value all three
+/// generous. docs/model.md expects a peak subgrade strain near 1.95e-4 (the value all three
 /// (L1, L2) pairs of Eq 15 correspond to) and an asphalt rut near 10 mm over 20.75 M passes,
 /// 20.75e6·(F/V)·Σ I_v·dx with V = 22.5 m/s and λ_a from Eq 13/14.
 #[test]
@@ -480,9 +480,9 @@ fn reference_pavement_consistency_checks() {
     let alt = setup.compute(0.25, e_m).unwrap();
     let rut_alt_mm = 1e3 * 20.75e6 * (f / v) * InfluenceFunctions::line_integral(alt.dx_m, &alt.viscous) / lambda;
     println!("reference pavement: E_m = {e_m:.0} MPa, λ_a = {lambda:.4e} MPa·s");
-    println!("  peak subgrade compressive strain = {peak_sub:.4e} (DESIGN ≈ 1.95e-4)");
+    println!("  peak subgrade compressive strain = {peak_sub:.4e} (docs/model.md ≈ 1.95e-4)");
     println!("  peak asphalt tensile strain      = {peak_asp:.4e}");
-    println!("  asphalt rut over 20.75 M passes  = {rut_mm:.2} mm (rigid-base analogy; DESIGN ≈ 10 mm)");
+    println!("  asphalt rut over 20.75 M passes  = {rut_mm:.2} mm (rigid-base analogy; docs/model.md ≈ 10 mm)");
     println!(
         "  asphalt rut, stress-integral alt = {rut_alt_mm:.2} mm (length {} offsets; depends on the cap, see response::influence)",
         alt.viscous.len()

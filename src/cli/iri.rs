@@ -1,4 +1,4 @@
-//! `wlppm iri FILE [--json]` — IRI of a profile file (DESIGN.md §5).
+//! `wlppm iri FILE [--json]` — IRI of a profile file (docs/model.md §5).
 
 use std::path::PathBuf;
 

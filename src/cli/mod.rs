@@ -1,4 +1,4 @@
-//! Command-line front end (DESIGN.md §5). Each subcommand lives in its own file and returns an
+//! Command-line front end (docs/model.md §5). Each subcommand lives in its own file and returns an
 //! exit code; errors are printed here as one line and mapped to exit code 2.
 
 use clap::{Parser, Subcommand};

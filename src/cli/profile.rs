@@ -1,5 +1,5 @@
 //! `wlppm profile --iri X --length-m L --seed S [--out FILE.csv] [--dx-m DX]` — a random surface
-//! profile (Eq 3) scaled to an exact IRI (DESIGN.md §5).
+//! profile (Eq 3) scaled to an exact IRI (docs/model.md §5).
 
 use std::io::Write as _;
 use std::path::PathBuf;

@@ -1,4 +1,4 @@
-//! `wlppm regress` — statistical regression against a committed baseline (DESIGN.md §5; the
+//! `wlppm regress` — statistical regression against a committed baseline (docs/model.md §5; the
 //! method is documented in the library module `wlppm::regress`).
 
 use std::path::PathBuf;

@@ -1,4 +1,4 @@
-//! `wlppm response FILE.json` — layered-elastic responses (DESIGN.md §5).
+//! `wlppm response FILE.json` — layered-elastic responses (docs/model.md §5).
 
 use std::path::PathBuf;
 

@@ -1,4 +1,4 @@
-//! `wlppm simulate STUDY --out DIR` — one WLPPM instance of a study (DESIGN.md §5).
+//! `wlppm simulate STUDY --out DIR` — one WLPPM instance of a study (docs/model.md §5).
 
 use std::path::PathBuf;
 

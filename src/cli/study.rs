@@ -1,4 +1,4 @@
-//! `wlppm plan`, `wlppm run`, `wlppm merge` — the study engine's front end (DESIGN.md §4–5).
+//! `wlppm plan`, `wlppm run`, `wlppm merge` — the study engine's front end (docs/model.md §4–5).
 
 use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};

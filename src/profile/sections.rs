@@ -1,5 +1,5 @@
 //! Sub-section means and quantisation to levels (paper, "Simplified case study": 0.5 m
-//! sub-sections, 6 thickness levels; DESIGN.md §2).
+//! sub-sections, 6 thickness levels; docs/model.md §2).
 //!
 //! ## Sub-sections (boundary handling)
 //!

@@ -37,7 +37,7 @@
 //! "several hundred metres"; [`DEFAULT_SURFACE_POINTS`] = 4096 at 0.1 m is 409.6 m. In practice the
 //! profile is scaled to a target IRI (see [`surface_with_section_iri`], [`surface_profile_with_iri`] and
 //! [`super::iri::scale_to_iri_window`]), and c only fixes the shape. The mean IRI of Eq 3 profiles
-//! is ≈ 7.4e3·√c mm/m (DESIGN.md §2; measured in the tests).
+//! is ≈ 7.4e3·√c mm/m (docs/model.md §2; measured in the tests).
 
 use std::sync::Arc;
 
@@ -375,7 +375,7 @@ mod tests {
 
     #[test]
     fn eq3_mean_iri_is_about_7400_sqrt_c() {
-        // DESIGN.md §2: expected IRI ≈ 7.4e3·√c mm/m (IRI 2 ↔ c ≈ 7.3e-8). A property of the
+        // docs/model.md §2: expected IRI ≈ 7.4e3·√c mm/m (IRI 2 ↔ c ≈ 7.3e-8). A property of the
         // spectrum, so checked loosely (±5 %) on the mean over 48 seeds of 409.6 m (measured:
         // 7411 ± 10, per-seed spread ≈ 1 %).
         let c = 7.3e-8;

@@ -7,7 +7,7 @@
 //!   S_h(γ) = F / (1 + (γ/γ0)^H),   F = 6.3e-2 m³/cycle,  γ0 = 3.13e-3 cycle/m,  H = 2.25
 //! ```
 //!
-//! (the printed γ0 lost its minus sign; DESIGN.md §2). One-sided, γ in cycles/m — the same
+//! (the printed γ0 lost its minus sign; docs/model.md §2). One-sided, γ in cycles/m — the same
 //! conventions as [`super::spectrum`]. Its total variance in closed form is
 //!
 //! ```text
@@ -32,7 +32,7 @@
 //! length [`DEFAULT_THICKNESS_POINTS`] = 131072 × 0.1 m = 13.1 km (≈ 42 wavelengths 1/γ0 = 320 m)
 //! that shortfall is 0.86 % of σ² (0.43 % of σ); the field's CoV is 6.67 % for a requested 6.7 %.
 //!
-//! Most of this variance sits at wavelengths far beyond a 100 m section. DESIGN.md §2 says "inside
+//! Most of this variance sits at wavelengths far beyond a 100 m section. docs/model.md §2 says "inside
 //! one 100 m window the visible σ is only ≈ 6 mm at 250 mm": that is the spectral σ of the
 //! wavelengths shorter than 100 m (6.0 mm). The σ about a 100 m window's own mean is larger,
 //! ≈ 10.1 mm, because the 100–320 m wavelengths still bend the field inside the window (≈ 7.0 mm
@@ -53,9 +53,9 @@ pub const PAPER_F: f64 = 6.3e-2;
 pub const PAPER_GAMMA0: f64 = 3.13e-3;
 /// Eq 17 exponent H.
 pub const PAPER_H: f64 = 2.25;
-/// Mean asphalt thickness (m) the fitted F belongs to (DESIGN.md §2 reading).
+/// Mean asphalt thickness (m) the fitted F belongs to (docs/model.md §2 reading).
 pub const PAPER_MEAN_M: f64 = 0.25;
-/// Default coefficient of variation σ/mean over all wavelengths (DESIGN.md §2).
+/// Default coefficient of variation σ/mean over all wavelengths (docs/model.md §2).
 pub const DEFAULT_COV: f64 = 0.067;
 /// Default thickness-field length: 131072 points (13.1 km at 0.1 m), so the missing variance
 /// below the first bin is < 1 % of σ² (see the module doc).
@@ -218,7 +218,7 @@ mod tests {
             q += s.psd(g) * s.gamma0 / (1.0 - t).powi(2) / m as f64;
         }
         assert!((q / s.variance() - 1.0).abs() < 1e-6, "{q} vs {}", s.variance());
-        // σ/mean of the printed constants at 250 mm: 6.69 % (DESIGN.md: "≈ 0.25·0.067").
+        // σ/mean of the printed constants at 250 mm: 6.69 % (docs/model.md: "≈ 0.25·0.067").
         let cov = s.variance().sqrt() / 0.25;
         assert!((cov - 0.0669).abs() < 5e-4, "{cov}");
         // from_cov(0.067) at 250 mm reproduces the printed F within the rounding of 6.7 %.
@@ -282,7 +282,7 @@ mod tests {
         let mc = acc / count as f64;
         assert!((mc / expect - 1.0).abs() < 0.05, "MC {mc} vs expected {expect}");
         let sigma_mm = 1e3 * expect.sqrt();
-        // DESIGN.md §2 says "inside one 100 m window the visible σ is only ≈ 6 mm at 250 mm".
+        // docs/model.md §2 says "inside one 100 m window the visible σ is only ≈ 6 mm at 250 mm".
         // That is the spectral σ of the wavelengths shorter than 100 m (sharp cut-off, by
         // quadrature with γ = γ1/(1 − t)):
         let g1 = 0.01;

@@ -1,6 +1,6 @@
 //! `wlppm report DIR`: figures (PNG and SVG, drawn with plotters) and `DIR/report.md` from the
 //! files of a results directory — the Parquet tables, summary.json and the study copy, never a
-//! run's in-memory state (DESIGN.md §5; the tables are documented in [`crate::store`]).
+//! run's in-memory state (docs/model.md §5; the tables are documented in [`crate::store`]).
 //!
 //! Figures, in `DIR/figures/` (one PNG and one SVG each; `<panel>` is `l2-<L2>`, with
 //! `_l1-<L1>` when two laws share an L2 and `_<fleet>` when the study has several fleets):

@@ -1,4 +1,4 @@
-//! The paper's reported values (DESIGN.md §3, from "Modelling Whole-Life Pavement Performance",
+//! The paper's reported values (docs/model.md §3, from "Modelling Whole-Life Pavement Performance",
 //! sections "Simplified case study" and "Parameter study", Figs 6–10) and the side-by-side
 //! comparison with a study's results.
 //!
@@ -10,7 +10,7 @@
 //! paper's (section length, horizon), the report says so next to the comparison.
 //!
 //! The paper used one realization; the study reports the distribution over replicates. Following
-//! DESIGN.md §3 a target counts as met when the paper's value lies inside the replicate 5–95 %
+//! docs/model.md §3 a target counts as met when the paper's value lies inside the replicate 5–95 %
 //! spread and the mean is close; the table shows both so the reader can judge.
 
 use super::data::{band_at, ReportData};

@@ -1,4 +1,4 @@
-//! Influence functions along the wheel path (DESIGN.md §2, "Tyres and response points" and
+//! Influence functions along the wheel path (docs/model.md §2, "Tyres and response points" and
 //! "Asphalt viscous rut").
 //!
 //! For an asphalt layer of thickness h and modulus E over fixed lower layers, and a tyre whose
@@ -16,7 +16,7 @@
 //! * `viscous` — λ·I_v, where I_v is the rate of permanent vertical surface deflection (m/s per N,
 //!   downward positive) and λ the asphalt's extensional viscosity λ_a (MPa·s, Eq 14): divide by
 //!   λ_a to get I_v. Two methods ([`ViscousMethod`]):
-//!   - `RigidBaseAnalogy` (default, DESIGN.md): the elastic–viscous analogy — the asphalt layer
+//!   - `RigidBaseAnalogy` (default, docs/model.md §2): the elastic–viscous analogy — the asphalt layer
 //!     with "modulus" λ and ν = 0.499 bonded to a rigid base (u_z = u_r = 0 at z = h), the lower
 //!     layers' permanent deformation being Eq 15's business. For one layer on a rigid base every
 //!     response scales exactly as 1/λ, so λ·I_v depends on h only (solved with λ = 1 MPa·s).
@@ -58,7 +58,7 @@ use std::f64::consts::PI;
 /// Source name in input errors.
 const SOURCE: &str = "influence functions";
 
-/// Poisson's ratio of the asphalt in the elastic–viscous analogy (DESIGN.md §2: 0.5, use 0.499).
+/// Poisson's ratio of the asphalt in the elastic–viscous analogy (docs/model.md §2: 0.5, use 0.499).
 pub const VISCOUS_POISSON: f64 = 0.499;
 
 /// How the viscous surface-deflection rate I_v is obtained (study files: `damage.viscous_method`

@@ -7,7 +7,7 @@
 //! * [`influence`]: influence functions along the wheel path per newton of wheel force —
 //!   longitudinal strain at the bottom of the asphalt, vertical compressive strain at the top of
 //!   the subgrade, and λ·I_v (viscous surface-deflection rate × asphalt viscosity).
-//! * [`request`]: the `wlppm response` JSON contract (DESIGN.md §5), with field-path errors.
+//! * [`request`]: the `wlppm response` JSON contract (docs/model.md §5), with field-path errors.
 //! * [`table`]: [`InfluenceTable`], those functions on a (thickness × log modulus) grid, built once
 //!   per study (rayon), interpolated by bicubic splines, shared read-only across threads.
 //!

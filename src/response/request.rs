@@ -1,4 +1,4 @@
-//! The `wlppm response` JSON contract (DESIGN.md §5).
+//! The `wlppm response` JSON contract (docs/model.md §5).
 //!
 //! Input:
 //! `{"layers":[{"thickness_m","modulus_mpa","poisson"},…,{"modulus_mpa","poisson"}],
@@ -180,7 +180,7 @@ impl Request {
     pub fn from_json(text: &str, source: &str) -> Result<Self> {
         let ctx = Ctx { source };
         let value: Value = serde_json::from_str(&quote_non_finite_tokens(text)).map_err(|e| {
-            ctx.err("(document)", format!("malformed JSON: {e}"), Some("see DESIGN.md §5 for the request format"))
+            ctx.err("(document)", format!("malformed JSON: {e}"), Some("see docs/model.md §5 for the request format"))
         })?;
         let root = ctx.object(&value, "", &["layers", "load", "points"])?;
         let layers = ctx.array(root, "layers")?;

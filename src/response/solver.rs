@@ -29,7 +29,7 @@
 //! LU, and the coefficients are reused for every (r, z) point. The response to the load is the
 //! Hankel integral p·a ∫₀^∞ J1(ma)·kernel(m, z)·{J0, J1}(mr) dm.
 //!
-//! **Quadrature** (DESIGN.md §2). 8-point Gauss–Legendre panels of width
+//! **Quadrature** (docs/model.md §2). 8-point Gauss–Legendre panels of width
 //! W = 2π/√((a + r)² + d²) over the still-active points — one oscillation of J1(ma)·J0(mr) and
 //! at most one 2π e-folding of the e^{−md} depth decay per panel (d the decay length of the
 //! deepest active point), re-evaluated as points drop out. The first panel [0, W] is graded
@@ -250,7 +250,7 @@ impl Structure {
     }
 }
 
-/// Quadrature settings of the Hankel integrals (defaults: DESIGN.md §2).
+/// Quadrature settings of the Hankel integrals (defaults: docs/model.md §2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Quadrature {
     /// Panel width as a fraction of 2π/√((a + r)² + d²) (active set). Default 1.

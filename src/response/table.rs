@@ -1,7 +1,7 @@
 //! Interpolated influence-function table on a (asphalt thickness × log10 asphalt modulus) grid.
 //!
 //! Once the lower layers, the asphalt ν, the tyre and the spacing are fixed, the influence
-//! functions depend only on the asphalt thickness h and modulus E (DESIGN.md §2), so a study
+//! functions depend only on the asphalt thickness h and modulus E (docs/model.md §2), so a study
 //! builds one [`InfluenceTable`] and every realization looks functions up from it.
 //!
 //! * **Build** (once per study, parallel over grid nodes with rayon, results collected in node

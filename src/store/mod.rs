@@ -1,12 +1,12 @@
 //! Results store: Arrow schemas, deterministic atomic Parquet writing and reading, the run
-//! manifest and summary.json (DESIGN.md §4 "Store", §5).
+//! manifest and summary.json (docs/model.md §4 "Store", §5).
 //!
 //! ## Layout of a results directory
 //!
 //! ```text
 //! DIR/
 //!   manifest.json                  run manifest (manifest-shard-IIII-of-NNNN.json per shard)
-//!   summary.json                   deterministic summary (DESIGN.md §5), pretty JSON + newline
+//!   summary.json                   deterministic summary (docs/model.md §5), pretty JSON + newline
 //!   realizations/part-000000.parquet   per-realization tables, one part per finished chunk
 //!   histories/part-000000.parquet      (a chunk = one work unit, e.g. the cases of a replicate)
 //!   profiles/part-000000.parquet

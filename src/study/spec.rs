@@ -220,7 +220,7 @@ impl Default for SurfaceSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ThicknessSpec {
-    /// σ/mean over all wavelengths of Eq 17 (DESIGN.md §2 proposal: 0.067, the A500T fit read
+    /// σ/mean over all wavelengths of Eq 17 (docs/model.md §2 proposal: 0.067, the A500T fit read
     /// at a 250 mm mean).
     pub cov: f64,
     /// Quantisation levels. Paper: 6.
@@ -242,7 +242,7 @@ impl Default for ThicknessSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrafficSpec {
-    /// Passes per year of the whole fleet (DESIGN.md §2 proposal: 75 000).
+    /// Passes per year of the whole fleet (docs/model.md §2 proposal: 75 000).
     #[serde(default = "d_passes_per_year")]
     pub passes_per_year: f64,
     /// Horizon: the simulation stops at this many passes.
@@ -259,7 +259,7 @@ pub struct TrafficSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DamageSpec {
-    /// Last term of log10 k1 in Eq 11 (DESIGN.md §2: −40.7, LR1132; the paper prints −46.06).
+    /// Last term of log10 k1 in Eq 11 (docs/model.md §2: −40.7, LR1132; the paper prints −46.06).
     pub fatigue_constant: f64,
     /// "peak" (paper) or "rainflow".
     pub cycle_counting: CycleCounting,
@@ -292,7 +292,7 @@ impl Default for DamageSpec {
 pub struct FleetSpec {
     /// Fleet name (keys, tables).
     pub name: String,
-    /// "minor-road" or "simplified-case" (DESIGN.md §2).
+    /// "minor-road" or "simplified-case" (docs/model.md §2).
     #[serde(default)]
     pub preset: Option<String>,
     /// Explicit vehicles (instead of a preset).

@@ -5,7 +5,7 @@
 //! normalised silently, because a sum ≠ 1 almost always means a forgotten vehicle or percentages
 //! typed as fractions — the error says what the sum is and how to fix it.
 //!
-//! Defaults (DESIGN.md §2; paper "Spatial repeatability" and Appendix):
+//! Defaults (docs/model.md §2; paper "Spatial repeatability" and Appendix):
 //! - [`Fleet::simplified_case`]: one steel vehicle at 22.5 m/s (80 km/h) on a super-single tyre.
 //! - [`Fleet::minor_road`]: four steel vehicles with k_s = 0.396 / 0.817 / 1.616 / 1.017 MN/m at the
 //!   mid-points 11.2 / 15.6 / 20.1 / 24.6 m/s of the Appendix speed bands, traffic shares
@@ -107,7 +107,7 @@ impl Fleet {
         }
     }
 
-    /// The minor-road fleet of the parameter study (paper Appendix; DESIGN.md §2).
+    /// The minor-road fleet of the parameter study (paper Appendix; docs/model.md §2).
     pub fn minor_road() -> Self {
         let bands = [(0.396e6, 11.2, 0.05), (0.817e6, 15.6, 0.19), (1.616e6, 20.1, 0.48), (1.017e6, 24.6, 0.28)];
         Fleet {
@@ -178,7 +178,7 @@ mod tests {
 
     #[test]
     fn bands_one_to_three_share_an_8_m_body_bounce_wavelength() {
-        // DESIGN.md §2 sanity check: V/f ≈ 8 m for bands 1–3 (f from the eigenvalues).
+        // docs/model.md §2 sanity check: V/f ≈ 8 m for bands 1–3 (f from the eigenvalues).
         let f = Fleet::minor_road();
         let lam: Vec<f64> =
             f.vehicles.iter().map(|v| v.suspension.body_bounce_wavelength_m(v.speed_m_per_s).unwrap()).collect();

@@ -1,5 +1,5 @@
 //! Quarter-car vehicles and fleets: dynamic tyre forces over a road profile (paper, "Dynamic
-//! vehicle simulation", "Spatial repeatability", Appendix; DESIGN.md §2 "Vehicles", "Tyres and
+//! vehicle simulation", "Spatial repeatability", Appendix; docs/model.md §2 "Vehicles", "Tyres and
 //! response points", "One increment").
 //!
 //! - [`quarter_car`]: the linear two-degree-of-freedom quarter-car (paper Figure 2), its steel and

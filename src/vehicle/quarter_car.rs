@@ -1,5 +1,5 @@
 //! Linear quarter-car parameters, system matrices, natural modes and the analytic frequency
-//! response (paper, "Dynamic vehicle simulation", Figure 2; DESIGN.md §2 "Vehicles").
+//! response (paper, "Dynamic vehicle simulation", Figure 2; docs/model.md §2 "Vehicles").
 //!
 //! ## Model
 //!
@@ -24,7 +24,7 @@
 //!
 //! ## Defaults
 //!
-//! Steel and air sets of a fully laden heavy vehicle, as tabulated by DESIGN.md §2 (the paper's
+//! Steel and air sets of a fully laden heavy vehicle, as tabulated by docs/model.md §2 (the paper's
 //! Figure 2 values, from its reference \[16\]): masses 4500 kg / 500 kg, tyre 3.5 MN/m; steel
 //! `k_s` 1.6 MN/m, `c_s` 15 kN·s/m; air `k_s` 0.4 MN/m, `c_s` 20 kN·s/m.
 
@@ -36,7 +36,7 @@ use crate::{Error, Result};
 /// Gravitational acceleration used for the static wheel load (m/s²).
 ///
 /// 9.81 m/s² is standard gravity g_n = 9.806 65 m/s² (3rd CGPM, 1901) rounded to three
-/// significant figures; it is the value behind DESIGN.md §2's static load
+/// significant figures; it is the value behind docs/model.md §2's static load
 /// (4500 + 500 kg)·g = 49.05 kN.
 pub const GRAVITY_M_PER_S2: f64 = 9.81;
 
@@ -96,7 +96,7 @@ pub struct FrequencyResponse {
 }
 
 impl QuarterCar {
-    /// The steel-suspension set (DESIGN.md §2; body bounce ≈ 2.5 Hz).
+    /// The steel-suspension set (docs/model.md §2; body bounce ≈ 2.5 Hz).
     pub const fn steel() -> Self {
         QuarterCar {
             sprung_mass_kg: 4500.0,
@@ -107,7 +107,7 @@ impl QuarterCar {
         }
     }
 
-    /// The air-suspension set (DESIGN.md §2): the steel masses and tyre, k_s 0.4 MN/m,
+    /// The air-suspension set (docs/model.md §2): the steel masses and tyre, k_s 0.4 MN/m,
     /// c_s 20 kN·s/m.
     pub const fn air() -> Self {
         QuarterCar { suspension_stiffness_n_per_m: 0.4e6, suspension_damping_ns_per_m: 20.0e3, ..QuarterCar::steel() }
@@ -360,7 +360,7 @@ mod tests {
 
     #[test]
     fn steel_body_bounce_is_about_2_5_hz() {
-        // DESIGN.md §2 / paper: "body bounce ≈ 2.5 Hz".
+        // docs/model.md §2 / paper: "body bounce ≈ 2.5 Hz".
         let m = QuarterCar::steel().natural_modes().unwrap();
         assert!((m.body_bounce.damped_hz - 2.5).abs() < 0.1, "{m:?}");
         assert!(m.wheel_hop.damped_hz > 10.0 && m.wheel_hop.damped_hz < 20.0, "{m:?}");

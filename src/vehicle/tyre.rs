@@ -1,7 +1,7 @@
 //! Tyre contact geometry: how one wheel's force is spread over circular contact areas.
 //!
 //! Contact radii from the paper ("Pavement primary response model"): single 108 mm, super-single
-//! 135 mm; duals are two circles of 108 mm. Dual spacing 0.35 m centre to centre (DESIGN.md §2).
+//! 135 mm; duals are two circles of 108 mm. Dual spacing 0.35 m centre to centre (docs/model.md §2).
 //! The response line (the wheel path whose points are evaluated) runs under the centre of the first
 //! circle. Pressures are uniform over each circle.
 
@@ -51,7 +51,7 @@ impl Tyre {
     pub const fn single() -> Self {
         Tyre::Single { radius_m: 0.108 }
     }
-    /// The paper's dual: two circles r = 0.108 m, 0.35 m apart (spacing from DESIGN.md §2).
+    /// The paper's dual: two circles r = 0.108 m, 0.35 m apart (spacing from docs/model.md §2).
     pub const fn dual() -> Self {
         Tyre::Dual { radius_m: 0.108, spacing_m: 0.35 }
     }
