@@ -767,6 +767,10 @@ struct Scratch {
     hist: Vec<f64>,
     cycles: Vec<RainflowCycle>,
     work: Vec<f64>,
+    /// Responses per distinct (own pair, neighbour pair, weight bits) under equal forces.
+    memo: std::collections::HashMap<(usize, usize, u64), (f64, f64, f64)>,
+    /// Compute every point (the reference the memo is tested against).
+    no_memo: bool,
 }
 
 /// Adds one vehicle's passes in one climate slice to the increment's damage.
@@ -805,8 +809,8 @@ fn accumulate(
     };
     let law = damage_model.subgrade;
     let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
-    for (j, b) in blend.iter().enumerate() {
-        let i = i0 + j;
+    // The fatigue, subgrade and viscous responses of one pass at road sample `i` for blend `b`.
+    let point = |i: usize, b: &Blend, scratch: &mut Scratch| -> (f64, f64, f64) {
         let (own, t_own, p_own, c_own) = get(b.own);
         let (other, t_other, p_other, c_other) = get(b.other);
         let same = std::ptr::eq(own, other) || b.w_own >= 1.0;
@@ -852,10 +856,32 @@ fn accumulate(
             let (c_own, c_other) = damage::convolve_pair_at(forces, &own.viscous_unit, &other.viscous_unit, i);
             b.w_own * (c_own / lambda_by_t[t_own]) + (1.0 - b.w_own) * (c_other / lambda_by_t[t_other])
         };
+        (d_fat, d_sub, conv)
+    };
+    // Equal forces everywhere (static loads, or a vehicle at rest on a flat road): a point's
+    // responses depend only on its level pairs and blend weight, as long as every function fits
+    // between the ends of `forces` (the same operations on the same numbers, so the same bits).
+    // Each distinct (own pair, neighbour pair, weight) is computed once; a uniform section is
+    // one point's work.
+    let constant = forces.first().is_some_and(|&f0| forces.iter().all(|&f| f == f0));
+    let reach = table.iter().flatten().map(|s| s.strain_bottom.len().max(s.strain_subgrade.len()).max(s.viscous_unit.len())).max().unwrap_or(0);
+    let mut memo = std::mem::take(&mut scratch.memo);
+    memo.clear();
+    for (j, b) in blend.iter().enumerate() {
+        let i = i0 + j;
+        let (d_fat, d_sub, conv) = if constant && !scratch.no_memo && i >= reach && i + reach < forces.len() {
+            let idx = |s: usize| thick_level[s] * n_m + mod_level[s];
+            let (own, other) = (idx(b.own), idx(b.other));
+            let key = if own == other || b.w_own >= 1.0 { (own, own, 1f64.to_bits()) } else { (own, other, b.w_own.to_bits()) };
+            *memo.entry(key).or_insert_with(|| point(i, b, scratch))
+        } else {
+            point(i, b, scratch)
+        };
         fat[j] += weight * d_fat;
         rut_s[j] += weight * d_sub;
         rut_a[j] += weight * dt * conv;
     }
+    scratch.memo = memo;
 }
 
 /// `out = w·a + (1 − w)·b` over the first `n` offsets, a shorter function padded with zeros.
@@ -1126,6 +1152,59 @@ mod tests {
         for r in &out.history {
             for v in [r.rut_mean_mm, r.rut_max_mm, r.fatigue_max, r.fatigue_p95, r.iri_mm_per_m] {
                 assert!(v.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn equal_forces_memo_gives_the_bits_of_every_point_computed() {
+        // Random thickness and modulus levels under a static load: the per-combination memo
+        // must reproduce the point-by-point computation bit for bit, peak and rainflow.
+        let c = config(LoadMode::Static, 1, 1e5, true);
+        let inputs = random_thickness(&c);
+        let lv = &inputs.thickness;
+        let n_m = c.damage.degradation.levels;
+        let blend = blends(&c.section);
+        let n_sub = c.section.subsections();
+        let mod_level: Vec<usize> = (0..n_sub).map(|s| (s * 5 / 3) % 3).collect();
+        let src = Bells { dx: 0.1 };
+        let tyre = Tyre::super_single();
+        let mut table: Vec<Option<InfluenceSet>> = vec![None; lv.values.len() * n_m];
+        let mut positive = vec![(1, 1); table.len()];
+        let mut caps: Vec<PeakCaps> = (0..table.len()).map(|_| PeakCaps::default()).collect();
+        for (t, &h) in lv.values.iter().enumerate() {
+            for m in 0..3 {
+                let idx = t * n_m + m;
+                let mut set = InfluenceSet::default();
+                src.influence(&tyre, h, 5000.0 * c.damage.degradation.level_ratio(m), &mut set).unwrap();
+                positive[idx] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
+                damage::tail_cap(&set.strain_bottom, &mut caps[idx].bottom);
+                damage::tail_cap(&set.strain_subgrade, &mut caps[idx].subgrade);
+                table[idx] = Some(set);
+            }
+        }
+        let lambda: Vec<f64> = lv.values.iter().map(|h| 2e6 * h / 0.25).collect();
+        let forces = vec![40_000.0; 100 + blend.len() + 100];
+        let law = FatigueLaw::from_mix(12.0, 53.6, crate::materials::FATIGUE_CONSTANT_LR1132);
+        for counting in [CycleCounting::Peak, CycleCounting::Rainflow] {
+            let mut dm = c.damage;
+            dm.cycle_counting = counting;
+            let run = |no_memo: bool| {
+                let n = blend.len();
+                let (mut f, mut s, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                let mut scratch = Scratch { no_memo, ..Scratch::default() };
+                accumulate(
+                    &forces, 100, &blend, &lv.index, &mod_level, n_m, &table, &positive, &caps, 40_000.0, &lambda,
+                    0.1 / 22.5, 1e3, &dm, &law, &mut f, &mut s, &mut a, &mut scratch,
+                );
+                (f, s, a, scratch.memo.len())
+            };
+            let (memo, direct) = (run(false), run(true));
+            assert!(memo.3 > 1 && memo.3 < blend.len(), "{} distinct combinations", memo.3);
+            assert_eq!(direct.3, 0);
+            for (x, y) in [(&memo.0, &direct.0), (&memo.1, &direct.1), (&memo.2, &direct.2)] {
+                assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+                assert!(x.iter().all(|&v| v > 0.0));
             }
         }
     }
