@@ -181,6 +181,15 @@ pub fn thickness_field(
 ) -> Result<ThicknessField> {
     check_mean(mean_m)?;
     let plan = SpectralSynthesizer::new(n, dx_m, |g| spectrum.psd(g))?;
+    thickness_field_from(&plan, mean_m, rng)
+}
+
+/// [`thickness_field`] from a synthesizer planned for the thickness spectrum
+/// (`SpectralSynthesizer::new(n, dx, |g| spectrum.psd(g))`), so that a study plans it once and
+/// every replicate only draws its phases (the same numbers as [`thickness_field`]).
+pub fn thickness_field_from(plan: &SpectralSynthesizer, mean_m: f64, rng: &mut StreamRng) -> Result<ThicknessField> {
+    check_mean(mean_m)?;
+    let dx_m = plan.dx_m();
     let mut t = plan.generate(rng);
     for v in t.iter_mut() {
         *v += mean_m;

@@ -155,32 +155,75 @@ pub struct ReplicateInputs {
 
 /// Generates a replicate's random road (Eq 3, scaled so the section's IRI is the target) and
 /// thickness levels (Eq 17, averaged over sub-sections and quantised).
+///
+/// Plans the spectral syntheses on every call; a study run plans them once with
+/// [`InputSynthesis`] (the same numbers).
 pub fn replicate_inputs(plan: &StudyPlan, surface_seed: u64, thickness_seed: u64) -> Result<ReplicateInputs> {
-    let sec = plan.base.section;
-    let dx = sec.dx_m;
-    let n_road = sec.road_points();
-    let road_m = match &plan.surface {
-        SurfaceSource::Measured { road_m, .. } => road_m.clone(),
-        SurfaceSource::Random { iri_mm_per_m } => {
-            let n = n_road.next_power_of_two().max(MIN_SURFACE_POINTS);
-            let c = (iri_mm_per_m / 7.4e3).powi(2);
-            let mut rng = rng_from_seed(surface_seed);
-            let mut p = profile::surface_profile(c, n, dx, &mut rng)?;
-            p.elevation_m.truncate(n_road);
-            profile::scale_to_iri_window(&mut p, *iri_mm_per_m, sec.lead_in_m, sec.length_m)?;
-            p.elevation_m
-        }
-    };
-    // A measured thickness (spec: `thickness.thickness_file`) is shared by every replicate.
-    if let Some(m) = &plan.measured_thickness {
-        return Ok(ReplicateInputs { road_m, thickness: m.levels.clone() });
+    InputSynthesis::new(plan)?.replicate_inputs(plan, surface_seed, thickness_seed)
+}
+
+/// The spectral syntheses of a study's random inputs (amplitudes and inverse-FFT plans of the
+/// surface and thickness spectra), planned once per study and shared by every replicate: a
+/// replicate then only draws its phases and runs the transforms. The thickness field is
+/// 131 072 points long (see [`profile::thickness`]), so planning it per replicate cost about as
+/// much as a short realization's physics.
+#[derive(Debug, Clone)]
+pub struct InputSynthesis {
+    surface: Option<profile::SpectralSynthesizer>,
+    thickness: Option<profile::SpectralSynthesizer>,
+}
+
+impl InputSynthesis {
+    /// Plans the syntheses a plan's replicates need (none for a measured surface or thickness).
+    pub fn new(plan: &StudyPlan) -> Result<InputSynthesis> {
+        let sec = plan.base.section;
+        let dx = sec.dx_m;
+        let surface = match &plan.surface {
+            SurfaceSource::Measured { .. } => None,
+            SurfaceSource::Random { iri_mm_per_m } => {
+                let n = sec.road_points().next_power_of_two().max(MIN_SURFACE_POINTS);
+                let spec = profile::SurfaceSpectrum::new((iri_mm_per_m / 7.4e3).powi(2))?;
+                Some(profile::SpectralSynthesizer::new(n, dx, |g| spec.psd(g))?)
+            }
+        };
+        let thickness = match &plan.measured_thickness {
+            Some(_) => None,
+            None => {
+                let spectrum = ThicknessSpectrum::from_cov(plan.base.asphalt.thickness_m, plan.thickness.cov)?;
+                let n = profile::thickness::DEFAULT_THICKNESS_POINTS;
+                Some(profile::SpectralSynthesizer::new(n, dx, |g| spectrum.psd(g))?)
+            }
+        };
+        Ok(InputSynthesis { surface, thickness })
     }
-    let mean = plan.base.asphalt.thickness_m;
-    let spectrum = ThicknessSpectrum::from_cov(mean, plan.thickness.cov)?;
-    let mut rng = rng_from_seed(thickness_seed);
-    let field = profile::thickness_field(&spectrum, mean, profile::thickness::DEFAULT_THICKNESS_POINTS, dx, &mut rng)?;
-    let thickness = field.levels(0.0, sec.length_m, sec.subsection_m, plan.thickness.levels)?;
-    Ok(ReplicateInputs { road_m, thickness })
+
+    /// The random inputs of the replicate with these seeds (see [`replicate_inputs`]).
+    pub fn replicate_inputs(&self, plan: &StudyPlan, surface_seed: u64, thickness_seed: u64) -> Result<ReplicateInputs> {
+        let sec = plan.base.section;
+        let dx = sec.dx_m;
+        let n_road = sec.road_points();
+        let road_m = match (&plan.surface, &self.surface) {
+            (SurfaceSource::Measured { road_m, .. }, _) => road_m.clone(),
+            (SurfaceSource::Random { iri_mm_per_m }, Some(synth)) => {
+                let mut rng = rng_from_seed(surface_seed);
+                let mut p = profile::Profile { dx_m: dx, elevation_m: synth.generate(&mut rng) };
+                p.elevation_m.truncate(n_road);
+                profile::scale_to_iri_window(&mut p, *iri_mm_per_m, sec.lead_in_m, sec.length_m)?;
+                p.elevation_m
+            }
+            (SurfaceSource::Random { .. }, None) => unreachable!("InputSynthesis::new plans a random surface"),
+        };
+        // A measured thickness (spec: `thickness.thickness_file`) is shared by every replicate.
+        if let Some(m) = &plan.measured_thickness {
+            return Ok(ReplicateInputs { road_m, thickness: m.levels.clone() });
+        }
+        let synth = self.thickness.as_ref().expect("InputSynthesis::new plans a random thickness");
+        let mean = plan.base.asphalt.thickness_m;
+        let mut rng = rng_from_seed(thickness_seed);
+        let field = profile::thickness::thickness_field_from(synth, mean, &mut rng)?;
+        let thickness = field.levels(0.0, sec.length_m, sec.subsection_m, plan.thickness.levels)?;
+        Ok(ReplicateInputs { road_m, thickness })
+    }
 }
 
 /// The inputs of one case from its replicate's random inputs: smooth cases get a flat road,

@@ -183,16 +183,41 @@ pub fn run_group(
     influences: &dyn InfluenceSource,
     profile_replicates: u32,
 ) -> GroupOutput {
-    let mut out = GroupOutput::default();
+    let rep = group_inputs(plan, None, group);
+    run_group_with(plan, group, influences, profile_replicates, &rep)
+}
+
+/// The random inputs of a group's replicate, from the study's [`plan::InputSynthesis`] when
+/// given; an error (or panic) is the message every realization of the group fails with.
+fn group_inputs(
+    plan: &StudyPlan,
+    synthesis: Option<&plan::InputSynthesis>,
+    group: &Group,
+) -> std::result::Result<plan::ReplicateInputs, String> {
     let first = &group.realizations[0];
-    let rep = guarded(
+    guarded(
         || format!("replicate {} inputs", group.replicate),
-        || plan::replicate_inputs(plan, first.surface_seed, first.thickness_seed),
+        || match synthesis {
+            Some(s) => s.replicate_inputs(plan, first.surface_seed, first.thickness_seed),
+            None => plan::replicate_inputs(plan, first.surface_seed, first.thickness_seed),
+        },
     )
-    .map_err(|e| format!("replicate {} inputs: {e}", group.replicate));
+    .map_err(|e| format!("replicate {} inputs: {e}", group.replicate))
+}
+
+/// [`run_group`] with the replicate's inputs already generated (shared by the groups of one
+/// replicate: every law and fleet sees the same road and thickness field).
+pub fn run_group_with(
+    plan: &StudyPlan,
+    group: &Group,
+    influences: &dyn InfluenceSource,
+    profile_replicates: u32,
+    rep: &std::result::Result<plan::ReplicateInputs, String>,
+) -> GroupOutput {
+    let mut out = GroupOutput::default();
     let snapshots = group.replicate < profile_replicates;
     for r in &group.realizations {
-        let result = match &rep {
+        let result = match rep {
             Ok(rep) => run_one(plan, r, rep, influences, snapshots).map_err(|e| e.to_string()),
             Err(msg) => Err(msg.clone()),
         };
@@ -528,21 +553,42 @@ pub fn run_study(
 
     let manifest = Mutex::new(manifest);
     let failed = Mutex::new(Vec::new());
+    // The unit of parallel work is a replicate's groups (every law and fleet of it): its random
+    // inputs are generated once, from syntheses planned once per study. Each group is still its
+    // own chunk, written as soon as it finishes. If planning fails, every group generates its
+    // own inputs (and records the error as before).
+    let synthesis = plan::InputSynthesis::new(plan).ok();
+    let reps = u64::from(plan.replicates);
+    let mut units: Vec<Vec<u64>> = Vec::new();
+    {
+        let mut by_rep: std::collections::BTreeMap<u64, usize> = std::collections::BTreeMap::new();
+        for &g in &todo {
+            let u = *by_rep.entry(g % reps).or_insert_with(|| {
+                units.push(Vec::new());
+                units.len() - 1
+            });
+            units[u].push(g);
+        }
+    }
     let work = || -> Result<()> {
-        todo.par_iter().try_for_each(|&g| -> Result<()> {
-            let group = plan::group(plan, g);
-            let out = run_group(plan, &group, influences, opts.profile_replicates);
-            // All part files first, then the manifest: it never lists a chunk whose files are
-            // not all in place.
-            let record = write_group(dir, plan, &group, &out)?;
-            {
-                let mut m = manifest.lock().unwrap_or_else(|e| e.into_inner());
-                m.add_chunk(record);
-                m.updated_unix_s = now_unix_s();
-                m.save(&manifest_path)?;
+        units.par_iter().try_for_each(|unit| -> Result<()> {
+            let mut rep = None;
+            for &g in unit {
+                let group = plan::group(plan, g);
+                let rep = rep.get_or_insert_with(|| group_inputs(plan, synthesis.as_ref(), &group));
+                let out = run_group_with(plan, &group, influences, opts.profile_replicates, rep);
+                // All part files first, then the manifest: it never lists a chunk whose files are
+                // not all in place.
+                let record = write_group(dir, plan, &group, &out)?;
+                {
+                    let mut m = manifest.lock().unwrap_or_else(|e| e.into_inner());
+                    m.add_chunk(record);
+                    m.updated_unix_s = now_unix_s();
+                    m.save(&manifest_path)?;
+                }
+                failed.lock().unwrap_or_else(|e| e.into_inner()).extend(out.failed);
+                on_group(per_group);
             }
-            failed.lock().unwrap_or_else(|e| e.into_inner()).extend(out.failed);
-            on_group(per_group);
             Ok(())
         })
     };
