@@ -1,7 +1,9 @@
 //! Criterion benches of whole WLPPM instances (issue 4): the simplified case (80 increments) and
-//! one minor-road case-3 instance to 1.5 M passes in monthly increments (240 increments).
+//! minor-road instances to 1.5 M passes in monthly increments (240 increments): case 3 at both
+//! laws, and cases 0, 1 and 2 at L2 = 1 (the per-case cost of a study).
 //!
-//! `cargo bench --bench simulation`
+//! `cargo bench --bench simulation` (a filter, e.g. `-- case3_l2_1`, runs one; the influence
+//! tables of a study are built once, before its benches).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
@@ -9,24 +11,74 @@ use wlppm::simulation::run_instance;
 use wlppm::study::influences::StudyInfluences;
 use wlppm::study::{plan, spec};
 
-fn instance(c: &mut Criterion, study: &str, case: &str, l2: f64, name: &str) {
+fn study(c: &mut Criterion, study: &str, instances: &[(&str, f64, &str)]) {
+    // Skip building a study's tables when criterion's filter (taken as a plain substring)
+    // matches none of its benches.
+    let filter = bench_filter();
+    if !instances.iter().any(|(_, _, name)| filter.as_deref().is_none_or(|f| name.contains(f))) {
+        return;
+    }
     let p = spec::load(Path::new(&format!("{}/studies/{study}", env!("CARGO_MANIFEST_DIR")))).expect("study loads");
     let influences = StudyInfluences::for_plan(&p).expect("tables build");
-    let law = p.laws.iter().position(|l| l.l2 == l2).expect("law");
-    let g = plan::group(&p, law as u64 * u64::from(p.replicates));
-    let r = g.realizations.iter().find(|r| r.key.case == case).expect("case").clone();
-    let rep = plan::replicate_inputs(&p, r.surface_seed, r.thickness_seed).expect("inputs");
-    let mut config = plan::instance_config(&p, &r);
-    config.snapshot_passes.clear();
-    let inputs = plan::case_inputs(&p, &p.cases[r.case], &rep);
-    c.bench_function(name, |b| b.iter(|| run_instance(&config, &inputs, &influences).expect("runs")));
+    for &(case, l2, name) in instances {
+        let law = p.laws.iter().position(|l| l.l2 == l2).expect("law");
+        let g = plan::group(&p, law as u64 * u64::from(p.replicates));
+        let r = g.realizations.iter().find(|r| r.key.case == case).expect("case").clone();
+        let rep = plan::replicate_inputs(&p, r.surface_seed, r.thickness_seed).expect("inputs");
+        let mut config = plan::instance_config(&p, &r);
+        config.snapshot_passes.clear();
+        let inputs = plan::case_inputs(&p, &p.cases[r.case], &rep);
+        c.bench_function(name, |b| b.iter(|| run_instance(&config, &inputs, &influences).expect("runs")));
+    }
+}
+
+/// The positional filter argument criterion was given, if any (values of options skipped).
+fn bench_filter() -> Option<String> {
+    const WITH_VALUE: [&str; 12] = [
+        "--profile-time",
+        "--warm-up-time",
+        "--measurement-time",
+        "--sample-size",
+        "--save-baseline",
+        "--baseline",
+        "--load-baseline",
+        "--output-format",
+        "--color",
+        "--nresamples",
+        "--noise-threshold",
+        "--significance-level",
+    ];
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if WITH_VALUE.contains(&a.as_str()) {
+            args.next();
+        } else if !a.starts_with('-') {
+            return Some(a);
+        }
+    }
+    None
 }
 
 fn benches(c: &mut Criterion) {
-    instance(c, "simplified_case.toml", "weak-spots", 4.0, "simplified_case_weak_spots_l2_4_80_increments");
-    instance(c, "simplified_case.toml", "0", 4.0, "simplified_case_0_l2_4_80_increments");
-    instance(c, "minor_road.toml", "3", 3.5, "minor_road_case3_l2_3.5_240_months");
-    instance(c, "minor_road.toml", "3", 1.0, "minor_road_case3_l2_1_240_months");
+    study(
+        c,
+        "simplified_case.toml",
+        &[
+            ("weak-spots", 4.0, "simplified_case_weak_spots_l2_4_80_increments"),
+            ("0", 4.0, "simplified_case_0_l2_4_80_increments"),
+        ],
+    );
+    study(
+        c,
+        "minor_road.toml",
+        &[
+            ("3", 3.5, "minor_road_case3_l2_3.5_240_months"),
+            ("3", 1.0, "minor_road_case3_l2_1_240_months"),
+            ("0", 1.0, "minor_road_case0_l2_1_240_months"),
+            ("1", 1.0, "minor_road_case1_l2_1_240_months"),
+            ("2", 1.0, "minor_road_case2_l2_1_240_months"),
+        ],
+    );
 }
 
 criterion_group! {
