@@ -25,6 +25,10 @@
 #   --keep            keep the temporary worktree (default: removed at exit)
 #   --old-bin PATH    use this already built binary of REV instead of building it (and, for
 #   --old-bench PATH  --mode bench, this criterion `simulation` bench binary of REV)
+#   --new-bin PATH    likewise for the working tree's side (a copy kept while the tree is
+#   --new-bench PATH  rebuilt for something else)
+#   --old-bin PATH    use this already built binary of REV instead of building it (and, for
+#   --old-bench PATH  --mode bench, this criterion `simulation` bench binary of REV)
 #
 # STUDY defaults to studies/minor_road.toml of the working tree; both binaries read the same file.
 # The revision's build is cached in target/compare/<commit> so a second comparison against the
@@ -43,6 +47,10 @@ while [[ $# -gt 0 ]]; do
     --l2) l2=$2; shift 2 ;;
     --bench-filter) filter=$2; shift 2 ;;
     --keep) keep=1; shift ;;
+    --old-bin) old_bin=$(realpath "$2"); shift 2 ;;
+    --old-bench) old_bench=$(realpath "$2"); shift 2 ;;
+    --new-bin) new_bin=$(realpath "$2"); shift 2 ;;
+    --new-bench) new_bench=$(realpath "$2"); shift 2 ;;
     --old-bin) old_bin=$(realpath "$2"); shift 2 ;;
     --old-bench) old_bench=$(realpath "$2"); shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
@@ -66,9 +74,13 @@ cache="$root/target/compare/$commit"
 mkdir -p "$cache"
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/wlppm-compare.XXXXXX")
 old_src="$tmp/src"
+made_tree=0
 cleanup() {
   if [[ $keep == 0 ]]; then
-    git -C "$root" worktree remove --force "$old_src" 2>/dev/null || true
+    # Only the temporary worktree this script added, never the working tree itself.
+    if [[ $made_tree == 1 && $old_src == "$tmp"/* ]]; then
+      git -C "$root" worktree remove --force "$old_src" 2>/dev/null || true
+    fi
     rm -rf "$tmp"
   else
     echo "kept $tmp"
@@ -76,31 +88,34 @@ cleanup() {
 }
 trap cleanup EXIT
 
-need_old_tree=1
-[[ -n $old_bin && ( $mode != bench || -n $old_bench ) ]] && need_old_tree=0
-if [[ $need_old_tree == 1 ]]; then
+if [[ -z $old_bin || ( $mode == bench && -z $old_bench ) ]]; then
   git -C "$root" worktree add --detach --quiet "$old_src" "$commit"
+  made_tree=1
 fi
 if [[ -z $old_bin ]]; then
   echo "== building $rev ($commit) in $old_src (target $cache/target)" >&2
   (cd "$old_src" && CARGO_TARGET_DIR="$cache/target" cargo build --release --quiet --bin wlppm)
   old_bin="$cache/target/release/wlppm"
 fi
-echo "== building the working tree" >&2
-(cd "$root" && cargo build --release --quiet --bin wlppm)
-new_bin="$root/target/release/wlppm"
+if [[ -z $new_bin ]]; then
+  echo "== building the working tree" >&2
+  (cd "$root" && cargo build --release --quiet --bin wlppm)
+  new_bin="$root/target/release/wlppm"
+fi
 
 bench_exe() { # tree target-dir → path of the built criterion bench
-  (cd "$1" && CARGO_TARGET_DIR="$2" cargo bench --bench simulation --no-run --message-format=json 2>/dev/null) |
+  (cd "$1" && CARGO_TARGET_DIR="$2" cargo build --release --bench simulation --message-format=json 2>/dev/null) |
     grep -o '"executable":"[^"]*/simulation-[^"]*"' | tail -1 | cut -d'"' -f4
 }
 if [[ $mode == bench ]]; then
   echo "== building the criterion benches" >&2
   [[ -n $old_bench ]] || old_bench=$(bench_exe "$old_src" "$cache/target")
-  new_bench=$(bench_exe "$root" "$root/target")
+  [[ -n $new_bench ]] || new_bench=$(bench_exe "$root" "$root/target")
   [[ -x $old_bench && -x $new_bench ]] || { echo "compare.sh: could not build the simulation bench" >&2; exit 1; }
 fi
-[[ -d $old_src ]] || old_src=$root  # a given bench binary finds its studies by its own build path
+# The directory each bench runs in (a bench finds its studies by the path it was built at).
+old_dir=$root
+[[ $made_tree == 1 ]] && old_dir=$old_src
 
 # One timed run of side $1 (old|new); prints seconds.
 run_once() {
@@ -138,7 +153,7 @@ echo "compare: $what — $rev ($commit) vs working tree ($(git -C "$root" rev-pa
 old_times=() new_times=()
 for ((p = 1; p <= pairs; p++)); do
   if [[ $mode == bench ]]; then
-    o=$(run_once "$old_bench" "$old_src"); n=$(run_once "$new_bench" "$root")
+    o=$(run_once "$old_bench" "$old_dir"); n=$(run_once "$new_bench" "$root")
   else
     o=$(run_once "$old_bin"); n=$(run_once "$new_bin")
   fi
