@@ -388,22 +388,22 @@ impl InfluenceTable {
         let (j, v, de) = ie;
         let (hu, gu) = hermite(u);
         let (hv, gv) = hermite(v);
+        out.fill(0.0);
         let len = s.len;
-        // The four corners' weights and sample slices, (a, b) = (0, 0), (0, 1), (1, 0), (1, 1).
-        let corner = |a: usize, b: usize| {
-            let base = ((i + a) * ne + (j + b)) * len;
-            let w = [hu[a] * hv[b], dh * gu[a] * hv[b], de * hu[a] * gv[b], dh * de * gu[a] * gv[b]];
-            let f = [&s.f[base..base + len], &s.fh[base..base + len], &s.fe[base..base + len], &s.fhe[base..base + len]];
-            (w, f)
-        };
-        let c = [corner(0, 0), corner(0, 1), corner(1, 0), corner(1, 1)];
-        let term = |(w, f): &([f64; 4], [&[f64]; 4]), k: usize| w[0] * f[0][k] + w[1] * f[1][k] + w[2] * f[2][k] + w[3] * f[3][k];
-        // One pass, the corners summed in the same order from 0.0 (the same bits as four passes).
-        for (k, o) in out.iter_mut().enumerate().take(len) {
-            *o = 0.0 + term(&c[0], k) + term(&c[1], k) + term(&c[2], k) + term(&c[3], k);
-        }
-        for o in out.iter_mut().skip(len) {
-            *o = 0.0;
+        for a in 0..2 {
+            for b in 0..2 {
+                let base = ((i + a) * ne + (j + b)) * len;
+                let (w, wh, we, whe) = (hu[a] * hv[b], dh * gu[a] * hv[b], de * hu[a] * gv[b], dh * de * gu[a] * gv[b]);
+                let (f, fh, fe, fhe) = (
+                    &s.f[base..base + len],
+                    &s.fh[base..base + len],
+                    &s.fe[base..base + len],
+                    &s.fhe[base..base + len],
+                );
+                for k in 0..len {
+                    out[k] += w * f[k] + wh * fh[k] + we * fe[k] + whe * fhe[k];
+                }
+            }
         }
     }
 
