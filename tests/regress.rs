@@ -379,7 +379,7 @@ impl Tally {
 /// (WLPPM_POWER_PAIRS, default 20; WLPPM_POWER_SEEDS, default 8), cached in WLPPM_POWER_DIR
 /// (default target/regress-power) so a rerun only re-analyses.
 #[test]
-#[ignore = "long: ~30 min on 2 cores; run tests/nightly/power.sh"]
+#[ignore = "long: ≈ 72 runs of the nightly study, ≈ 25 min on 2 idle cores; run tests/nightly/power.sh"]
 fn power_and_false_alarm_rate_of_the_nightly_study() {
     let pairs = env_usize("WLPPM_POWER_PAIRS", 20);
     let seeds = env_usize("WLPPM_POWER_SEEDS", 8).min(2 * pairs);

@@ -472,20 +472,35 @@ fn histories_parts_stream_through_the_aggregator() {
     assert_eq!(direct.summary.groups[6].failed_realizations, 1);
 }
 
+/// The Python interpreter of the tests: `WLPPM_PYTHON` (tests/run.sh points it at its virtual
+/// environment target/pyenv, which has tests/requirements.txt installed), else `python3`.
+fn python() -> String {
+    std::env::var("WLPPM_PYTHON").ok().filter(|p| !p.is_empty()).unwrap_or_else(|| "python3".to_string())
+}
+
 fn pyarrow_available() -> bool {
-    Command::new("python3").args(["-c", "import pyarrow"]).output().map(|o| o.status.success()).unwrap_or(false)
+    Command::new(python()).args(["-c", "import pyarrow"]).output().map(|o| o.status.success()).unwrap_or(false)
 }
 
 #[test]
 fn pyarrow_reads_every_table_with_the_documented_schema() {
     if !pyarrow_available() {
-        println!("NOTICE: python3 with pyarrow not found; skipping the pyarrow schema check (pip install pyarrow)");
+        // An interpreter named explicitly (tests/run.sh does) must have pyarrow: no silent skip.
+        assert!(
+            std::env::var("WLPPM_PYTHON").map_or(true, |p| p.is_empty()),
+            "WLPPM_PYTHON={} cannot import pyarrow (install tests/requirements.txt into it)",
+            python()
+        );
+        println!(
+            "NOTICE: {} has no pyarrow; skipping the pyarrow schema check (tests/run.sh sets WLPPM_PYTHON to a virtual environment that has it)",
+            python()
+        );
         return;
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests").join("pyarrow_schema.py");
     let dir = tempfile::tempdir().unwrap();
     write_all(dir.path());
-    let out = Command::new("python3").arg(&script).arg(dir.path()).output().unwrap();
+    let out = Command::new(python()).arg(&script).arg(dir.path()).output().unwrap();
     let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "pyarrow_schema.py failed:\n{text}");
     assert!(text.contains("8 file(s), 0 problem(s)"), "{text}");
@@ -500,7 +515,7 @@ fn pyarrow_reads_every_table_with_the_documented_schema() {
     w.write(&batch).unwrap();
     w.close().unwrap();
     std::fs::write(bad.path().join("curves.parquet"), buf).unwrap();
-    let out = Command::new("python3").arg(&script).arg(bad.path()).output().unwrap();
+    let out = Command::new(python()).arg(&script).arg(bad.path()).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("wlppm.table") && text.contains("columns"), "{text}");

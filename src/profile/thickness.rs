@@ -32,9 +32,8 @@
 //! length [`DEFAULT_THICKNESS_POINTS`] = 131072 × 0.1 m = 13.1 km (≈ 42 wavelengths 1/γ0 = 320 m)
 //! that shortfall is 0.86 % of σ² (0.43 % of σ); the field's CoV is 6.67 % for a requested 6.7 %.
 //!
-//! Most of this variance sits at wavelengths far beyond a 100 m section. docs/model.md §2 says "inside
-//! one 100 m window the visible σ is only ≈ 6 mm at 250 mm": that is the spectral σ of the
-//! wavelengths shorter than 100 m (6.0 mm). The σ about a 100 m window's own mean is larger,
+//! Most of this variance sits at wavelengths far beyond a 100 m section (docs/model.md §2). The
+//! wavelengths shorter than 100 m carry a spectral σ of 6.0 mm at 250 mm. The σ about a 100 m window's own mean is larger,
 //! ≈ 10.1 mm, because the 100–320 m wavelengths still bend the field inside the window (≈ 7.0 mm
 //! after removing a linear trend); the window mean itself varies between realizations by
 //! ≈ 13.3 mm. (Test `visible_sigma_in_100m_window_matches_expectation`.)
@@ -218,7 +217,7 @@ mod tests {
             q += s.psd(g) * s.gamma0 / (1.0 - t).powi(2) / m as f64;
         }
         assert!((q / s.variance() - 1.0).abs() < 1e-6, "{q} vs {}", s.variance());
-        // σ/mean of the printed constants at 250 mm: 6.69 % (docs/model.md: "≈ 0.25·0.067").
+        // σ/mean of the printed constants at 250 mm: 6.69 % (docs/model.md §2).
         let cov = s.variance().sqrt() / 0.25;
         assert!((cov - 0.0669).abs() < 5e-4, "{cov}");
         // from_cov(0.067) at 250 mm reproduces the printed F within the rounding of 6.7 %.
@@ -282,9 +281,8 @@ mod tests {
         let mc = acc / count as f64;
         assert!((mc / expect - 1.0).abs() < 0.05, "MC {mc} vs expected {expect}");
         let sigma_mm = 1e3 * expect.sqrt();
-        // docs/model.md §2 says "inside one 100 m window the visible σ is only ≈ 6 mm at 250 mm".
-        // That is the spectral σ of the wavelengths shorter than 100 m (sharp cut-off, by
-        // quadrature with γ = γ1/(1 − t)):
+        // docs/model.md §2: the wavelengths shorter than 100 m carry σ ≈ 6 mm at 250 mm (spectral
+        // σ with a sharp cut-off, by quadrature with γ = γ1/(1 − t)):
         let g1 = 0.01;
         let m = 200_000;
         let short: f64 = (0..m)

@@ -6,7 +6,8 @@
 # of the nightly and in the fresh-seed mode; must be 100 %), and of the smaller L1 × 1.03 and
 # −40.7 → −40.68 (measured only). Prints the table and writes it to
 # $WLPPM_POWER_DIR/power.txt. Runs are cached in $WLPPM_POWER_DIR (default target/regress-power):
-# delete it after a change of the model. ~72 runs of ~20-45 s each on 2 cores.
+# delete it after a change of the model. 72 runs of the nightly study: ≈ 25 min on 2 idle cores
+# (72 × ≈ 19 s; up to 2-3 × that on a loaded machine).
 #
 #   tests/nightly/power.sh                                   # 20 pairs, 8 seeds
 #   WLPPM_POWER_PAIRS=5 WLPPM_POWER_SEEDS=2 tests/nightly/power.sh   # quick look
