@@ -84,3 +84,41 @@ impl Error {
         Error::Numerical { context: context.into(), problem: problem.into() }
     }
 }
+
+/// A number for a message: at most six significant digits, trailing zeros dropped, so a spacing
+/// computed as 0.3/3 prints as `0.1`, not `0.09999999999999999`.
+pub fn show_num(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if !(-4..15).contains(&mag) {
+        let s = format!("{x:.5e}");
+        let (mantissa, exp) = s.split_once('e').unwrap_or((&s, "0"));
+        return format!("{}e{exp}", mantissa.trim_end_matches('0').trim_end_matches('.'));
+    }
+    let decimals = (5 - mag).max(0) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::show_num;
+
+    #[test]
+    fn numbers_in_messages_are_rounded_to_six_significant_digits() {
+        assert_eq!(show_num(0.3 / 3.0), "0.1");
+        assert_eq!(show_num(0.11665694282380396), "0.116657");
+        assert_eq!(show_num(0.3048), "0.3048");
+        assert_eq!(show_num(125.0), "125");
+        assert_eq!(show_num(-0.15), "-0.15");
+        assert_eq!(show_num(1234567.0), "1234567");
+        assert_eq!(show_num(0.0), "0");
+        assert_eq!(show_num(1.5e-7), "1.5e-7");
+    }
+}

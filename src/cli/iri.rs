@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context as _;
-
 use super::{Verbosity, EXIT_OK};
 use wlppm::profile::{io, IriFilter};
 
@@ -33,10 +31,15 @@ pub struct Args {
 /// Runs the subcommand.
 pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     let profile = io::read_profile(&args.file, args.channel)?;
-    let filter =
-        IriFilter::new(profile.dx_m).with_context(|| format!("{}: cannot compute IRI", args.file.display()))?;
-    let iri =
-        filter.iri(&profile.elevation_m).with_context(|| format!("{}: cannot compute IRI", args.file.display()))?;
+    // The IRI filter names its own inputs ("IRI", field `elevation_m`); here they are the file's.
+    let in_file = |e: wlppm::Error| match e {
+        wlppm::Error::Input { field, problem, fix, .. } => {
+            wlppm::Error::input(args.file.display().to_string(), field, problem, fix.as_deref())
+        }
+        other => other,
+    };
+    let filter = IriFilter::new(profile.dx_m).map_err(in_file)?;
+    let iri = filter.iri(&profile.elevation_m).map_err(in_file)?;
     if v == Verbosity::Verbose {
         eprintln!(
             "{}: {} points, dx = {} m, length {:.3} m, slope base K = {} points ({:.3} m)",

@@ -24,10 +24,10 @@ pub const EXIT_ERROR: i32 = 2;
 #[command(name = "wlppm", version, about, long_about = None)]
 pub struct Cli {
     /// Print only errors.
-    #[arg(long, short, global = true, conflicts_with = "verbose")]
+    #[arg(long, short, global = true, conflicts_with = "verbose", help_heading = "Global options")]
     pub quiet: bool,
     /// Print more detail about what is being done.
-    #[arg(long, short, global = true)]
+    #[arg(long, short, global = true, help_heading = "Global options")]
     pub verbose: bool,
     #[command(subcommand)]
     command: Command,

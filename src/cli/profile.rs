@@ -13,6 +13,9 @@ use wlppm::rng::stream_rng;
 /// Arguments of `wlppm profile`.
 #[derive(Debug, clap::Args)]
 #[command(
+    // `--iri -1` must reach the range check below (exit 2, field and fix) instead of clap's
+    // "unexpected argument '-1' found".
+    allow_negative_numbers = true,
     about = "Random road surface profile (Eq 3, PSD c·γ^-2.5) scaled to an exact IRI, as CSV",
     long_about = "Random road surface profile from the one-sided PSD S(γ) = c·γ^-2.5 (Eq 3) with \
                   random phases and inverse FFT, scaled so that its IRI is exactly the target. The \

@@ -13,6 +13,8 @@ use wlppm::study::{plan, run as runner, spec};
 /// Arguments of `wlppm simulate`.
 #[derive(Debug, clap::Args)]
 #[command(
+    // A negative --l2 reaches the "not in the study" message instead of clap's "unexpected argument".
+    allow_negative_numbers = true,
     about = "Run one WLPPM instance of a study and write its summary, history and profiles",
     after_help = "Examples:\n  wlppm simulate studies/simplified_case.toml --case 0 --l2 4 --out results/case0\n  \
                   wlppm simulate studies/minor_road.toml --case 3 --l2 3.5 --replicate 7 --out results/mr-3-7\n\n\
@@ -32,7 +34,7 @@ pub struct Args {
     /// Fleet name (default: the study's first fleet).
     #[arg(long)]
     pub fleet: Option<String>,
-    /// Replicate number (default 0).
+    /// Replicate number.
     #[arg(long, default_value_t = 0)]
     pub replicate: u32,
     /// Output directory.

@@ -56,7 +56,9 @@ pub struct PlanArgs {
 pub struct RunArgs {
     /// Study file (TOML, or JSON by extension).
     pub study: PathBuf,
-    /// Results directory (default: the study's output.dir, else results/<study name>).
+    /// Results directory (default: the study's output.dir, else results/<study name>). An
+    /// existing results directory of the same study is overwritten (without --resume); results
+    /// of another study are refused.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads (default: SLURM_CPUS_PER_TASK inside a Slurm job, else all cores).
@@ -212,11 +214,52 @@ fn progress_bar(total: u64, v: Verbosity) -> ProgressBar {
         bar.set_draw_target(ProgressDrawTarget::hidden());
     }
     bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} realizations  {per_sec}  ETA {eta}")
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} realizations  {rate}  ETA {eta}")
             .expect("valid template")
+            // indicatif's own {per_sec} prints four decimals (14.6535/s).
+            .with_key("rate", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{}", rate_text(s.per_sec()));
+            })
             .progress_chars("=> "),
     );
     bar
+}
+
+/// A rate in realizations per second with three significant digits at most (`14.7/s`, `0.25/s`,
+/// `1234/s`).
+fn rate_text(per_sec: f64) -> String {
+    if !per_sec.is_finite() || per_sec <= 0.0 {
+        "–/s".to_owned()
+    } else if per_sec >= 100.0 {
+        format!("{per_sec:.0}/s")
+    } else if per_sec >= 10.0 {
+        format!("{per_sec:.1}/s")
+    } else if per_sec >= 1.0 {
+        format!("{per_sec:.2}/s")
+    } else {
+        format!("{per_sec:.3}/s")
+    }
+}
+
+/// Says on stderr, before anything is written, when a run without --resume is about to replace
+/// results of the same study name that came from a different study file (the study check lets it
+/// through: same name, so the same study, but the bytes differ).
+fn warn_if_other_study_file(p: &spec::StudyPlan, bytes: &[u8], out: &Path, resume: bool, v: Verbosity) {
+    if resume || v == Verbosity::Quiet || !out.is_dir() {
+        return;
+    }
+    let fresh = wlppm::store::Manifest::new(&p.name, p.seed, bytes, plan::realization_count(p), None).study_hash;
+    let Ok(found) = wlppm::store::Manifest::find(out) else { return };
+    let other = found.iter().filter_map(|m| wlppm::store::Manifest::load(m).ok()).find(|m| m.study == p.name && m.study_hash != fresh);
+    if let Some(m) = other {
+        let from = m.study_file.as_deref().map(|f| format!(" (from {f})")).unwrap_or_default();
+        eprintln!(
+            "warning: {} holds results of study {:?} made with a different study file{from} (hash {}, this file {fresh}); they are being replaced",
+            out.display(),
+            p.name,
+            m.study_hash
+        );
+    }
 }
 
 /// Runs `wlppm run`. Everything is checked (study file, flags, the output directory) before the
@@ -236,6 +279,7 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
         profile_replicates: args.profile_replicates,
     };
     runner::check_out_dir(&p, &bytes, &opts)?;
+    warn_if_other_study_file(&p, &bytes, &out, args.resume, v);
 
     let t0 = Instant::now();
     let influences = StudyInfluences::for_plan(&p).context("building the influence tables")?;

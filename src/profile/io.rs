@@ -41,6 +41,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::error::show_num;
 use crate::{Error, Result};
 
 use super::Profile;
@@ -139,7 +140,7 @@ pub fn parse_spaced_csv(
         Some((ln, h)) => {
             return Err(Error::input(
                 source,
-                format!("line {ln}: header"),
+                format!("header (line {ln})"),
                 format!("expected `{}`, got `{h}`", layout.header),
                 Some(layout.header_fix),
             ))
@@ -169,7 +170,7 @@ pub fn parse_spaced_csv(
         }
         let mut vals = [0.0; 2];
         for (k, name) in names.iter().enumerate() {
-            let at = || format!("line {ln}, field `{name}`");
+            let at = || format!("{name} (line {ln})");
             let v: f64 = fields[k]
                 .parse()
                 .map_err(|_| Error::input(source, at(), format!("`{}` is not a number", fields[k]), None))?;
@@ -184,7 +185,7 @@ pub fn parse_spaced_csv(
             vals[k] = v;
         }
         if let Err((problem, fix)) = check(vals[1]) {
-            return Err(Error::input(source, format!("line {ln}, field `{}`", names[1]), problem, Some(fix)));
+            return Err(Error::input(source, format!("{} (line {ln})", names[1]), problem, Some(fix)));
         }
         max_dec = max_dec.max(decimals(fields[0]).unwrap_or(0));
         x.push(vals[0]);
@@ -195,34 +196,61 @@ pub fn parse_spaced_csv(
     if n < 2 {
         return Err(Error::input(source, "data", format!("needs at least 2 samples, got {n}"), None));
     }
-    let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
-    if dx.is_nan() || dx <= 0.0 {
+    let at = |i: usize| format!("{} (line {})", names[0], lineno[i]);
+    if let Some(i) = (1..n).find(|&i| x[i] <= x[i - 1]) {
         return Err(Error::input(
             source,
-            format!("line {}, field `distance_m`", lineno[n - 1]),
-            format!("distances must increase, first {} m, last {} m", x[0], x[n - 1]),
-            None,
+            at(i),
+            format!(
+                "distances must increase: {} m follows {} m on line {}",
+                show_num(x[i]),
+                show_num(x[i - 1]),
+                lineno[i - 1]
+            ),
+            Some("sort the rows by distance and remove repeated distances"),
         ));
     }
+    let dx = (x[n - 1] - x[0]) / (n - 1) as f64;
     // 1e-6 relative, plus half a unit of the last printed decimal (capped at 5 % of dx), plus
     // rounding of large distances.
     let printed = (0.5 * 10f64.powi(-(max_dec.min(300) as i32)) * (1.0 + 1e-6)).min(0.05 * dx);
     let tol = 1e-6 * dx + printed + 1e-12 * x[0].abs().max(x[n - 1].abs());
-    for i in 0..n {
-        let expect = x[0] + i as f64 * dx;
-        let increasing = i == 0 || x[i] > x[i - 1];
-        if (x[i] - expect).abs() > tol || !increasing {
-            return Err(Error::input(
-                source,
-                format!("line {}, field `distance_m`", lineno[i]),
+    if let Some(bad) = (0..n).find(|&i| (x[i] - (x[0] + i as f64 * dx)).abs() > tol) {
+        // The acceptance test is the position against the regular grid; the message names the
+        // first gap that differs from the typical (median) spacing, which is where the file
+        // breaks the grid, rather than the first position the averaged spacing misses.
+        let gaps: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
+        let typical = {
+            let mut g = gaps.clone();
+            g.sort_by(f64::total_cmp);
+            g[g.len() / 2]
+        };
+        let odd = gaps.iter().position(|g| (g - typical).abs() > 2.0 * tol);
+        let (i, problem) = match odd {
+            Some(j) => (
+                j + 1,
                 format!(
-                    "samples must be equally spaced: got {} m, expected {expect} m (spacing {dx} m \
-                     from the first and last distances)",
-                    x[i]
+                    "samples must be equally spaced: {} m is {} m after the previous sample (line {}), \
+                     the usual spacing is {} m",
+                    show_num(x[j + 1]),
+                    show_num(gaps[j]),
+                    lineno[j],
+                    show_num(typical)
                 ),
-                Some(layout.spacing_fix),
-            ));
-        }
+            ),
+            None => (
+                bad,
+                format!(
+                    "samples must be equally spaced: the spacing drifts; {} m lies {} m from its place \
+                     {} m on a regular grid of {} m",
+                    show_num(x[bad]),
+                    show_num((x[bad] - (x[0] + bad as f64 * dx)).abs()),
+                    show_num(x[0] + bad as f64 * dx),
+                    show_num(dx)
+                ),
+            ),
+        };
+        return Err(Error::input(source, at(i), problem, Some(layout.spacing_fix)));
     }
     Ok((dx, y))
 }
@@ -539,6 +567,17 @@ mod tests {
         let e =
             parse_profile_csv("distance_m,elevation_m\n0,0\n0.1,0\n0.25,0\n0.3,0\n", "f.csv").unwrap_err().to_string();
         assert!(e.contains("line 4") && e.contains("equally spaced"), "{e}");
+        // A gap after the fourth sample: the line of that sample, the two spacings rounded, one
+        // field without nested quotes.
+        let t = "distance_m,elevation_m\n0,0\n0.1,0\n0.2,0\n0.35,0\n0.45,0\n0.55,0\n";
+        let e = parse_profile_csv(t, "f.csv").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "f.csv: field `distance_m (line 5)`: samples must be equally spaced: 0.35 m is 0.15 m after the \
+             previous sample (line 4), the usual spacing is 0.1 m (fix: resample the profile to a constant spacing)"
+        );
+        let e = parse_profile_csv("distance_m,elevation_m\n0,0\n0.2,0\n0.1,0\n", "f.csv").unwrap_err().to_string();
+        assert!(e.contains("`distance_m (line 4)`") && e.contains("0.1 m follows 0.2 m on line 3"), "{e}");
         let e = parse_profile_csv("distance_m,elevation_m\n0,0\n0.1,0,3\n", "f.csv").unwrap_err().to_string();
         assert!(e.contains("line 3") && e.contains("2 comma-separated"), "{e}");
         assert!(parse_profile_csv("distance_m,elevation_m\n0,0\n", "f.csv").is_err());

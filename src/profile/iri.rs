@@ -258,12 +258,12 @@ impl IriFilter {
                 "IRI",
                 "elevation_m",
                 format!(
-                    "profile has {n} points ({:.3} m); IRI needs at least {} points \
-                     (11 m initialisation + {:.3} m slope base at dx = {} m)",
-                    (n.max(1) - 1) as f64 * self.dx_m,
+                    "profile has {n} points ({} m); IRI needs at least {} points \
+                     (11 m initialisation + {} m slope base at dx = {} m)",
+                    crate::error::show_num((n.max(1) - 1) as f64 * self.dx_m),
                     self.min_points(),
-                    (self.k_points - 1) as f64 * self.dx_m,
-                    self.dx_m
+                    crate::error::show_num((self.k_points - 1) as f64 * self.dx_m),
+                    crate::error::show_num(self.dx_m)
                 ),
                 Some("supply a longer profile"),
             ));
