@@ -27,8 +27,8 @@
 //!   the road and thickness realizations), then summarised over replicates. The PLRF of the
 //!   baseline case itself and the SE of the reference case itself are undefined (`None`; Eq 18
 //!   is defined for i = 1, 2, 3 and Eq 19 for i = 0, 1, 2), not 0.
-//! * **Summary over replicates** ([`SummaryStats`]): mean, median, 5th and 95th percentiles
-//!   (type 7) and the 95 % confidence interval of the mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n with s the
+//! * **Summary over replicates** ([`SummaryStats`]): mean, median, quartiles (25th, 75th), 5th
+//!   and 95th percentiles (type 7) and the 95 % confidence interval of the mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n with s the
 //!   sample standard deviation (n − 1 denominator) and the Student t quantile computed here
 //!   ([`student_t_quantile`]) from the regularized incomplete beta function. Undefined values are
 //!   excluded; `n` counts the defined ones; n = 0 → every statistic null, n = 1 → ci95 null.
@@ -717,7 +717,10 @@ pub fn student_t_quantile(p: f64, dof: f64) -> Option<f64> {
 // ---------------------------------------------------------------------------------------------
 
 /// Statistics of one quantity over replicates. Serialises exactly as
-/// `{"mean","median","p05","p95","ci95":[lo,hi],"n"}` with `null` where undefined.
+/// `{"mean","median","p05","q25","q75","p95","ci95":[lo,hi],"n"}` with `null` where undefined.
+/// The quartiles sit beside the mean because lives and SE can have heavy tails (one replicate
+/// whose reference case barely fails gives SE −900 %): the median and the interquartile range
+/// then say what a typical replicate does, the mean and its CI do not.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SummaryStats {
@@ -727,6 +730,13 @@ pub struct SummaryStats {
     pub median: Option<f64>,
     /// 5th percentile (type 7).
     pub p05: Option<f64>,
+    /// 25th percentile, the lower quartile (type 7). Absent in summaries written before it
+    /// existed (read as `None`).
+    #[serde(default)]
+    pub q25: Option<f64>,
+    /// 75th percentile, the upper quartile (type 7).
+    #[serde(default)]
+    pub q75: Option<f64>,
     /// 95th percentile (type 7).
     pub p95: Option<f64>,
     /// 95 % confidence interval of the mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n; `None` for n < 2.
@@ -772,6 +782,8 @@ impl SummaryStats {
             mean: Some(mean),
             median: Some(percentile_of_sorted(&sorted, 0.5)),
             p05: Some(percentile_of_sorted(&sorted, 0.05)),
+            q25: Some(percentile_of_sorted(&sorted, 0.25)),
+            q75: Some(percentile_of_sorted(&sorted, 0.75)),
             p95: Some(percentile_of_sorted(&sorted, 0.95)),
             ci95,
             n: n as u32,
@@ -1351,6 +1363,10 @@ mod tests {
         assert_abs_diff_eq!(s.median.unwrap(), 2.5, epsilon = 1e-12);
         assert_abs_diff_eq!(s.p05.unwrap(), 1.15, epsilon = 1e-12);
         assert_abs_diff_eq!(s.p95.unwrap(), 3.85, epsilon = 1e-12);
+        // Type 7: h = 3q, so q25 = x₀ + 0.75·(x₁ − x₀) = 1.75 and q75 = x₂ + 0.25·(x₃ − x₂) = 3.25
+        // (numpy.percentile([1, 2, 3, 4], [25, 75]) = [1.75, 3.25]).
+        assert_abs_diff_eq!(s.q25.unwrap(), 1.75, epsilon = 1e-12);
+        assert_abs_diff_eq!(s.q75.unwrap(), 3.25, epsilon = 1e-12);
         // sd = √(5/3); t₀.₉₇₅,₃ = 3.182 (table; 3.18245 to 5 decimals).
         let half = 3.182446305 * (5.0f64 / 3.0).sqrt() / 2.0;
         let [lo, hi] = s.ci95.unwrap();
@@ -1363,17 +1379,17 @@ mod tests {
         let s = SummaryStats::from_options([None, Some(3.0), None]).unwrap();
         assert_eq!(
             serde_json::to_string(&s).unwrap(),
-            r#"{"mean":3.0,"median":3.0,"p05":3.0,"p95":3.0,"ci95":null,"n":1}"#
+            r#"{"mean":3.0,"median":3.0,"p05":3.0,"q25":3.0,"q75":3.0,"p95":3.0,"ci95":null,"n":1}"#
         );
         let s = SummaryStats::from_options([None, None]).unwrap();
         assert_eq!(
             serde_json::to_string(&s).unwrap(),
-            r#"{"mean":null,"median":null,"p05":null,"p95":null,"ci95":null,"n":0}"#
+            r#"{"mean":null,"median":null,"p05":null,"q25":null,"q75":null,"p95":null,"ci95":null,"n":0}"#
         );
         let s = SummaryStats::from_values(&[2.0, 2.0]).unwrap();
         assert_eq!(
             serde_json::to_string(&s).unwrap(),
-            r#"{"mean":2.0,"median":2.0,"p05":2.0,"p95":2.0,"ci95":[2.0,2.0],"n":2}"#
+            r#"{"mean":2.0,"median":2.0,"p05":2.0,"q25":2.0,"q75":2.0,"p95":2.0,"ci95":[2.0,2.0],"n":2}"#
         );
         let back: SummaryStats = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
         assert_eq!(back, s);
@@ -1598,7 +1614,7 @@ mod tests {
         assert_eq!(g["failure_mode"], "rut");
         assert_eq!(v["groups"][0]["failure_mode"], serde_json::Value::Null);
         let stats = g["plrf_percent"].as_object().unwrap();
-        assert_eq!(stats.keys().cloned().collect::<Vec<_>>(), ["ci95", "mean", "median", "n", "p05", "p95"]);
+        assert_eq!(stats.keys().cloned().collect::<Vec<_>>(), ["ci95", "mean", "median", "n", "p05", "p95", "q25", "q75"]);
         assert_eq!(g["plrf_percent"]["ci95"].as_array().unwrap().len(), 2);
         assert_eq!(g["se_percent"]["mean"], serde_json::Value::Null);
         // Reads back (serde_json's default float parser may differ in the last ulp, so compare

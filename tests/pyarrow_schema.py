@@ -8,7 +8,7 @@ the Rust code that wrote them:
   * the table is one of the documented tables and matches the file's `wlppm.table` metadata,
   * column names and order, Arrow types, nullability and the `unit` field metadata,
   * key-value metadata: wlppm.study, wlppm.seed (decimal), wlppm.version, wlppm.table,
-    wlppm.schema_version ("1"), and nothing that looks like a timestamp or a path,
+    wlppm.schema_version ("2"), and nothing that looks like a timestamp or a path,
   * the file decodes, non-nullable columns hold no null, and each table folder reads as one
     dataset with pyarrow.
 
@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover
     print("pyarrow_schema.py: pyarrow is not installed (pip install pyarrow)", file=sys.stderr)
     sys.exit(2)
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
 S, F, U32, U64 = pa.string(), pa.float64(), pa.uint32(), pa.uint64()
 
 # (name, type, nullable, unit)
@@ -45,6 +45,8 @@ def stats_columns(prefix, unit):
         (f"{prefix}_mean", F, True, unit),
         (f"{prefix}_median", F, True, unit),
         (f"{prefix}_p05", F, True, unit),
+        (f"{prefix}_q25", F, True, unit),
+        (f"{prefix}_q75", F, True, unit),
         (f"{prefix}_p95", F, True, unit),
         (f"{prefix}_ci95_lo", F, True, unit),
         (f"{prefix}_ci95_hi", F, True, unit),

@@ -7,7 +7,8 @@ use std::fmt::Write as _;
 
 use super::data::{DirKind, ReportData};
 use super::paper::{self, PaperStudy};
-use super::{case_label, fmt_l2, fmt_m, fmt_pct, fmt_spread, fmt_stats, FigureEntry, FIGURES_DIR};
+use super::{case_label, fmt_l2, fmt_m, fmt_median_iqr, fmt_pct, fmt_spread, fmt_stats, FigureEntry, FIGURES_DIR};
+use crate::aggregate::{GroupSummary, SummaryStats};
 use crate::study::spec::{ProfileKind, ThicknessKind};
 use crate::vehicle::LoadMode;
 
@@ -28,6 +29,53 @@ fn header(out: &mut String, cells: &[&str]) {
 
 fn plural(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
+}
+
+/// The cells mean [CI], median [IQR], p05 – p95 and n of one statistic; with n = 0 the first
+/// cell says why it is blank (`why`) instead of leaving a bare dash.
+fn stat_cells(st: &SummaryStats, f: &dyn Fn(f64) -> String, why: &str) -> [String; 4] {
+    if st.n == 0 {
+        return [format!("– ({why})"), "–".to_owned(), "–".to_owned(), "0".to_owned()];
+    }
+    [fmt_stats(st, f, ""), fmt_median_iqr(st, f, ""), fmt_spread(st, f, ""), st.n.to_string()]
+}
+
+/// Why a group's PLRF (Eq 18) or SE (Eq 19) is undefined in every replicate.
+fn undefined_because(data: &ReportData, g: &GroupSummary, plrf: bool) -> String {
+    let c = &data.study.criteria;
+    let same_panel = |o: &&GroupSummary| {
+        o.l2.to_bits() == g.l2.to_bits() && o.l1_mm.to_bits() == g.l1_mm.to_bits() && o.fleet == g.fleet
+    };
+    let other = |name: &str| data.groups.iter().filter(same_panel).find(|o| o.case == name);
+    if g.replicates == 0 {
+        return "no replicate finished".to_owned();
+    }
+    if plrf {
+        let base = &c.baseline_case;
+        if &g.case == base {
+            return "the baseline case itself: Eq 18 compares the others with it".to_owned();
+        }
+        match other(base) {
+            None => format!("baseline {} is not in this study", case_label(base)),
+            Some(b) if b.critical_passes.n == 0 => {
+                format!("{} never reaches critical within the horizon", case_label(base))
+            }
+            _ if g.critical_passes.n == 0 => "never reaches critical within the horizon".to_owned(),
+            _ => "no replicate reaches critical in both cases".to_owned(),
+        }
+    } else {
+        let reference = &c.reference_case;
+        if &g.case == reference {
+            return "the reference case itself: Eq 19 compares the others with it".to_owned();
+        }
+        match other(reference) {
+            None => format!("reference {} is not in this study", case_label(reference)),
+            Some(r) if r.failure_passes.n == 0 => {
+                format!("{} never fails within the horizon", case_label(reference))
+            }
+            _ => "undefined in every replicate".to_owned(),
+        }
+    }
 }
 
 /// The whole report.md text.
@@ -170,8 +218,11 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
     let _ = writeln!(o, "\n## Lives per group\n");
     let _ = writeln!(
         o,
-        "Passes to critical and failure conditions over replicates: mean [95 % CI of the mean], 5–95 % spread, \
-         and n = replicates that reached the condition within the horizon (out of those with a history)."
+        "Passes to critical and failure conditions over replicates: mean [95 % CI of the mean], median \
+         [interquartile range q25 – q75], 5–95 % spread, and n = replicates that reached the condition \
+         within the horizon (out of those with a history). Lives near the horizon are censored (a \
+         replicate that has not reached the condition by then is not in n), so the median and the \
+         quartiles say more than the mean."
     );
     for p in &panels {
         let _ = writeln!(o, "\n### {} (L1 = {:e} mm)\n", p.text, p.l1_mm);
@@ -182,9 +233,11 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                 "replicates",
                 "failure mode",
                 "critical passes (M): mean [CI]",
+                "median [IQR]",
                 "p05 – p95",
                 "n",
                 "failure passes (M): mean [CI]",
+                "median [IQR]",
                 "p05 – p95",
                 "n",
             ],
@@ -194,20 +247,15 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         }) {
             let failed =
                 if g.failed_realizations > 0 { format!(" (+{} failed)", g.failed_realizations) } else { String::new() };
-            row(
-                &mut o,
-                &[
-                    case_label(&g.case),
-                    format!("{}{failed}", g.replicates),
-                    g.failure_mode.map(|m| m.as_str().to_owned()).unwrap_or_else(|| "–".to_owned()),
-                    fmt_stats(&g.critical_passes, &fmt_m, ""),
-                    fmt_spread(&g.critical_passes, &fmt_m, ""),
-                    g.critical_passes.n.to_string(),
-                    fmt_stats(&g.failure_passes, &fmt_m, ""),
-                    fmt_spread(&g.failure_passes, &fmt_m, ""),
-                    g.failure_passes.n.to_string(),
-                ],
-            );
+            let why = if g.replicates == 0 { "no replicate finished" } else { "not reached within the horizon" };
+            let mut cells = vec![
+                case_label(&g.case),
+                format!("{}{failed}", g.replicates),
+                g.failure_mode.map(|m| m.as_str().to_owned()).unwrap_or_else(|| "–".to_owned()),
+            ];
+            cells.extend(stat_cells(&g.critical_passes, &fmt_m, why));
+            cells.extend(stat_cells(&g.failure_passes, &fmt_m, why));
+            row(&mut o, &cells);
         }
     }
 
@@ -217,26 +265,35 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         let _ = writeln!(
             o,
             "Computed per replicate (the cases of a replicate share its road and thickness), then summarised: \
-             mean [95 % CI of the mean], 5–95 % spread, n = replicates where the value is defined."
+             mean [95 % CI of the mean], median [interquartile range q25 – q75], 5–95 % spread, n = \
+             replicates where the value is defined. PLRF (Eq 18) needs both this case and the baseline \
+             case to reach critical conditions within the horizon, SE (Eq 19) needs the reference case to \
+             fail within it; a blank cell says which is missing. SE has a heavy tail (a replicate whose \
+             reference case barely fails makes it very negative), so read its median and IQR before its mean."
         );
         for p in &panels {
             let _ = writeln!(o, "\n### {}\n", p.text);
-            header(&mut o, &["case", "PLRF (%): mean [CI]", "p05 – p95", "n", "SE (%): mean [CI]", "p05 – p95", "n"]);
+            header(
+                &mut o,
+                &[
+                    "case",
+                    "PLRF (%): mean [CI]",
+                    "median [IQR]",
+                    "p05 – p95",
+                    "n",
+                    "SE (%): mean [CI]",
+                    "median [IQR]",
+                    "p05 – p95",
+                    "n",
+                ],
+            );
             for g in data.groups.iter().filter(|g| {
                 g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet
             }) {
-                row(
-                    &mut o,
-                    &[
-                        case_label(&g.case),
-                        fmt_stats(&g.plrf_percent, &fmt_pct, ""),
-                        fmt_spread(&g.plrf_percent, &fmt_pct, ""),
-                        g.plrf_percent.n.to_string(),
-                        fmt_stats(&g.se_percent, &fmt_pct, ""),
-                        fmt_spread(&g.se_percent, &fmt_pct, ""),
-                        g.se_percent.n.to_string(),
-                    ],
-                );
+                let mut cells = vec![case_label(&g.case)];
+                cells.extend(stat_cells(&g.plrf_percent, &fmt_pct, &undefined_because(data, g, true)));
+                cells.extend(stat_cells(&g.se_percent, &fmt_pct, &undefined_because(data, g, false)));
+                row(&mut o, &cells);
             }
         }
     }
@@ -251,8 +308,12 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         let _ = writeln!(o, "\n## Comparison with the paper\n");
         let reps = data.groups.iter().map(|g| g.replicates).max().unwrap_or(0);
         let ours = if reps >= 2 {
-            "**this study** gives the mean [95 % CI] over replicates and their 5–95 % spread. A target counts as \
-             met when the paper's value lies inside the spread and the mean is close."
+            "**this study** gives the mean [95 % CI], the median [interquartile range] and the 5–95 % spread \
+             over replicates. The paper ran one realization, one draw of the distribution the replicates \
+             sample: its value **matches** when it lies inside the interquartile range (where half the \
+             replicates fall); **inside the 5–95 % spread only** means a replicate like the paper's is \
+             possible but untypical; **outside** means the model gives such a value in fewer than 1 replicate \
+             in 10. The ratio is to the median, which a heavy tail does not drag."
         } else {
             "**this study** has one realization per case, as the paper did, so the verdict is the ratio of the \
              two values (no spread to compare against)."
@@ -273,7 +334,10 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
             let _ = writeln!(o, "\nNo quantity of the paper's could be computed from this directory.");
         } else {
             let _ = writeln!(o);
-            header(&mut o, &["setting", "quantity", "paper", "this study", "5–95 % spread", "verdict"]);
+            header(
+                &mut o,
+                &["setting", "quantity", "paper", "this study", "median [IQR]", "5–95 % spread", "verdict"],
+            );
             for r in &rows {
                 row(
                     &mut o,
@@ -282,6 +346,7 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                         r.quantity.clone(),
                         r.paper.clone(),
                         r.ours.clone(),
+                        r.middle.clone(),
                         r.spread.clone(),
                         r.verdict.clone(),
                     ],

@@ -98,6 +98,16 @@ pub fn fmt_stats(s: &SummaryStats, f: &dyn Fn(f64) -> String, unit: &str) -> Str
     }
 }
 
+/// "median [q25 – q75]unit" over replicates (the median and the interquartile range), the median
+/// alone for one value, "–" when undefined.
+pub fn fmt_median_iqr(s: &SummaryStats, f: &dyn Fn(f64) -> String, unit: &str) -> String {
+    match (s.median, s.q25, s.q75) {
+        (Some(m), Some(a), Some(b)) if s.n >= 2 => format!("{} [{} – {}]{unit}", f(m), f(a), f(b)),
+        (Some(m), _, _) => format!("{}{unit}", f(m)),
+        _ => "–".to_owned(),
+    }
+}
+
 /// "p05 – p95unit" over replicates, "–" with fewer than two values.
 pub fn fmt_spread(s: &SummaryStats, f: &dyn Fn(f64) -> String, unit: &str) -> String {
     match (s.p05, s.p95) {

@@ -10,11 +10,14 @@
 //! paper's (section length, horizon), the report says so next to the comparison.
 //!
 //! The paper used one realization; the study reports the distribution over replicates. Following
-//! docs/model.md §3 a target counts as met when the paper's value lies inside the replicate 5–95 %
-//! spread and the mean is close; the table shows both so the reader can judge.
+//! docs/model.md §3 the paper's value is one draw of the distribution the replicates sample: it
+//! matches when it lies inside the replicates' interquartile range, is "inside the 5–95 % spread
+//! only" when plausible but untypical, and the ratio is to the median (robust to the heavy tails
+//! of SE and of lives near the horizon); the table shows mean, median, IQR and spread so the
+//! reader can judge.
 
 use super::data::{band_at, ReportData};
-use super::{fmt_l2, fmt_m, fmt_mm, fmt_passes, fmt_pct, fmt_spread, fmt_stats};
+use super::{fmt_l2, fmt_m, fmt_median_iqr, fmt_mm, fmt_passes, fmt_pct, fmt_spread, fmt_stats};
 use crate::aggregate::SummaryStats;
 
 /// Which of the paper's studies a results directory reproduces.
@@ -114,9 +117,13 @@ pub struct Comparison {
     pub paper: String,
     /// This study's value as text (mean [95 % CI], or the single value).
     pub ours: String,
+    /// This study's median and interquartile range over replicates ("median [q25 – q75]"), or
+    /// "–".
+    pub middle: String,
     /// This study's 5–95 % spread over replicates, or "–".
     pub spread: String,
-    /// Verdict: "inside the spread", "outside the spread", "agrees", "differs", or "not reached".
+    /// Verdict: "matches (inside the IQR)", "inside the 5–95 % spread only", "outside the 5–95 %
+    /// spread" (each with median / paper), "agrees", "differs", or "not reached".
     pub verdict: String,
 }
 
@@ -147,11 +154,24 @@ pub fn caveats(data: &ReportData, which: PaperStudy) -> Vec<String> {
     out
 }
 
+/// The verdict on one statistic against the paper's single value. The paper ran one
+/// realization, so its value is one draw of the distribution the replicates sample: it
+/// "matches" when it lies inside the interquartile range (where half the replicates fall), is
+/// "inside the 5–95 % spread only" when it is a plausible but untypical draw, and "outside"
+/// otherwise. The ratio is taken to the median, which a heavy tail (one replicate whose
+/// reference case barely fails gives SE −900 %) does not drag the way it drags the mean.
 fn verdict_stats(s: &SummaryStats, paper: f64) -> String {
-    match (s.p05, s.p95, s.mean) {
+    let inside = |lo: f64, hi: f64| paper >= lo && paper <= hi;
+    match (s.p05, s.p95, s.median) {
         (Some(lo), Some(hi), Some(m)) if s.n >= 2 => {
-            let side = if paper >= lo && paper <= hi { "inside the spread" } else { "outside the spread" };
-            format!("{side}; mean / paper = {:.2}", m / paper)
+            let side = match (s.q25, s.q75) {
+                (Some(a), Some(b)) if inside(a, b) => "matches (inside the IQR)",
+                (Some(_), Some(_)) if inside(lo, hi) => "inside the 5–95 % spread only",
+                // A summary written before the quartiles existed.
+                _ if inside(lo, hi) => "inside the 5–95 % spread",
+                _ => "outside the 5–95 % spread",
+            };
+            format!("{side}; median / paper = {:.2}", m / paper)
         }
         (_, _, Some(m)) => format!("ours / paper = {:.2}", m / paper),
         _ => "not reached".to_owned(),
@@ -197,6 +217,7 @@ fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
                     "{ours_mode} ({} of {} replicates failed within the horizon)",
                     g.failure_passes.n, g.replicates
                 ),
+                middle: "–".to_owned(),
                 spread: "–".to_owned(),
                 verdict: if ours_mode == mode { "agrees" } else { "differs" }.to_owned(),
             });
@@ -205,6 +226,7 @@ fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
                 quantity: "case 3: passes to failure".to_owned(),
                 paper: format!("≈ {}", fmt_passes(passes)),
                 ours: fmt_stats(&g.failure_passes, &fmt_m, " M"),
+                middle: fmt_median_iqr(&g.failure_passes, &fmt_m, " M"),
                 spread: fmt_spread(&g.failure_passes, &fmt_m, " M"),
                 verdict: verdict_stats(&g.failure_passes, passes),
             });
@@ -221,6 +243,7 @@ fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
                     quantity: "case 3: rut95 at its mean failure life (median of the replicate band)".to_owned(),
                     paper: format!("≈ {} mm", fmt_mm(paper)),
                     ours: value.map(|v| format!("{} mm", fmt_mm(v.0))).unwrap_or_else(|| "not reached".to_owned()),
+                    middle: "–".to_owned(),
                     spread: value
                         .filter(|_| curve.is_some_and(|c| c.replicates >= 2))
                         .map(|v| format!("{} – {} mm", fmt_mm(v.1), fmt_mm(v.2)))
@@ -260,6 +283,7 @@ fn metric_row(setting: &str, quantity: &str, s: &SummaryStats, paper: f64) -> Co
         quantity: quantity.to_owned(),
         paper: format!("{} %", fmt_pct(paper)),
         ours: fmt_stats(s, &fmt_pct, " %"),
+        middle: fmt_median_iqr(s, &fmt_pct, " %"),
         spread: fmt_spread(s, &fmt_pct, " %"),
         verdict: verdict_stats(s, paper),
     }
@@ -355,6 +379,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                     quantity: format!("{label}: mean rut after {at} passes"),
                     paper: format!("≈ {} mm after 20.75 M", fmt_mm(s::CASE0_MEAN_RUT_MM)),
                     ours: fmt_stats(&f.rut_mean_mm, &fmt_mm, " mm"),
+                    middle: fmt_median_iqr(&f.rut_mean_mm, &fmt_mm, " mm"),
                     spread: fmt_spread(&f.rut_mean_mm, &fmt_mm, " mm"),
                     verdict: verdict_stats(&f.rut_mean_mm, s::CASE0_MEAN_RUT_MM),
                 });
@@ -365,6 +390,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                             quantity: format!("{label}: share of the mean rut in the asphalt"),
                             paper: "≈ half".to_owned(),
                             ours: format!("{} % ({} of {} mm)", fmt_pct(100.0 * a / t), fmt_mm(a), fmt_mm(t)),
+                            middle: "–".to_owned(),
                             spread: "–".to_owned(),
                             verdict: format!("ours / paper = {:.2}", (a / t) / s::CASE0_ASPHALT_SHARE),
                         });
@@ -386,6 +412,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                         d.x_m,
                         fmt_mm(d.median_rut_mm)
                     ),
+                    middle: "–".to_owned(),
                     spread: "–".to_owned(),
                     verdict: format!("ours / paper = {:.2}", d.depth_mm / s::DEPRESSION_DEPTH_MM),
                 });
@@ -394,6 +421,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                     quantity: format!("{q}: length (width at half its depth below the median rut)"),
                     paper: format!("≈ {} m", s::DEPRESSION_LENGTH_M),
                     ours: format!("{:.1} m", d.length_m),
+                    middle: "–".to_owned(),
                     spread: "–".to_owned(),
                     verdict: format!("ours / paper = {:.2}", d.length_m / s::DEPRESSION_LENGTH_M),
                 });
@@ -408,6 +436,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                         d.levels,
                         d.thinnest_mm
                     ),
+                    middle: "–".to_owned(),
                     spread: "–".to_owned(),
                     verdict: if d.level_rank == 0 { "agrees" } else { "differs" }.to_owned(),
                 });
@@ -425,6 +454,7 @@ fn simplified_rows(data: &ReportData) -> Vec<Comparison> {
                             .to_owned(),
                         paper: "virtually no effect".to_owned(),
                         ours: format!("{} vs {} mm ({:+.1} %)", fmt_mm(with), fmt_mm(without), rel),
+                        middle: "–".to_owned(),
                         spread: "–".to_owned(),
                         verdict: if rel.abs() < 5.0 { "agrees (< 5 %)" } else { "differs (≥ 5 %)" }.to_owned(),
                     });
@@ -538,8 +568,20 @@ mod tests {
     #[test]
     fn verdicts_report_the_spread_and_the_ratio() {
         let s = SummaryStats::from_values(&[40.0, 50.0, 60.0, 70.0]).unwrap();
-        assert!(verdict_stats(&s, 48.0).starts_with("inside the spread; mean / paper = 1.15"));
-        assert!(verdict_stats(&s, 90.0).starts_with("outside the spread"));
+        // Type 7 on 40, 50, 60, 70: p05 41.5, q25 47.5, median 55, q75 62.5, p95 68.5.
+        assert_eq!(verdict_stats(&s, 50.0), "matches (inside the IQR); median / paper = 1.10");
+        assert_eq!(verdict_stats(&s, 45.0), "inside the 5–95 % spread only; median / paper = 1.22");
+        assert_eq!(verdict_stats(&s, 90.0), "outside the 5–95 % spread; median / paper = 0.61");
+        // A heavy tail: the paper's 28.2 % sits inside the 5–95 % spread of these SEs but far
+        // above their quartiles, which is not a match.
+        let mut tail = vec![-900.0, -880.0, 35.0, 40.0];
+        tail.extend((0..16).map(|i| -15.0 + i as f64));
+        let t = SummaryStats::from_values(&tail).unwrap();
+        assert!(t.p05.unwrap() < 28.2 && 28.2 < t.p95.unwrap() && t.q75.unwrap() < 0.0, "{t:?}");
+        assert_eq!(verdict_stats(&t, 28.2), "inside the 5–95 % spread only; median / paper = -0.27");
+        // A summary without quartiles (written before they existed) keeps the spread rule.
+        let old = SummaryStats { q25: None, q75: None, ..s };
+        assert_eq!(verdict_stats(&old, 45.0), "inside the 5–95 % spread; median / paper = 1.22");
         let one = SummaryStats::from_values(&[30.0]).unwrap();
         assert_eq!(verdict_stats(&one, 40.0), "ours / paper = 0.75");
         assert_eq!(verdict_stats(&empty(), 40.0), "not reached");

@@ -178,6 +178,8 @@
 //! | `critical_passes_mean` | Float64 | yes | passes | Mean passes to critical conditions. |
 //! | `critical_passes_median` | Float64 | yes | passes | Median passes to critical conditions. |
 //! | `critical_passes_p05` | Float64 | yes | passes | 5th percentile of passes to critical conditions. |
+//! | `critical_passes_q25` | Float64 | yes | passes | 25th percentile (lower quartile) of passes to critical conditions. |
+//! | `critical_passes_q75` | Float64 | yes | passes | 75th percentile (upper quartile) of passes to critical conditions. |
 //! | `critical_passes_p95` | Float64 | yes | passes | 95th percentile of passes to critical conditions. |
 //! | `critical_passes_ci95_lo` | Float64 | yes | passes | Lower end of the 95 % CI of the mean passes to critical conditions. |
 //! | `critical_passes_ci95_hi` | Float64 | yes | passes | Upper end of that CI. |
@@ -185,6 +187,8 @@
 //! | `failure_passes_mean` | Float64 | yes | passes | Mean passes to failure conditions. |
 //! | `failure_passes_median` | Float64 | yes | passes | Median passes to failure conditions. |
 //! | `failure_passes_p05` | Float64 | yes | passes | 5th percentile of passes to failure conditions. |
+//! | `failure_passes_q25` | Float64 | yes | passes | 25th percentile (lower quartile) of passes to failure conditions. |
+//! | `failure_passes_q75` | Float64 | yes | passes | 75th percentile (upper quartile) of passes to failure conditions. |
 //! | `failure_passes_p95` | Float64 | yes | passes | 95th percentile of passes to failure conditions. |
 //! | `failure_passes_ci95_lo` | Float64 | yes | passes | Lower end of the 95 % CI of the mean passes to failure conditions. |
 //! | `failure_passes_ci95_hi` | Float64 | yes | passes | Upper end of that CI. |
@@ -192,6 +196,8 @@
 //! | `plrf_percent_mean` | Float64 | yes | % | Mean PLRF (Eq 18). |
 //! | `plrf_percent_median` | Float64 | yes | % | Median PLRF. |
 //! | `plrf_percent_p05` | Float64 | yes | % | 5th percentile of PLRF. |
+//! | `plrf_percent_q25` | Float64 | yes | % | 25th percentile (lower quartile) of PLRF. |
+//! | `plrf_percent_q75` | Float64 | yes | % | 75th percentile (upper quartile) of PLRF. |
 //! | `plrf_percent_p95` | Float64 | yes | % | 95th percentile of PLRF. |
 //! | `plrf_percent_ci95_lo` | Float64 | yes | % | Lower end of the 95 % CI of the mean PLRF. |
 //! | `plrf_percent_ci95_hi` | Float64 | yes | % | Upper end of that CI. |
@@ -199,6 +205,8 @@
 //! | `se_percent_mean` | Float64 | yes | % | Mean SE (Eq 19). |
 //! | `se_percent_median` | Float64 | yes | % | Median SE. |
 //! | `se_percent_p05` | Float64 | yes | % | 5th percentile of SE. |
+//! | `se_percent_q25` | Float64 | yes | % | 25th percentile (lower quartile) of SE. |
+//! | `se_percent_q75` | Float64 | yes | % | 75th percentile (upper quartile) of SE. |
 //! | `se_percent_p95` | Float64 | yes | % | 95th percentile of SE. |
 //! | `se_percent_ci95_lo` | Float64 | yes | % | Lower end of the 95 % CI of the mean SE. |
 //! | `se_percent_ci95_hi` | Float64 | yes | % | Upper end of that CI. |
@@ -253,7 +261,7 @@ use crate::{Error, Result};
 
 /// Version of the table schemas, `wlppm.schema_version` in every file. Bump on any change to
 /// a column (name, type, nullability, meaning).
-pub const SCHEMA_VERSION: &str = "1";
+pub const SCHEMA_VERSION: &str = "2";
 
 /// File name of the summary document.
 pub const SUMMARY_FILE: &str = "summary.json";

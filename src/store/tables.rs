@@ -161,6 +161,10 @@ table! {
         critical_passes_median: Option<f64> ["passes"],
         /// 5th percentile of passes to critical conditions.
         critical_passes_p05: Option<f64> ["passes"],
+        /// 25th percentile (lower quartile) of passes to critical conditions.
+        critical_passes_q25: Option<f64> ["passes"],
+        /// 75th percentile (upper quartile) of passes to critical conditions.
+        critical_passes_q75: Option<f64> ["passes"],
         /// 95th percentile of passes to critical conditions.
         critical_passes_p95: Option<f64> ["passes"],
         /// Lower end of the 95 % CI of the mean passes to critical conditions.
@@ -175,6 +179,10 @@ table! {
         failure_passes_median: Option<f64> ["passes"],
         /// 5th percentile of passes to failure conditions.
         failure_passes_p05: Option<f64> ["passes"],
+        /// 25th percentile (lower quartile) of passes to failure conditions.
+        failure_passes_q25: Option<f64> ["passes"],
+        /// 75th percentile (upper quartile) of passes to failure conditions.
+        failure_passes_q75: Option<f64> ["passes"],
         /// 95th percentile of passes to failure conditions.
         failure_passes_p95: Option<f64> ["passes"],
         /// Lower end of the 95 % CI of the mean passes to failure conditions.
@@ -189,6 +197,10 @@ table! {
         plrf_percent_median: Option<f64> ["%"],
         /// 5th percentile of PLRF.
         plrf_percent_p05: Option<f64> ["%"],
+        /// 25th percentile (lower quartile) of PLRF.
+        plrf_percent_q25: Option<f64> ["%"],
+        /// 75th percentile (upper quartile) of PLRF.
+        plrf_percent_q75: Option<f64> ["%"],
         /// 95th percentile of PLRF.
         plrf_percent_p95: Option<f64> ["%"],
         /// Lower end of the 95 % CI of the mean PLRF.
@@ -203,6 +215,10 @@ table! {
         se_percent_median: Option<f64> ["%"],
         /// 5th percentile of SE.
         se_percent_p05: Option<f64> ["%"],
+        /// 25th percentile (lower quartile) of SE.
+        se_percent_q25: Option<f64> ["%"],
+        /// 75th percentile (upper quartile) of SE.
+        se_percent_q75: Option<f64> ["%"],
         /// 95th percentile of SE.
         se_percent_p95: Option<f64> ["%"],
         /// Lower end of the 95 % CI of the mean SE.
@@ -518,16 +534,19 @@ fn ci_lo(s: &SummaryStats) -> Option<f64> {
 fn ci_hi(s: &SummaryStats) -> Option<f64> {
     s.ci95.map(|c| c[1])
 }
+#[allow(clippy::too_many_arguments)]
 fn stats(
     mean: Option<f64>,
     median: Option<f64>,
     p05: Option<f64>,
+    q25: Option<f64>,
+    q75: Option<f64>,
     p95: Option<f64>,
     lo: Option<f64>,
     hi: Option<f64>,
     n: u32,
 ) -> SummaryStats {
-    SummaryStats { mean, median, p05, p95, ci95: lo.zip(hi).map(|(l, h)| [l, h]), n }
+    SummaryStats { mean, median, p05, q25, q75, p95, ci95: lo.zip(hi).map(|(l, h)| [l, h]), n }
 }
 
 fn parse_mode(s: &Option<String>) -> Result<Option<FailureMode>> {
@@ -559,6 +578,8 @@ impl GroupSummaryRow {
             critical_passes_mean: c.mean,
             critical_passes_median: c.median,
             critical_passes_p05: c.p05,
+            critical_passes_q25: c.q25,
+            critical_passes_q75: c.q75,
             critical_passes_p95: c.p95,
             critical_passes_ci95_lo: ci_lo(c),
             critical_passes_ci95_hi: ci_hi(c),
@@ -566,6 +587,8 @@ impl GroupSummaryRow {
             failure_passes_mean: f.mean,
             failure_passes_median: f.median,
             failure_passes_p05: f.p05,
+            failure_passes_q25: f.q25,
+            failure_passes_q75: f.q75,
             failure_passes_p95: f.p95,
             failure_passes_ci95_lo: ci_lo(f),
             failure_passes_ci95_hi: ci_hi(f),
@@ -573,6 +596,8 @@ impl GroupSummaryRow {
             plrf_percent_mean: p.mean,
             plrf_percent_median: p.median,
             plrf_percent_p05: p.p05,
+            plrf_percent_q25: p.q25,
+            plrf_percent_q75: p.q75,
             plrf_percent_p95: p.p95,
             plrf_percent_ci95_lo: ci_lo(p),
             plrf_percent_ci95_hi: ci_hi(p),
@@ -580,6 +605,8 @@ impl GroupSummaryRow {
             se_percent_mean: s.mean,
             se_percent_median: s.median,
             se_percent_p05: s.p05,
+            se_percent_q25: s.q25,
+            se_percent_q75: s.q75,
             se_percent_p95: s.p95,
             se_percent_ci95_lo: ci_lo(s),
             se_percent_ci95_hi: ci_hi(s),
@@ -601,6 +628,8 @@ impl GroupSummaryRow {
                 self.critical_passes_mean,
                 self.critical_passes_median,
                 self.critical_passes_p05,
+                self.critical_passes_q25,
+                self.critical_passes_q75,
                 self.critical_passes_p95,
                 self.critical_passes_ci95_lo,
                 self.critical_passes_ci95_hi,
@@ -610,6 +639,8 @@ impl GroupSummaryRow {
                 self.failure_passes_mean,
                 self.failure_passes_median,
                 self.failure_passes_p05,
+                self.failure_passes_q25,
+                self.failure_passes_q75,
                 self.failure_passes_p95,
                 self.failure_passes_ci95_lo,
                 self.failure_passes_ci95_hi,
@@ -619,6 +650,8 @@ impl GroupSummaryRow {
                 self.plrf_percent_mean,
                 self.plrf_percent_median,
                 self.plrf_percent_p05,
+                self.plrf_percent_q25,
+                self.plrf_percent_q75,
                 self.plrf_percent_p95,
                 self.plrf_percent_ci95_lo,
                 self.plrf_percent_ci95_hi,
@@ -628,6 +661,8 @@ impl GroupSummaryRow {
                 self.se_percent_mean,
                 self.se_percent_median,
                 self.se_percent_p05,
+                self.se_percent_q25,
+                self.se_percent_q75,
                 self.se_percent_p95,
                 self.se_percent_ci95_lo,
                 self.se_percent_ci95_hi,
