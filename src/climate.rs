@@ -27,6 +27,38 @@ pub struct Climate {
     /// Calendar month (1–12) of the highest temperature, U0 (paper: July, 7).
     #[serde(default = "default_warmest_month")]
     pub warmest_month: u32,
+    /// How an increment spanning several months is given its temperature.
+    #[serde(default)]
+    pub increment_temperature: IncrementTemperature,
+}
+
+/// The air temperature of an increment longer than a month.
+///
+/// The paper ("Temperature of the asphalt layer"): "for simulation time increments of longer than
+/// 1 month, the air temperature was determined by averaging the appropriate monthly temperatures
+/// together". `averaged` is that rule: one temperature, the time-weighted mean of the Eq 1 monthly
+/// values the increment spans, and one material state at the increment's mid-time for all its
+/// passes. `per-month` evaluates each calendar month (or part) of the increment separately with
+/// its own temperature and age and sums the damage — more resolution than the paper used. For
+/// 1-month increments aligned with the calendar the two agree (to rounding).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IncrementTemperature {
+    /// Each month of an increment separately.
+    #[default]
+    PerMonth,
+    /// One temperature per increment: the mean of its months (the paper's rule).
+    Averaged,
+}
+
+impl IncrementTemperature {
+    /// The study-file spelling.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            IncrementTemperature::PerMonth => "per-month",
+            IncrementTemperature::Averaged => "averaged",
+        }
+    }
 }
 
 fn default_warmest_month() -> u32 {
@@ -36,7 +68,7 @@ fn default_warmest_month() -> u32 {
 impl Climate {
     /// A constant climate (T_max = T_min), as in the paper's simplified case study.
     pub fn constant(air_c: f64) -> Self {
-        Climate { air_max_c: air_c, air_min_c: air_c, warmest_month: 7 }
+        Climate { air_max_c: air_c, air_min_c: air_c, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth }
     }
 
     /// Eq 1: monthly mean air temperature (°C) of calendar month `u` (1 = January).
@@ -116,7 +148,7 @@ mod tests {
 
     #[test]
     fn eq1_extremes_at_warmest_and_coldest_month() {
-        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7 };
+        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
         assert_abs_diff_eq!(c.air_temperature_of_calendar_month(7), 18.0, epsilon = 1e-12);
         assert_abs_diff_eq!(c.air_temperature_of_calendar_month(1), 4.0, epsilon = 1e-12);
         // cos(±π/2) = 0 three months either side of the peak: the annual mean.
@@ -129,7 +161,7 @@ mod tests {
 
     #[test]
     fn eq1_annual_mean_is_midpoint() {
-        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7 };
+        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
         assert_abs_diff_eq!(c.mean_air_temperature(0, 12), 11.0, epsilon = 1e-12);
         assert_abs_diff_eq!(c.mean_air_temperature(5, 24), 11.0, epsilon = 1e-12);
         // A two-month increment averages June and July: (18 + 11 + 7·cos(π/6))/2.
@@ -139,7 +171,7 @@ mod tests {
 
     #[test]
     fn fractional_month_means_weight_by_time() {
-        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7 };
+        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
         // Half of January (4 °C) and a whole February.
         let feb = c.air_temperature(1);
         assert_abs_diff_eq!(c.mean_air_temperature_between(0.5, 2.0), (0.5 * 4.0 + feb) / 1.5, epsilon = 1e-12);
@@ -167,7 +199,7 @@ mod tests {
 
     #[test]
     fn problems_are_reported() {
-        let bad = Climate { air_max_c: 3.0, air_min_c: f64::NAN, warmest_month: 13 };
+        let bad = Climate { air_max_c: 3.0, air_min_c: f64::NAN, warmest_month: 13, increment_temperature: IncrementTemperature::PerMonth };
         let p = bad.problems();
         assert!(p.iter().any(|(f, _)| *f == "air_min_c"));
         assert!(p.iter().any(|(f, _)| *f == "warmest_month"));

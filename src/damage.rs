@@ -59,6 +59,41 @@ impl SubgradeRutLaw {
     }
 }
 
+/// How a sub-section's Miner damage D is mapped onto the discrete modulus levels of Eq 16.
+///
+/// The paper: "the modulus of the asphalt layer was degraded in 10 % steps (9 increments
+/// altogether)" — it does not say when a step is taken. With 9 levels (1.0, 0.9, …, 0.2):
+///
+/// * `nearest`: the level whose ratio is nearest to Eq 16's, so a sub-section drops to 0.9 at
+///   D ≈ 0.033, where Eq 16 still gives 0.95 (half a step early).
+/// * `when-reached`: a level is taken once Eq 16 has reached it (0.9 at D = 0.065, 0.8 at
+///   D = 0.139, …): the modulus used is never lower than Eq 16's.
+/// * `continuous`: the influence functions are interpolated linearly between the two levels
+///   adjacent to Eq 16's ratio (the same linear interpolation the paper uses across sub-section
+///   boundaries), so the modulus follows Eq 16 without steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModulusStepping {
+    /// Nearest level (the default so far).
+    #[default]
+    Nearest,
+    /// Drop a level once Eq 16 reaches it.
+    WhenReached,
+    /// Linear interpolation between the adjacent levels.
+    Continuous,
+}
+
+impl ModulusStepping {
+    /// The study-file spelling.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ModulusStepping::Nearest => "nearest",
+            ModulusStepping::WhenReached => "when-reached",
+            ModulusStepping::Continuous => "continuous",
+        }
+    }
+}
+
 /// Eq 16 modulus degradation with its discretisation into levels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -67,12 +102,25 @@ pub struct ModulusDegradation {
     pub residual_ratio: f64,
     /// Number of discrete levels from 1.0 down to `residual_ratio` inclusive (paper: 9).
     pub levels: usize,
+    /// When a level is taken (see [`ModulusStepping`]).
+    #[serde(default)]
+    pub stepping: ModulusStepping,
 }
 
 impl Default for ModulusDegradation {
     fn default() -> Self {
-        ModulusDegradation { residual_ratio: 0.2, levels: 9 }
+        ModulusDegradation { residual_ratio: 0.2, levels: 9, stepping: ModulusStepping::Nearest }
     }
+}
+
+/// A sub-section's position on the level ladder: level `lower` and the weight `frac` ∈ [0, 1) of
+/// the next more damaged level (`frac` = 0 except with [`ModulusStepping::Continuous`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LevelPosition {
+    /// The less damaged of the two adjacent levels.
+    pub lower: usize,
+    /// Weight of level `lower + 1` in the linear interpolation (0 = exactly level `lower`).
+    pub frac: f64,
 }
 
 impl ModulusDegradation {
@@ -105,6 +153,45 @@ impl ModulusDegradation {
         // Round half down: level k covers ratios within half a step of its own.
         let k = (x - 0.5).ceil().max(0.0) as usize;
         k.min(self.levels - 1)
+    }
+
+    /// The most damaged level whose ratio Eq 16 has reached at damage `d` (ratio(d) ≤ its
+    /// ratio): the level ratio is never below Eq 16's. A relative 1e-12 of a step absorbs the
+    /// rounding of exp/ln at the exact level damages.
+    pub fn level_reached(&self, d: f64) -> usize {
+        if self.levels <= 1 {
+            return 0;
+        }
+        let step = (1.0 - self.residual_ratio) / (self.levels - 1) as f64;
+        let x = (1.0 - self.ratio(d)) / step;
+        ((x + 1e-12).floor().max(0.0) as usize).min(self.levels - 1)
+    }
+
+    /// The position on the level ladder at damage `d` under this degradation's stepping.
+    pub fn position(&self, d: f64) -> LevelPosition {
+        match self.stepping {
+            ModulusStepping::Nearest => LevelPosition { lower: self.level(d), frac: 0.0 },
+            ModulusStepping::WhenReached => LevelPosition { lower: self.level_reached(d), frac: 0.0 },
+            ModulusStepping::Continuous => {
+                if self.levels <= 1 {
+                    return LevelPosition::default();
+                }
+                let step = (1.0 - self.residual_ratio) / (self.levels - 1) as f64;
+                let x = ((1.0 - self.ratio(d)) / step).max(0.0);
+                let lower = (x.floor() as usize).min(self.levels - 1);
+                let frac = if lower + 1 >= self.levels { 0.0 } else { (x - lower as f64).clamp(0.0, 1.0) };
+                LevelPosition { lower, frac }
+            }
+        }
+    }
+
+    /// The modulus ratio of a ladder position: the level ratios interpolated linearly.
+    pub fn position_ratio(&self, p: LevelPosition) -> f64 {
+        if p.frac == 0.0 {
+            self.level_ratio(p.lower)
+        } else {
+            (1.0 - p.frac) * self.level_ratio(p.lower) + p.frac * self.level_ratio(p.lower + 1)
+        }
     }
 }
 
@@ -425,6 +512,53 @@ mod tests {
                 assert!((m.level_ratio(l) - r).abs() <= (m.level_ratio(other) - r).abs() + 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn when_reached_never_gives_a_lower_ratio_than_eq16_and_steps_at_the_level_damages() {
+        let m = ModulusDegradation { stepping: ModulusStepping::WhenReached, ..Default::default() };
+        for i in 0..=3000 {
+            let d = i as f64 / 2000.0;
+            let p = m.position(d);
+            assert_eq!(p.frac, 0.0);
+            let r = m.position_ratio(p);
+            assert!(r >= m.ratio(d) - 1e-12, "D = {d}: level ratio {r} < Eq 16 {}", m.ratio(d));
+            // …and it is the lowest level that is not below Eq 16 (one step down would be).
+            if p.lower + 1 < m.levels {
+                assert!(m.level_ratio(p.lower + 1) < m.ratio(d) + 1e-12, "D = {d}");
+            }
+        }
+        // Level k is taken at D_k = ln(1 − 0.1k)/ln 0.2 (closed form of Eq 16): 0.0655, 0.1386, …
+        for k in 1..9usize {
+            let dk = (1.0 - 0.1 * k as f64).ln() / 0.2f64.ln();
+            assert_eq!(m.level_reached(dk * (1.0 + 1e-9)), k, "just after D_{k} = {dk}");
+            assert_eq!(m.level_reached(dk * (1.0 - 1e-6)), k - 1, "just before D_{k} = {dk}");
+        }
+        assert!((0.9f64.ln() / 0.2f64.ln() - 0.0655).abs() < 1e-4);
+        // Nearest drops to 0.9 already at ratio 0.95 (D = ln 0.95 / ln 0.2 = 0.0319).
+        let nearest = ModulusDegradation::default();
+        let d = 0.033;
+        assert_eq!(nearest.level(d), 1);
+        assert_eq!(m.level_reached(d), 0);
+    }
+
+    #[test]
+    fn continuous_stepping_interpolates_between_adjacent_levels_to_eq16() {
+        let m = ModulusDegradation { stepping: ModulusStepping::Continuous, ..Default::default() };
+        for i in 0..=2000 {
+            let d = i as f64 / 1500.0;
+            let p = m.position(d);
+            assert!((0.0..1.0).contains(&p.frac) && p.lower < m.levels);
+            // Equally spaced levels: interpolating the level ratios gives Eq 16 itself.
+            assert_relative_eq!(m.position_ratio(p), m.ratio(d), epsilon = 1e-12);
+            assert!(m.level_ratio(p.lower) >= m.ratio(d) - 1e-12);
+        }
+        assert_eq!(m.position(0.0), LevelPosition { lower: 0, frac: 0.0 });
+        assert_eq!(m.position(2.0), LevelPosition { lower: 8, frac: 0.0 });
+        // E/E0 = 0.85 (D = ln 0.85/ln 0.2) is half-way between levels 1 (0.9) and 2 (0.8).
+        let p = m.position(0.85f64.ln() / 0.2f64.ln());
+        assert_eq!(p.lower, 1);
+        assert_relative_eq!(p.frac, 0.5, epsilon = 1e-9);
     }
 
     #[test]

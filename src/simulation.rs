@@ -45,8 +45,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::aggregate::{percentile_select, Criteria};
-use crate::climate::{Climate, HOURS_PER_MONTH};
-use crate::damage::{self, CycleCounting, ModulusDegradation, RainflowCycle, SubgradeRutLaw};
+use crate::climate::{Climate, IncrementTemperature, HOURS_PER_MONTH};
+use crate::damage::{self, CycleCounting, LevelPosition, ModulusDegradation, ModulusStepping, RainflowCycle, SubgradeRutLaw};
 use crate::materials::{Asphalt, FatigueLaw, MixDesign};
 use crate::profile::{IriFilter, Levels};
 use crate::vehicle::{Fleet, LoadMode, QuarterCarSim, Tyre};
@@ -451,8 +451,17 @@ pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> 
 
 /// The climate slices of an increment spanning months [t0, t1) of traffic: calendar-month
 /// pieces, merged where neither temperature nor age differs (no ageing and equal temperature).
+///
+/// With [`IncrementTemperature::Averaged`] (the paper's rule for increments longer than a month)
+/// the increment is one slice: the time-weighted mean of its months' Eq 1 temperatures, at the
+/// age of the increment's mid-time.
 fn slices(config: &InstanceConfig, t0_months: f64, t1_months: f64, passes: f64) -> Vec<Slice> {
     let span = t1_months - t0_months;
+    if config.climate.increment_temperature == IncrementTemperature::Averaged && span > 0.0 {
+        let air = config.climate.mean_air_temperature_between(t0_months, t1_months);
+        let hours = 0.5 * (t0_months + t1_months) * HOURS_PER_MONTH;
+        return vec![Slice { air_c: air, hours, passes }];
+    }
     let mut out: Vec<Slice> = Vec::new();
     let mut t = t0_months;
     while t < t1_months - 1e-12 {
@@ -531,7 +540,7 @@ pub fn run_instance(
     let mut rut_a = vec![0.0; n];
     let mut rut_s = vec![0.0; n];
     let mut fat = vec![0.0; n];
-    let mut mod_level = vec![0usize; n_sub];
+    let mut mod_level = vec![LevelPosition::default(); n_sub];
 
     // Increment plan.
     let months_per_pass = 12.0 / config.traffic.passes_per_year;
@@ -568,7 +577,7 @@ pub fn run_instance(
     let mut pending: Vec<f64> = config.snapshot_passes.clone();
     pending.sort_by(f64::total_cmp);
     // The section's state (the damage arrays change every increment; the rest is fixed).
-    let snap = |passes, road: &[f64], rut_a: &[f64], rut_s: &[f64], fat: &[f64], mod_level: &[usize]| {
+    let snap = |passes, road: &[f64], rut_a: &[f64], rut_s: &[f64], fat: &[f64], mod_level: &[LevelPosition]| {
         snapshot(
             passes,
             &road[i0..i0 + n],
@@ -599,6 +608,11 @@ pub fn run_instance(
     let mut inc_rut_a = vec![0.0; n];
     let mut inc_rut_s = vec![0.0; n];
     let mut inc_fat = vec![0.0; n];
+    // Continuous modulus stepping: per-sub-section interpolated functions (unused otherwise).
+    let continuous = config.damage.modulus_feedback && config.damage.degradation.stepping == ModulusStepping::Continuous;
+    let mut sub_sets: Vec<InfluenceSet> = vec![InfluenceSet::default(); if continuous { n_sub } else { 0 }];
+    let mut sub_positive: Vec<(usize, usize)> = vec![(1, 1); sub_sets.len()];
+    let mut sub_caps: Vec<PeakCaps> = (0..sub_sets.len()).map(|_| PeakCaps::default()).collect();
 
     let mut passes_done = 0.0;
     let mut stopped = false;
@@ -615,7 +629,11 @@ pub fn run_instance(
         // Which (thickness, modulus) level pairs occur.
         let mut present = vec![false; n_t * n_m];
         for s in 0..n_sub {
-            present[levels.index[s] * n_m + mod_level[s]] = true;
+            let p = mod_level[s];
+            present[levels.index[s] * n_m + p.lower] = true;
+            if p.frac > 0.0 {
+                present[levels.index[s] * n_m + p.lower + 1] = true;
+            }
         }
 
         // After the model-validity stop the state is held (see `Criteria::stop_rut_mm`).
@@ -683,16 +701,44 @@ pub fn run_instance(
                         damage::tail_cap(&set.strain_subgrade, &mut caps[idx].subgrade);
                     }
                 }
+                // Continuous stepping: each part-way sub-section gets the linear interpolation of
+                // its two adjacent levels' functions (see `damage::ModulusStepping`).
+                if continuous {
+                    for s in 0..n_sub {
+                        let p = mod_level[s];
+                        if p.frac > 0.0 {
+                            let t = levels.index[s];
+                            let lo = table[t * n_m + p.lower].as_ref().expect("present level filled");
+                            let hi = table[t * n_m + p.lower + 1].as_ref().expect("present level filled");
+                            interpolate_set(&mut sub_sets[s], lo, hi, p.frac);
+                            let set = &sub_sets[s];
+                            sub_positive[s] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
+                            damage::tail_cap(&set.strain_bottom, &mut sub_caps[s].bottom);
+                            damage::tail_cap(&set.strain_subgrade, &mut sub_caps[s].subgrade);
+                        }
+                    }
+                }
+                let fns: Vec<SubFns<'_>> = (0..n_sub)
+                    .map(|s| {
+                        let p = mod_level[s];
+                        if p.frac > 0.0 {
+                            SubFns { set: &sub_sets[s], positive: sub_positive[s], caps: &sub_caps[s] }
+                        } else {
+                            let idx = levels.index[s] * n_m + p.lower;
+                            SubFns {
+                                set: table[idx].as_ref().expect("influence functions of every present level pair are filled"),
+                                positive: positive[idx],
+                                caps: &caps[idx],
+                            }
+                        }
+                    })
+                    .collect();
                 accumulate(
                     &forces,
                     i0 - i_cap,
                     &blend,
                     &levels.index,
-                    &mod_level,
-                    n_m,
-                    &table,
-                    &positive,
-                    &caps,
+                    &fns,
                     f_max,
                     &lambda_by_t,
                     dx / veh.speed_m_per_s,
@@ -754,6 +800,25 @@ pub fn run_instance(
     Ok(Outcome { history, critical: lives.critical, failure: lives.failure, snapshots, warnings })
 }
 
+/// The influence functions one sub-section uses in an accumulation pass: a level pair's from the
+/// table, or (continuous modulus stepping) its own interpolation of two adjacent levels.
+struct SubFns<'a> {
+    set: &'a InfluenceSet,
+    positive: (usize, usize),
+    caps: &'a PeakCaps,
+}
+
+/// `out = (1 − f)·lo + f·hi` for each of the three functions (a shorter one padded with zeros).
+fn interpolate_set(out: &mut InfluenceSet, lo: &InfluenceSet, hi: &InfluenceSet, f: f64) {
+    let w = 1.0 - f;
+    let n = lo.strain_bottom.len().max(hi.strain_bottom.len());
+    blend_into(&mut out.strain_bottom, &lo.strain_bottom, &hi.strain_bottom, w, n);
+    let n = lo.strain_subgrade.len().max(hi.strain_subgrade.len());
+    blend_into(&mut out.strain_subgrade, &lo.strain_subgrade, &hi.strain_subgrade, w, n);
+    let n = lo.viscous_unit.len().max(hi.viscous_unit.len());
+    blend_into(&mut out.viscous_unit, &lo.viscous_unit, &hi.viscous_unit, w, n);
+}
+
 /// Tail bounds ([`damage::tail_cap`]) of one level pair's strain influence functions.
 #[derive(Default)]
 struct PeakCaps {
@@ -772,8 +837,8 @@ struct Scratch {
 /// Adds one vehicle's passes in one climate slice to the increment's damage.
 ///
 /// `forces[i]` is the tyre force with the wheel at road sample `i`; section point `j` is road
-/// sample `i0 + j`. `table[t·n_m + m]` holds the influence functions of thickness level `t` at
-/// modulus level `m` (filled for every pair present), `lambda_by_t[t]` the asphalt viscosity of
+/// sample `i0 + j`. `fns[s]` holds the influence functions of sub-section `s` (thickness level
+/// `thick_level[s]` at its modulus level), `lambda_by_t[t]` the asphalt viscosity of
 /// thickness level `t`, `dt` = dx/V the time the wheel takes per sample and `weight` the passes.
 #[allow(clippy::too_many_arguments)]
 fn accumulate(
@@ -781,11 +846,7 @@ fn accumulate(
     i0: usize,
     blend: &[Blend],
     thick_level: &[usize],
-    mod_level: &[usize],
-    n_m: usize,
-    table: &[Option<InfluenceSet>],
-    positive: &[(usize, usize)],
-    caps: &[PeakCaps],
+    fns: &[SubFns<'_>],
     f_max: f64,
     lambda_by_t: &[f64],
     dt: f64,
@@ -798,10 +859,8 @@ fn accumulate(
     scratch: &mut Scratch,
 ) {
     let get = |s: usize| -> (&InfluenceSet, usize, (usize, usize), &PeakCaps) {
-        let t = thick_level[s];
-        let idx = t * n_m + mod_level[s];
-        let set = table[idx].as_ref().expect("influence functions of every present level pair are filled");
-        (set, t, positive[idx], &caps[idx])
+        let f = &fns[s];
+        (f.set, thick_level[s], f.positive, f.caps)
     };
     let law = damage_model.subgrade;
     let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
@@ -889,7 +948,7 @@ fn update_road(road: &mut [f64], initial: &[f64], i0: usize, n: usize, rut_a: &[
 }
 
 /// Eq 16 feedback: each sub-section's modulus level from the mean fatigue damage of its points.
-fn update_modulus_levels(levels: &mut [usize], fat: &[f64], blend: &[Blend], deg: &ModulusDegradation) {
+fn update_modulus_levels(levels: &mut [LevelPosition], fat: &[f64], blend: &[Blend], deg: &ModulusDegradation) {
     let mut sum = vec![0.0; levels.len()];
     let mut cnt = vec![0usize; levels.len()];
     for (j, b) in blend.iter().enumerate() {
@@ -898,7 +957,7 @@ fn update_modulus_levels(levels: &mut [usize], fat: &[f64], blend: &[Blend], deg
     }
     for s in 0..levels.len() {
         if cnt[s] > 0 {
-            levels[s] = deg.level(sum[s] / cnt[s] as f64);
+            levels[s] = deg.position(sum[s] / cnt[s] as f64);
         }
     }
 }
@@ -912,7 +971,7 @@ fn record(
     rut_a: &[f64],
     rut_s: &[f64],
     fat: &[f64],
-    mod_level: &[usize],
+    mod_level: &[LevelPosition],
     deg: &ModulusDegradation,
     criteria: &Criteria,
     iri: f64,
@@ -945,7 +1004,7 @@ fn record(
         fatigue_p95: fat_p,
         fatigue_max: fat_max,
         iri_mm_per_m: iri,
-        modulus_ratio_mean: mod_level.iter().map(|&l| deg.level_ratio(l)).sum::<f64>() / mod_level.len() as f64,
+        modulus_ratio_mean: mod_level.iter().map(|&p| deg.position_ratio(p)).sum::<f64>() / mod_level.len() as f64,
         liftoff_events: liftoffs,
     })
 }
@@ -959,7 +1018,7 @@ fn snapshot(
     fat: &[f64],
     thickness: &[f64],
     blend: &[Blend],
-    mod_level: &[usize],
+    mod_level: &[LevelPosition],
     deg: &ModulusDegradation,
 ) -> Snapshot {
     Snapshot {
@@ -969,7 +1028,7 @@ fn snapshot(
         rut_subgrade_m: rut_s.to_vec(),
         fatigue: fat.to_vec(),
         thickness_m: thickness.to_vec(),
-        modulus_ratio: blend.iter().map(|b| deg.level_ratio(mod_level[b.own])).collect(),
+        modulus_ratio: blend.iter().map(|b| deg.position_ratio(mod_level[b.own])).collect(),
     }
 }
 
@@ -977,6 +1036,7 @@ fn snapshot(
 mod tests {
     use super::*;
     use crate::vehicle::{QuarterCar, Vehicle};
+    use std::f64::consts::PI;
 
     /// A closed-form stand-in for the layered-elastic tables: bell-shaped influence functions
     /// whose size falls with modulus and thickness, so the loop can be tested on its own.
@@ -1114,6 +1174,7 @@ mod tests {
                 speed_m_per_s: 26.8,
                 share: 1.0,
                 tyre: Tyre::super_single(),
+                speed_range_m_per_s: None,
             }],
         };
         let mut inputs = random_thickness(&c);
@@ -1150,7 +1211,7 @@ mod tests {
     #[test]
     fn slices_average_months_and_merge_without_ageing() {
         let mut c = config(LoadMode::Static, 1, 1.0, false);
-        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7 };
+        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: Default::default() };
         // 1.5 months from the start of January: 2/3 of the passes in January, 1/3 in February.
         let s = slices(&c, 0.0, 1.5, 300.0);
         assert_eq!(s.len(), 2);
@@ -1161,5 +1222,34 @@ mod tests {
         let s = slices(&c, 0.0, 12.0, 1200.0);
         assert_eq!(s.len(), 7);
         assert!((s.iter().map(|x| x.passes).sum::<f64>() - 1200.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn averaged_increment_temperature_is_the_mean_of_its_months() {
+        // A 3-month increment, March–May, with ageing on (so per-month slices never merge).
+        let mut c = config(LoadMode::Static, 1, 1.0, false);
+        c.asphalt.ageing_lambda = Some(1.65e-3);
+        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: Default::default() };
+        // Eq 1 by hand: T(U) = 11 + 7 cos((U − 7)π/6) for U = 3, 4, 5: 7.5, 11, 14.5.
+        let by_hand = [11.0 + 7.0 * (-4.0 * PI / 6.0).cos(), 11.0 + 7.0 * (-3.0 * PI / 6.0).cos(), 11.0 + 7.0 * (-2.0 * PI / 6.0).cos()];
+        let per_month = slices(&c, 2.0, 5.0, 300.0);
+        assert_eq!(per_month.len(), 3);
+        for (sl, t) in per_month.iter().zip(by_hand) {
+            assert!((sl.air_c - t).abs() < 1e-12 && (sl.passes - 100.0).abs() < 1e-9);
+        }
+        assert!((per_month[1].hours - 3.5 * HOURS_PER_MONTH).abs() < 1e-9);
+        c.climate.increment_temperature = IncrementTemperature::Averaged;
+        let avg = slices(&c, 2.0, 5.0, 300.0);
+        assert_eq!(avg.len(), 1);
+        assert!((avg[0].air_c - (7.5 + 11.0 + 14.5) / 3.0).abs() < 1e-12, "{}", avg[0].air_c);
+        assert!((avg[0].passes - 300.0).abs() < 1e-12);
+        assert!((avg[0].hours - 3.5 * HOURS_PER_MONTH).abs() < 1e-9);
+        // One calendar month: both readings give the same temperature.
+        let one = slices(&c, 6.0, 7.0, 100.0);
+        c.climate.increment_temperature = IncrementTemperature::PerMonth;
+        let one_pm = slices(&c, 6.0, 7.0, 100.0);
+        assert_eq!(one.len(), 1);
+        assert_eq!(one_pm.len(), 1);
+        assert!((one[0].air_c - one_pm[0].air_c).abs() < 1e-12 && (one[0].hours - one_pm[0].hours).abs() < 1e-9);
     }
 }

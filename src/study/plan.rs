@@ -179,7 +179,20 @@ pub fn replicate_inputs(plan: &StudyPlan, surface_seed: u64, thickness_seed: u64
     let spectrum = ThicknessSpectrum::from_cov(mean, plan.thickness.cov)?;
     let mut rng = rng_from_seed(thickness_seed);
     let field = profile::thickness_field(&spectrum, mean, profile::thickness::DEFAULT_THICKNESS_POINTS, dx, &mut rng)?;
-    let thickness = field.levels(0.0, sec.length_m, sec.subsection_m, plan.thickness.levels)?;
+    let th = &plan.thickness;
+    let thickness = if th.section_mean == profile::SectionMean::Free && th.cov_basis == profile::CovBasis::AllWavelengths {
+        field.levels(0.0, sec.length_m, sec.subsection_m, th.levels)?
+    } else {
+        let pts = profile::apply_section_readings(
+            field.points(0.0, sec.length_m)?,
+            mean,
+            th.cov,
+            th.section_mean,
+            th.cov_basis,
+        )?;
+        let means = profile::subsection_means(&pts, dx, sec.subsection_m)?;
+        profile::quantize_levels(&means, th.levels)?
+    };
     Ok(ReplicateInputs { road_m, thickness })
 }
 

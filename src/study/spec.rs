@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aggregate::Criteria;
 use crate::climate::Climate;
-use crate::damage::{CycleCounting, ModulusDegradation, SubgradeRutLaw};
+use crate::damage::{CycleCounting, ModulusDegradation, ModulusStepping, SubgradeRutLaw};
 use crate::materials::{MixDesign, FATIGUE_CONSTANT_LR1132};
 use crate::simulation::{
     AsphaltLayer, DamageModel, Increments, InstanceConfig, LowerLayers, Section, Traffic, ViscousMethod,
@@ -225,6 +225,10 @@ pub struct ThicknessSpec {
     pub cov: f64,
     /// Quantisation levels. Paper: 6.
     pub levels: usize,
+    /// The evaluated section's mean: "free" (the window's own) or "nominal" (the design).
+    pub section_mean: crate::profile::SectionMean,
+    /// What `cov` is the σ/mean of: "all-wavelengths" (Eq 17) or "section" (inside the section).
+    pub cov_basis: crate::profile::CovBasis,
     /// A measured asphalt thickness (CSV `distance_m,thickness_m`, metres, spacing
     /// `section.dx_m`, covering the section from its first sample) used instead of random fields
     /// by cases with `thickness = "random"`: every replicate then shares it. Relative paths are
@@ -234,7 +238,13 @@ pub struct ThicknessSpec {
 
 impl Default for ThicknessSpec {
     fn default() -> Self {
-        ThicknessSpec { cov: 0.067, levels: 6, thickness_file: None }
+        ThicknessSpec {
+            cov: 0.067,
+            levels: 6,
+            section_mean: Default::default(),
+            cov_basis: Default::default(),
+            thickness_file: None,
+        }
     }
 }
 
@@ -269,6 +279,9 @@ pub struct DamageSpec {
     pub modulus_residual_ratio: f64,
     /// Modulus levels from 1 down to (E/E0)_c. Paper: 9.
     pub modulus_levels: usize,
+    /// When a sub-section takes a modulus level: "nearest", "when-reached" or "continuous"
+    /// ([`ModulusStepping`]; the paper does not say).
+    pub modulus_stepping: ModulusStepping,
     /// "elastic-viscous-analogy" (default) or "deviator-integral".
     pub viscous_method: ViscousMethod,
 }
@@ -281,6 +294,7 @@ impl Default for DamageSpec {
             modulus_feedback: true,
             modulus_residual_ratio: 0.2,
             modulus_levels: 9,
+            modulus_stepping: ModulusStepping::Nearest,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
         }
     }
@@ -298,6 +312,18 @@ pub struct FleetSpec {
     /// Explicit vehicles (instead of a preset).
     #[serde(default)]
     pub vehicles: Option<Vec<Vehicle>>,
+    /// Speeds per vehicle band: n equally spaced speeds inside each band's
+    /// `speed_range_m_per_s`, sharing its traffic (default 1: the band's own speed).
+    #[serde(default = "d_one")]
+    pub speeds_per_band: u32,
+    /// A suspension damping ratio ζ_s = c_s/(2√(k_s·m_s)) applied to every vehicle of the fleet
+    /// (replacing each one's own damping); `None` keeps them.
+    #[serde(default)]
+    pub suspension_damping_ratio: Option<f64>,
+}
+
+fn d_one() -> u32 {
+    1
 }
 
 /// Initial profile of a case.
@@ -610,9 +636,20 @@ const PAVEMENT: &[Field] = &[
 ];
 const SURFACE: &[Field] =
     &[opt("initial_iri_mm_per_m", Ty::Num), opt("profile_file", Ty::Str), opt("profile_channel", USIZE)];
-const THICKNESS: &[Field] = &[opt("cov", Ty::Num), opt("levels", USIZE), opt("thickness_file", Ty::Str)];
+const THICKNESS: &[Field] = &[
+    opt("cov", Ty::Num),
+    opt("levels", USIZE),
+    opt("section_mean", Ty::Enum(&["free", "nominal"])),
+    opt("cov_basis", Ty::Enum(&["all-wavelengths", "section"])),
+    opt("thickness_file", Ty::Str),
+];
 const CLIMATE: &[Field] =
-    &[req("air_max_c", Ty::Num, Ph::Num(18.0)), req("air_min_c", Ty::Num, Ph::Num(4.0)), opt("warmest_month", U32)];
+    &[
+        req("air_max_c", Ty::Num, Ph::Num(18.0)),
+        req("air_min_c", Ty::Num, Ph::Num(4.0)),
+        opt("warmest_month", U32),
+        opt("increment_temperature", Ty::Enum(&["per-month", "averaged"])),
+    ];
 const TRAFFIC: &[Field] = &[
     opt("passes_per_year", Ty::Num),
     req("horizon_passes", Ty::Num, Ph::Num(1e6)),
@@ -625,6 +662,7 @@ const DAMAGE: &[Field] = &[
     opt("modulus_feedback", Ty::Bool),
     opt("modulus_residual_ratio", Ty::Num),
     opt("modulus_levels", USIZE),
+    opt("modulus_stepping", Ty::Enum(&["nearest", "when-reached", "continuous"])),
     opt("viscous_method", Ty::Enum(&["elastic-viscous-analogy", "deviator-integral"])),
 ];
 const CRITERIA: &[Field] = &[
@@ -642,8 +680,10 @@ const SUSPENSION: &[Field] = &[
     req("sprung_mass_kg", Ty::Num, Ph::Num(4500.0)),
     req("unsprung_mass_kg", Ty::Num, Ph::Num(500.0)),
     req("suspension_stiffness_n_per_m", Ty::Num, Ph::Num(1.6e6)),
-    req("suspension_damping_ns_per_m", Ty::Num, Ph::Num(15e3)),
+    opt("suspension_damping_ns_per_m", Ty::Num),
+    opt("suspension_damping_ratio", Ty::Num),
     req("tyre_stiffness_n_per_m", Ty::Num, Ph::Num(3.5e6)),
+    opt("tyre_damping_ns_per_m", Ty::Num),
 ];
 const RADIUS: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108))];
 const DUAL: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108)), req("spacing_m", Ty::Num, Ph::Num(0.35))];
@@ -654,11 +694,14 @@ const VEHICLE: &[Field] = &[
     req("speed_m_per_s", Ty::Num, Ph::Num(20.0)),
     req("share", Ty::Num, Ph::Num(1.0)),
     req("tyre", TYRE, AUTO),
+    opt("speed_range_m_per_s", Ty::List(&Ty::Num)),
 ];
 const FLEET: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
     opt("preset", Ty::Enum(&["minor-road", "simplified-case"])),
     opt("vehicles", Ty::Tables(VEHICLE)),
+    opt("speeds_per_band", U32),
+    opt("suspension_damping_ratio", Ty::Num),
 ];
 const CASE: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
@@ -1542,7 +1585,22 @@ fn validate_with(
             },
             (None, Some(v)) => {
                 for (j, veh) in v.iter().enumerate() {
-                    vehicle_units(&mut p, &format!("{path}.vehicles[{j}]"), veh);
+                    let vp = format!("{path}.vehicles[{j}]");
+                    vehicle_units(&mut p, &vp, veh);
+                    let sp = format!("{vp}.suspension");
+                    let abs = given(&format!("{sp}.suspension_damping_ns_per_m"));
+                    let ratio = veh.suspension.suspension_damping_ratio.is_some();
+                    if present.is_some() && abs == ratio && fs.suspension_damping_ratio.is_none() {
+                        p.bad(
+                            &format!("{sp}.suspension_damping_ns_per_m"),
+                            if abs {
+                                "give either suspension_damping_ns_per_m or suspension_damping_ratio, not both".into()
+                            } else {
+                                "missing: give suspension_damping_ns_per_m (e.g. 15e3) or suspension_damping_ratio (e.g. 0.1)".into()
+                            },
+                            None,
+                        );
+                    }
                 }
                 Some(Fleet { vehicles: v.clone() })
             }
@@ -1551,9 +1609,34 @@ fn validate_with(
                 None
             }
         };
-        if let Some(fleet) = fleet {
+        if let Some(mut fleet) = fleet {
+            if let Some(z) = fs.suspension_damping_ratio {
+                for v in &mut fleet.vehicles {
+                    v.suspension.suspension_damping_ratio = Some(z);
+                }
+            }
             if let Err(e) = fleet.validate(&src, &format!("{path}.vehicles")) {
                 p.absorb(e);
+            }
+            // A damping ratio becomes the absolute c_s = 2ζ√(k_s·m_s) everything downstream uses.
+            for v in &mut fleet.vehicles {
+                v.suspension = v.suspension.resolved();
+            }
+            if !(1..=10).contains(&fs.speeds_per_band) {
+                p.bad(
+                    &format!("{path}.speeds_per_band"),
+                    format!("must be in 1 … 10, got {}", fs.speeds_per_band),
+                    Some("each extra speed adds a full vehicle simulation; 3 resolves a band well"),
+                );
+            } else {
+                match fleet.with_speeds_per_band(fs.speeds_per_band) {
+                    Ok(spread) => fleet = spread,
+                    Err(problem) => p.bad(
+                        &format!("{path}.speeds_per_band"),
+                        problem,
+                        Some("give every vehicle speed_range_m_per_s = [low, high], or use speeds_per_band = 1"),
+                    ),
+                }
             }
             fleets.push((fs.name.clone(), fleet));
         }
@@ -1850,7 +1933,11 @@ fn validate_with(
             fatigue_constant: d.fatigue_constant,
             cycle_counting: d.cycle_counting,
             subgrade: f.subgrade_laws[0],
-            degradation: ModulusDegradation { residual_ratio: d.modulus_residual_ratio, levels: d.modulus_levels },
+            degradation: ModulusDegradation {
+                residual_ratio: d.modulus_residual_ratio,
+                levels: d.modulus_levels,
+                stepping: d.modulus_stepping,
+            },
             modulus_feedback: d.modulus_feedback,
             viscous_method: d.viscous_method,
         },

@@ -35,6 +35,10 @@ pub struct Vehicle {
     pub share: f64,
     /// Tyre configuration of the wheel.
     pub tyre: Tyre,
+    /// The speed band this vehicle stands for, [low, high] (m/s): used only when a fleet spreads
+    /// each band over several speeds ([`Fleet::with_speeds_per_band`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_range_m_per_s: Option<Vec<f64>>,
 }
 
 impl Vehicle {
@@ -82,6 +86,24 @@ impl Vehicle {
         if let Err(problem) = self.tyre.validate() {
             errors.push(Error::input(source_name, field("tyre"), problem, None));
         }
+        if let Some(r) = &self.speed_range_m_per_s {
+            let ok = r.len() == 2 && r.iter().all(|x| x.is_finite() && *x > 0.0) && r[0] < r[1];
+            if !ok {
+                errors.push(Error::input(
+                    source_name,
+                    field("speed_range_m_per_s"),
+                    format!("must be [low, high] with 0 < low < high (m/s), got {r:?}"),
+                    Some("e.g. [17.9, 22.4] for 40–50 mph"),
+                ));
+            } else if v.is_finite() && !(r[0]..=r[1]).contains(&v) {
+                errors.push(Error::input(
+                    source_name,
+                    field("speed_m_per_s"),
+                    format!("{v} m/s is outside the vehicle's speed_range_m_per_s {r:?}"),
+                    Some("the speed stands for its band: give one inside it"),
+                ));
+            }
+        }
     }
 }
 
@@ -103,26 +125,65 @@ impl Fleet {
                 speed_m_per_s: 22.5,
                 share: 1.0,
                 tyre: Tyre::super_single(),
+                speed_range_m_per_s: None,
             }],
         }
     }
 
     /// The minor-road fleet of the parameter study (paper Appendix; docs/model.md §2).
+    ///
+    /// Speed bands (paper Appendix): ≤ 30, 30–40, 40–50, 50–60 mph = ≤ 13.4, 13.4–17.9,
+    /// 17.9–22.4, 22.4–26.8 m/s; the lowest band's lower end is not printed and is read as
+    /// 20 mph (8.9 m/s), the end that puts its mid-point at the 11.2 m/s used. Each band drives at
+    /// its mid-point (rounded to 0.1 m/s) unless the fleet spreads it
+    /// ([`Fleet::with_speeds_per_band`]).
     pub fn minor_road() -> Self {
-        let bands = [(0.396e6, 11.2, 0.05), (0.817e6, 15.6, 0.19), (1.616e6, 20.1, 0.48), (1.017e6, 24.6, 0.28)];
+        let bands = [
+            (0.396e6, 11.2, 0.05, [8.9, 13.4]),
+            (0.817e6, 15.6, 0.19, [13.4, 17.9]),
+            (1.616e6, 20.1, 0.48, [17.9, 22.4]),
+            (1.017e6, 24.6, 0.28, [22.4, 26.8]),
+        ];
         Fleet {
             vehicles: bands
                 .iter()
                 .enumerate()
-                .map(|(i, &(ks, v, share))| Vehicle {
+                .map(|(i, &(ks, v, share, range))| Vehicle {
                     name: format!("band-{}", i + 1),
                     suspension: QuarterCar::steel().with_suspension_stiffness(ks),
                     speed_m_per_s: v,
                     share,
                     tyre: Tyre::dual(),
+                    speed_range_m_per_s: Some(range.to_vec()),
                 })
                 .collect(),
         }
+    }
+
+    /// Each vehicle spread over `n` equally spaced speeds inside its band: the mid-points of `n`
+    /// equal parts of `speed_range_m_per_s`, each with 1/n of the vehicle's share, named
+    /// `<name>-v1` … `<name>-vn`. `n = 1` returns the fleet unchanged (the band's own speed).
+    /// Errors name the vehicle without a range.
+    pub fn with_speeds_per_band(&self, n: u32) -> std::result::Result<Fleet, String> {
+        if n <= 1 {
+            return Ok(self.clone());
+        }
+        let mut vehicles = Vec::with_capacity(self.vehicles.len() * n as usize);
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let Some([lo, hi]) = v.speed_range_m_per_s.as_deref().and_then(|r| <[f64; 2]>::try_from(r).ok()) else {
+                return Err(format!("vehicles[{i}] ({}) has no speed_range_m_per_s = [low, high]", v.name));
+            };
+            for k in 0..n {
+                let speed = lo + (f64::from(k) + 0.5) * (hi - lo) / f64::from(n);
+                vehicles.push(Vehicle {
+                    name: format!("{}-v{}", v.name, k + 1),
+                    speed_m_per_s: speed,
+                    share: v.share / f64::from(n),
+                    ..v.clone()
+                });
+            }
+        }
+        Ok(Fleet { vehicles })
     }
 
     /// Checks every vehicle, unique names, and that the shares sum to 1 within
@@ -186,6 +247,28 @@ mod tests {
             assert!((l - 8.0).abs() < 0.5, "{lam:?}");
         }
         assert!(lam[3] > 10.0, "{lam:?}");
+    }
+
+    #[test]
+    fn speeds_per_band_spread_each_band_and_keep_its_traffic() {
+        let f = Fleet::minor_road();
+        assert_eq!(f.with_speeds_per_band(1).unwrap(), f);
+        let g = f.with_speeds_per_band(3).unwrap();
+        g.validate("test", "fleet").unwrap();
+        assert_eq!(g.vehicles.len(), 12);
+        // Band 3, 17.9–22.4 m/s: 18.65, 20.15, 21.65 m/s, 16 % of the traffic each.
+        let b3: Vec<&Vehicle> = g.vehicles.iter().filter(|v| v.name.starts_with("band-3-")).collect();
+        let speeds: Vec<f64> = b3.iter().map(|v| v.speed_m_per_s).collect();
+        for (s, e) in speeds.iter().zip([18.65, 20.15, 21.65]) {
+            assert!((s - e).abs() < 1e-12, "{speeds:?}");
+        }
+        assert!(b3.iter().all(|v| (v.share - 0.16).abs() < 1e-12 && v.suspension == f.vehicles[2].suspension));
+        let sum: f64 = g.vehicles.iter().map(|v| v.share).sum();
+        assert!((sum - 1.0).abs() < 1e-12);
+        assert!(Fleet::simplified_case().with_speeds_per_band(2).unwrap_err().contains("speed_range_m_per_s"));
+        let mut bad = Fleet::minor_road();
+        bad.vehicles[0].speed_range_m_per_s = Some(vec![12.0, 10.0]);
+        assert!(bad.validate("s", "f").unwrap_err().to_string().contains("speed_range_m_per_s"));
     }
 
     #[test]

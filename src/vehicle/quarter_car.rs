@@ -51,10 +51,24 @@ pub struct QuarterCar {
     pub unsprung_mass_kg: f64,
     /// Suspension stiffness k_s (N/m).
     pub suspension_stiffness_n_per_m: f64,
-    /// Suspension (viscous) damping c_s (N·s/m).
+    /// Suspension (viscous) damping c_s (N·s/m). In a study file either this or
+    /// `suspension_damping_ratio` is given; the study resolves a ratio into this value.
+    #[serde(default)]
     pub suspension_damping_ns_per_m: f64,
+    /// Suspension damping as a ratio ζ_s = c_s / (2√(k_s·m_s)) (study files only: resolved into
+    /// `suspension_damping_ns_per_m` by [`QuarterCar::resolved`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suspension_damping_ratio: Option<f64>,
     /// Tyre stiffness k_t (N/m).
     pub tyre_stiffness_n_per_m: f64,
+    /// Tyre (viscous) damping c_t (N·s/m), in parallel with k_t while the wheel is in contact
+    /// (default 0: the paper's Figure 2 model has none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub tyre_damping_ns_per_m: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// One vibration mode of the quarter-car (a complex-conjugate eigenvalue pair λ of the system
@@ -103,7 +117,9 @@ impl QuarterCar {
             unsprung_mass_kg: 500.0,
             suspension_stiffness_n_per_m: 1.6e6,
             suspension_damping_ns_per_m: 15.0e3,
+            suspension_damping_ratio: None,
             tyre_stiffness_n_per_m: 3.5e6,
+            tyre_damping_ns_per_m: 0.0,
         }
     }
 
@@ -125,6 +141,25 @@ impl QuarterCar {
     /// The same car with another suspension stiffness (N/m).
     pub const fn with_suspension_stiffness(self, k_s: f64) -> Self {
         QuarterCar { suspension_stiffness_n_per_m: k_s, ..self }
+    }
+
+    /// The suspension damping that gives the ratio ζ_s = c_s / (2√(k_s·m_s)) (N·s/m): the
+    /// damping ratio of the sprung mass on its suspension alone (wheel held fixed).
+    pub fn damping_for_ratio(&self, zeta: f64) -> f64 {
+        2.0 * zeta * (self.suspension_stiffness_n_per_m * self.sprung_mass_kg).sqrt()
+    }
+
+    /// The suspension damping ratio ζ_s = c_s / (2√(k_s·m_s)) of the absolute damping.
+    pub fn suspension_ratio(&self) -> f64 {
+        self.suspension_damping_ns_per_m / (2.0 * (self.suspension_stiffness_n_per_m * self.sprung_mass_kg).sqrt())
+    }
+
+    /// The car with a damping ratio (if given) resolved into the absolute c_s.
+    pub fn resolved(&self) -> Self {
+        match self.suspension_damping_ratio {
+            Some(z) => QuarterCar { suspension_damping_ns_per_m: self.damping_for_ratio(z), suspension_damping_ratio: None, ..*self },
+            None => *self,
+        }
     }
 
     /// Static wheel load W = (m_s + m_u)·g (N); 49 050 N for the default masses.
@@ -174,6 +209,25 @@ impl QuarterCar {
                 Some("give the viscous damping in N·s/m, e.g. 15e3 for the steel set"),
             ));
         }
+        if let Some(z) = self.suspension_damping_ratio {
+            if !(z.is_finite() && (0.0..=2.0).contains(&z)) {
+                errors.push(Error::input(
+                    source_name,
+                    field("suspension_damping_ratio"),
+                    format!("must be a ratio in [0, 2], got {z}"),
+                    Some("ζ = c_s/(2√(k_s·m_s)) is a fraction of critical damping: 20 % is 0.2"),
+                ));
+            }
+        }
+        let ct = self.tyre_damping_ns_per_m;
+        if !(ct.is_finite() && ct >= 0.0) {
+            errors.push(Error::input(
+                source_name,
+                field("tyre_damping_ns_per_m"),
+                format!("must be a finite number ≥ 0, got {ct}"),
+                Some("give the tyre's viscous damping in N·s/m (0 = none)"),
+            ));
+        }
     }
 
     /// The system matrix A of `ẋ = A x + b y` in contact (`with_tyre = true`) or airborne
@@ -182,12 +236,13 @@ impl QuarterCar {
         let (ms, mu) = (self.sprung_mass_kg, self.unsprung_mass_kg);
         let (ks, cs) = (self.suspension_stiffness_n_per_m, self.suspension_damping_ns_per_m);
         let kt = if with_tyre { self.tyre_stiffness_n_per_m } else { 0.0 };
+        let ct = if with_tyre { self.tyre_damping_ns_per_m } else { 0.0 };
         #[rustfmt::skip]
         let a = Matrix4::new(
             0.0,      1.0,      0.0,             0.0,
             -ks / ms, -cs / ms, ks / ms,         cs / ms,
             0.0,      0.0,      0.0,             1.0,
-            ks / mu,  cs / mu,  -(ks + kt) / mu, -cs / mu,
+            ks / mu,  cs / mu,  -(ks + kt) / mu, -(cs + ct) / mu,
         );
         a
     }
@@ -202,7 +257,7 @@ impl QuarterCar {
     pub fn natural_modes(&self) -> Result<NaturalModes> {
         self.validate("quarter-car", "")?;
         let damped = mode_pairs(&self.system_matrix(true))?;
-        let undamped_car = QuarterCar { suspension_damping_ns_per_m: 0.0, ..*self };
+        let undamped_car = QuarterCar { suspension_damping_ns_per_m: 0.0, tyre_damping_ns_per_m: 0.0, ..*self };
         let undamped = mode_pairs(&undamped_car.system_matrix(true))?;
         let two_pi = 2.0 * std::f64::consts::PI;
         let mode = |i: usize| {
@@ -233,11 +288,14 @@ impl QuarterCar {
     /// Z_u = k_t (k_s + iωc_s − ω²m_s) Y / D,   Z_s = k_t (k_s + iωc_s) Y / D
     /// F − W = k_t (Y − Z_u),   z̈_s = −ω² Z_s
     /// ```
+    ///
+    /// With tyre damping, k_t is replaced by the tyre impedance k_t + iωc_t throughout.
     pub fn frequency_response(&self, omega: f64) -> FrequencyResponse {
         let (ms, mu) = (self.sprung_mass_kg, self.unsprung_mass_kg);
         let (ks, cs, kt) =
             (self.suspension_stiffness_n_per_m, self.suspension_damping_ns_per_m, self.tyre_stiffness_n_per_m);
         let susp = Complex::new(ks, omega * cs);
+        let kt = Complex::new(kt, omega * self.tyre_damping_ns_per_m);
         let body = susp - omega * omega * ms;
         let axle = susp + kt - omega * omega * mu;
         let d = body * axle - susp * susp;

@@ -184,14 +184,16 @@ impl StepMap {
         r
     }
 
-    /// The exact map over time `tau` of `ẋ = A x + b y + f`, with `y` ramping at rate `s`.
-    fn exact(a: &nalgebra::Matrix4<f64>, b: &[f64; 4], f: &[f64; 4], tau: f64) -> Result<Self> {
+    /// The exact map over time `tau` of `ẋ = A x + b y + b_s s + f`, with `y` ramping at rate
+    /// `s` (`b_s` carries the tyre damping's c_t·ẏ).
+    fn exact(a: &nalgebra::Matrix4<f64>, b: &[f64; 4], bs: &[f64; 4], f: &[f64; 4], tau: f64) -> Result<Self> {
         let mut m = SMatrix::<f64, 7, 7>::zeros();
         for i in 0..4 {
             for j in 0..4 {
                 m[(i, j)] = a[(i, j)];
             }
             m[(i, 4)] = b[i];
+            m[(i, 5)] = bs[i];
             m[(i, 6)] = f[i];
         }
         m[(4, 5)] = 1.0;
@@ -269,15 +271,16 @@ impl QuarterCarSim {
         let w = car.static_load_n();
         let mu = car.unsprung_mass_kg;
         let b_contact = [0.0, 0.0, 0.0, car.tyre_stiffness_n_per_m / mu];
+        let bs_contact = [0.0, 0.0, 0.0, car.tyre_damping_ns_per_m / mu];
         let f_air = [0.0, 0.0, 0.0, -w / mu];
         let a_contact = car.system_matrix(true);
         let a_air = car.system_matrix(false);
         let unit = h_sub / (1u64 << UNIT_BITS) as f64;
         let mut maps = Vec::with_capacity(2);
-        for (a, b, f) in [(&a_contact, &b_contact, &[0.0; 4]), (&a_air, &[0.0; 4], &f_air)] {
+        for (a, b, bs, f) in [(&a_contact, &b_contact, &bs_contact, &[0.0; 4]), (&a_air, &[0.0; 4], &[0.0; 4], &f_air)] {
             let mut level = Vec::with_capacity(LEVELS);
             for j in 0..LEVELS {
-                level.push(StepMap::exact(a, b, f, unit * (1u64 << j) as f64)?);
+                level.push(StepMap::exact(a, b, bs, f, unit * (1u64 << j) as f64)?);
             }
             let level: [StepMap; LEVELS] = level.try_into().expect("LEVELS maps");
             maps.push(level);
@@ -331,9 +334,8 @@ impl QuarterCarSim {
     pub fn tyre_forces(&self, road_m: &[f64], out: &mut Vec<f64>) -> Result<RunStats> {
         out.clear();
         out.resize(road_m.len(), 0.0);
-        let kt = self.kt;
-        self.run(road_m, |i, _, air, delta| {
-            out[i] = if air { 0.0 } else { kt * delta.max(0.0) };
+        self.run(road_m, |i, x, air, delta| {
+            out[i] = self.tyre_force(road_m, i, x, air, delta);
         })
     }
 
@@ -354,12 +356,11 @@ impl QuarterCarSim {
     ) -> Result<(RunStats, Option<VehicleState>)> {
         out.clear();
         out.resize(road_m.len(), 0.0);
-        let kt = self.kt;
         let eq = VehicleState::equilibrium(self.static_deflection);
         let mut captured = None;
         let y0 = road_m.first().copied().unwrap_or(0.0);
         let stats = self.run_from(start.unwrap_or(&eq), road_m, |i, x, air, delta| {
-            out[i] = if air { 0.0 } else { kt * delta.max(0.0) };
+            out[i] = self.tyre_force(road_m, i, x, air, delta);
             if Some(i) == capture {
                 let shift = y0 - road_m[i];
                 captured = Some(VehicleState {
@@ -395,14 +396,34 @@ impl QuarterCarSim {
             airborne: vec![false; n],
             stats: RunStats::default(),
         };
-        let kt = self.kt;
         let y_ref = road_m.first().copied().unwrap_or(0.0);
         tr.stats = self.run(road_m, |i, x, air, delta| {
             tr.states[i] = [x[0] + y_ref, x[1], x[2] + y_ref, x[3]];
             tr.airborne[i] = air;
-            tr.tyre_force_n[i] = if air { 0.0 } else { kt * delta.max(0.0) };
+            tr.tyre_force_n[i] = self.tyre_force(road_m, i, x, air, delta);
         })?;
         Ok(tr)
+    }
+
+    /// Tyre force (N, ≥ 0) at point `i` for state `x` and tyre deflection `delta`: 0 in the air,
+    /// `k_t·max(0, δ)` in contact without tyre damping (the paper's model), and
+    /// `max(0, k_t·δ + c_t·δ̇)` with it, δ̇ = ẏ − ż_u. The road's slope-rate ẏ jumps at samples
+    /// (piecewise-linear road); the force takes the mean of the two one-sided values (the
+    /// centred difference of the road). Contact is still decided by δ > 0: with c_t > 0 a tyre
+    /// springing back fast may briefly carry less force than k_t·δ — then 0, not a pull.
+    #[inline(always)]
+    fn tyre_force(&self, road_m: &[f64], i: usize, x: &[f64; 4], air: bool, delta: f64) -> f64 {
+        if air {
+            return 0.0;
+        }
+        let ct = self.car.tyre_damping_ns_per_m;
+        if ct == 0.0 {
+            return self.kt * delta.max(0.0);
+        }
+        let n = road_m.len();
+        let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+        let ydot = if b > a { (road_m[b] - road_m[a]) / ((b - a) as f64 * self.dt) } else { 0.0 };
+        (self.kt * delta + ct * (ydot - x[3])).max(0.0)
     }
 
     /// The integration loop. States are kept relative to the first road elevation `y_ref` (the
@@ -495,11 +516,13 @@ impl QuarterCarSim {
         x
     }
 
-    /// Axle acceleration z̈_u (m/s²) of a relative state with the road at relative elevation `y`.
-    fn axle_acceleration(&self, x: &[f64; 4], air: bool, y: f64) -> f64 {
+    /// Axle acceleration z̈_u (m/s²) of a relative state with the road at relative elevation `y`
+    /// rising at rate `s`.
+    fn axle_acceleration(&self, x: &[f64; 4], air: bool, y: f64, s: f64) -> f64 {
         let c = &self.car;
         let susp = c.suspension_stiffness_n_per_m * (x[0] - x[2]) + c.suspension_damping_ns_per_m * (x[1] - x[3]);
-        let tyre = if air { -self.static_load } else { self.kt * (y - x[2]) };
+        let tyre =
+            if air { -self.static_load } else { self.kt * (y - x[2]) + c.tyre_damping_ns_per_m * (s - x[3]) };
         (susp + tyre) / c.unsprung_mass_kg
     }
 
@@ -540,7 +563,7 @@ impl QuarterCarSim {
             let mut xm = self.advance(xt, air, t, tm - t, y0, s);
             for _ in 0..40 {
                 let d1 = gp(&xm);
-                let d2 = -sig * self.axle_acceleration(&xm, air, road(tm));
+                let d2 = -sig * self.axle_acceleration(&xm, air, road(tm), s);
                 if let Some((lo, hi)) = bracket.as_mut() {
                     if d1 < 0.0 {
                         *lo = tm;
