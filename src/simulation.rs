@@ -1225,6 +1225,52 @@ mod tests {
     }
 
     #[test]
+    fn continuous_stepping_interpolates_the_influence_functions_of_adjacent_levels() {
+        // Static, uniform: every point sees W·I. After increment 1 the section sits part-way
+        // between two levels (Eq 16 at its damage D1); increment 2's fatigue per pass must be
+        // 1/Nf of W·max_k[(1 − f)·I_lo(k) + f·I_hi(k)], the functions of the two levels blended
+        // — not the function at the blended modulus (Bells' strain ∝ 1/E tells them apart).
+        let src = Bells { dx: 0.1 };
+        let mut picked = None;
+        for horizon in [3e4, 1e5, 3e5, 1e6, 3e6, 1e7, 3e7] {
+            let mut c = config(LoadMode::Static, 2, horizon, true);
+            c.damage.degradation.stepping = ModulusStepping::Continuous;
+            let out = run_instance(&c, &uniform_inputs(&c, 0.25), &src).unwrap();
+            let d1 = out.history[1].fatigue_mean;
+            let p = c.damage.degradation.position(d1);
+            if p.frac > 0.1 && p.frac < 0.9 && p.lower + 1 < c.damage.degradation.levels {
+                picked = Some((c, out, p));
+                break;
+            }
+        }
+        let (c, out, p) = picked.expect("some horizon puts the section between two levels");
+        let asphalt = Asphalt::new(c.asphalt.mix, None);
+        let law = asphalt.fatigue_law(c.damage.fatigue_constant);
+        let veh = &c.fleet.vehicles[0];
+        let e0 = asphalt.state(10.0, 0.25, veh.speed_m_per_s, 1.5 * HOURS_PER_MONTH).mix_stiffness_mpa;
+        let deg = c.damage.degradation;
+        let mut lo = InfluenceSet::default();
+        let mut hi = InfluenceSet::default();
+        src.influence(&veh.tyre, 0.25, e0 * deg.level_ratio(p.lower), &mut lo).unwrap();
+        src.influence(&veh.tyre, 0.25, e0 * deg.level_ratio(p.lower + 1), &mut hi).unwrap();
+        let w = veh.suspension.static_load_n();
+        let peak = (0..lo.strain_bottom.len())
+            .map(|k| w * ((1.0 - p.frac) * lo.strain_bottom[k] + p.frac * hi.strain_bottom[k]))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let passes = c.traffic.horizon_passes / 2.0;
+        let expect = passes * law.damage_per_cycle(peak);
+        let got = out.history[2].fatigue_mean - out.history[1].fatigue_mean;
+        assert!((got / expect - 1.0).abs() < 1e-9, "{got} vs {expect}");
+        // The function at the interpolated modulus gives a different number.
+        let mut mid = InfluenceSet::default();
+        src.influence(&veh.tyre, 0.25, e0 * deg.position_ratio(p), &mut mid).unwrap();
+        let other = passes * law.damage_per_cycle(w * mid.strain_bottom[0]);
+        assert!((other / expect - 1.0).abs() > 1e-4, "{other} vs {expect}");
+        // The recorded modulus ratio is Eq 16's.
+        assert!((out.history[1].modulus_ratio_mean - deg.ratio(out.history[1].fatigue_mean)).abs() < 1e-12);
+    }
+
+    #[test]
     fn averaged_increment_temperature_is_the_mean_of_its_months() {
         // A 3-month increment, March–May, with ageing on (so per-month slices never merge).
         let mut c = config(LoadMode::Static, 1, 1.0, false);

@@ -2197,6 +2197,51 @@ run = ["0", "1", "2", "3"]
     }
 
     #[test]
+    fn issue12_readings_parse_validate_and_resolve() {
+        let text = GOOD
+            .replace("air_min_c = 4", "air_min_c = 4\nincrement_temperature = \"averaged\"")
+            .replace("increment_months = 1", "increment_months = 3")
+            .replace("[[fleets]]", "[damage]\nmodulus_stepping = \"when-reached\"\n[thickness]\nsection_mean = \"nominal\"\ncov_basis = \"section\"\n[[fleets]]")
+            .replace("preset = \"minor-road\"", "preset = \"minor-road\"\nspeeds_per_band = 3\nsuspension_damping_ratio = 0.1");
+        let plan = from_text(&text, Path::new("t.toml")).unwrap();
+        assert_eq!(plan.base.damage.degradation.stepping, ModulusStepping::WhenReached);
+        assert_eq!(plan.base.climate.increment_temperature, crate::climate::IncrementTemperature::Averaged);
+        assert_eq!(plan.thickness.section_mean, crate::profile::SectionMean::Nominal);
+        assert_eq!(plan.thickness.cov_basis, crate::profile::CovBasis::Section);
+        let fleet = &plan.fleets[0].1;
+        assert_eq!(fleet.vehicles.len(), 12);
+        for v in &fleet.vehicles {
+            let q = &v.suspension;
+            assert!(q.suspension_damping_ratio.is_none(), "resolved into c_s");
+            let expect = 0.2 * (q.suspension_stiffness_n_per_m * q.sprung_mass_kg).sqrt();
+            assert!((q.suspension_damping_ns_per_m - expect).abs() < 1e-9 * expect);
+        }
+        // Defaults are today's readings.
+        let plan = from_text(GOOD, Path::new("t.toml")).unwrap();
+        assert_eq!(plan.base.damage.degradation.stepping, ModulusStepping::Nearest);
+        assert_eq!(plan.base.fleet, Fleet::minor_road());
+        // Explicit vehicles: exactly one of the two damping fields.
+        let veh = |susp: &str| {
+            GOOD.replace(
+                "preset = \"minor-road\"",
+                &format!(
+                    "[[fleets.vehicles]]\nname = \"a\"\nspeed_m_per_s = 20\nshare = 1\ntyre = {{ kind = \"dual\", radius_m = 0.108, spacing_m = 0.35 }}\nsuspension = {{ sprung_mass_kg = 4500, unsprung_mass_kg = 500, suspension_stiffness_n_per_m = 1.6e6, tyre_stiffness_n_per_m = 3.5e6{susp} }}"
+                ),
+            )
+        };
+        let ok = from_text(&veh(", suspension_damping_ratio = 0.25, tyre_damping_ns_per_m = 2e3"), Path::new("t.toml")).unwrap();
+        let q = ok.fleets[0].1.vehicles[0].suspension;
+        assert!((q.suspension_damping_ns_per_m - 0.5 * (1.6e6f64 * 4500.0).sqrt()).abs() < 1e-6);
+        assert_eq!(q.tyre_damping_ns_per_m, 2e3);
+        for (susp, word) in [(", suspension_damping_ratio = 0.2, suspension_damping_ns_per_m = 1e4", "not both"), ("", "missing")] {
+            let p = problems(&veh(susp), "t.toml");
+            assert!(p.iter().any(|(f, m, _)| f.ends_with("suspension.suspension_damping_ns_per_m") && m.contains(word)), "{p:?}");
+        }
+        let p = problems(&veh(", suspension_damping_ns_per_m = 1e4").replace("[cases]", "[cases]").replace("name = \"minor-road\"", "name = \"minor-road\"\nspeeds_per_band = 2"), "t.toml");
+        assert!(p.iter().any(|(f, m, _)| f == "fleets[0].speeds_per_band" && m.contains("speed_range_m_per_s")), "{p:?}");
+    }
+
+    #[test]
     fn the_good_file_is_valid_in_toml_and_json() {
         assert_eq!(problems(GOOD, "t.toml"), vec![]);
         let tree: Tree = toml::from_str(GOOD).unwrap();

@@ -849,6 +849,86 @@ mod tests {
         assert!(sim.tyre_forces(&[], &mut f).unwrap().points == 0 && f.is_empty());
     }
 
+    /// Successive maxima (parabolic sub-sample refinement) of `v` from index `from` on.
+    fn maxima(v: &[f64], from: usize) -> Vec<(f64, f64)> {
+        (from.max(1)..v.len() - 1)
+            .filter(|&i| v[i] > v[i - 1] && v[i] >= v[i + 1])
+            .map(|i| {
+                let (a, b, c) = (v[i - 1], v[i], v[i + 1]);
+                let d = 0.5 * (a - c) / (a - 2.0 * b + c);
+                (i as f64 + d, b - 0.25 * (a - c) * d)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn damping_ratio_gives_the_body_bounce_decay_of_the_2dof_eigenvalues() {
+        // c_s = 2ζ√(k_s·m_s); the free response of the body mode (released from a 10 mm body
+        // offset on a flat road) must decay per cycle by exp(Re λ · 2π/Im λ) of the body-bounce
+        // eigenvalue pair and oscillate at Im λ/2π.
+        for (ks, zeta) in [(1.616e6, 0.1), (0.396e6, 0.2), (1.0e6, 0.05)] {
+            let spec = QuarterCar { suspension_damping_ratio: Some(zeta), ..QuarterCar::steel().with_suspension_stiffness(ks) };
+            let car = spec.resolved();
+            let cs = car.suspension_damping_ns_per_m;
+            assert!((cs - 2.0 * zeta * (ks * 4500.0f64).sqrt()).abs() < 1e-9 * cs);
+            assert!((car.suspension_ratio() - zeta).abs() < 1e-12);
+            let modes = car.natural_modes().unwrap();
+            let bb = modes.body_bounce;
+            let wd = 2.0 * std::f64::consts::PI * bb.damped_hz;
+            let re = -bb.damping_ratio * 2.0 * std::f64::consts::PI * bb.natural_hz;
+            let (v, dx) = (20.0, 0.02);
+            let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
+            let dt = dx / v;
+            let start = VehicleState { x: [0.01, 0.0, 0.0, 0.0], airborne: false, tyre_deflection_m: car.static_tyre_deflection_m() };
+            let n = (6.0 / dt) as usize;
+            let mut f = Vec::new();
+            sim.tyre_forces_resumable(Some(&start), &vec![0.0; n], None, &mut f).unwrap();
+            let dynamic: Vec<f64> = f.iter().map(|x| x - car.static_load_n()).collect();
+            // After 0.6 s the wheel-hop mode (ζ ω ≥ 20/s) is gone to < 1e-5 of its start.
+            let peaks = maxima(&dynamic, (0.6 / dt) as usize);
+            assert!(peaks.len() >= 3, "ks {ks} ζ {zeta}: {peaks:?}");
+            let period = (peaks[1].0 - peaks[0].0) * dt;
+            assert!((period * bb.damped_hz - 1.0).abs() < 2e-3, "period {period} vs {}", 1.0 / bb.damped_hz);
+            let measured = (peaks[1].1 / peaks[0].1).ln();
+            let expected = re * 2.0 * std::f64::consts::PI / wd;
+            assert!((measured / expected - 1.0).abs() < 5e-3, "ks {ks} ζ {zeta}: log decrement {measured} vs {expected}");
+        }
+    }
+
+    #[test]
+    fn tyre_damping_force_matches_the_frequency_response() {
+        // Steady state on a sinusoidal road near wheel hop: the tyre-force amplitude equals
+        // |F/Y|(ω) of the analytic response with the tyre impedance k_t + iωc_t.
+        let car = QuarterCar { tyre_damping_ns_per_m: 20e3, ..QuarterCar::steel() };
+        let (v, dx, lambda, amp) = (20.0, 0.02, 1.6, 1e-3);
+        let omega = 2.0 * std::f64::consts::PI * v / lambda;
+        let n = (60.0 / dx) as usize;
+        let road: Vec<f64> = (0..n).map(|i| amp * (2.0 * std::f64::consts::PI * i as f64 * dx / lambda).sin()).collect();
+        let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
+        let mut f = Vec::new();
+        let st = sim.tyre_forces(&road, &mut f).unwrap();
+        assert_eq!(st.liftoff_events, 0);
+        let tail = &f[n - (10.0 * lambda / dx) as usize..];
+        let w = car.static_load_n();
+        let measured = tail.iter().map(|x| (x - w).abs()).fold(0.0, f64::max);
+        let expected = car.frequency_response(omega).tyre_force.norm() * amp;
+        assert!((measured / expected - 1.0).abs() < 0.01, "{measured} vs {expected}");
+        let undamped = QuarterCar::steel().frequency_response(omega).tyre_force.norm() * amp;
+        assert!((undamped / expected - 1.0).abs() > 0.05, "the test must see the tyre damping");
+        // The in-contact eigenvalues include c_t: λ² M + λ C + K singular with C_uu = c_s + c_t.
+        let m = car.natural_modes().unwrap();
+        let hop = m.wheel_hop;
+        let tp = 2.0 * std::f64::consts::PI;
+        let l = nalgebra::Complex::new(-hop.damping_ratio * hop.natural_hz * tp, hop.damped_hz * tp);
+        let (cs, ct) = (car.suspension_damping_ns_per_m, car.tyre_damping_ns_per_m);
+        let (ms, mu, ks, kt) = (car.sprung_mass_kg, car.unsprung_mass_kg, car.suspension_stiffness_n_per_m, car.tyre_stiffness_n_per_m);
+        let a = l * l * ms + l * cs + ks;
+        let b = -(l * cs + ks);
+        let d = l * l * mu + l * (cs + ct) + ks + kt;
+        let det = a * d - b * b;
+        assert!(det.norm() < 1e-9 * ks * kt, "{det}");
+    }
+
     #[test]
     fn simulator_can_be_shared_across_threads() {
         fn shared<T: Send + Sync>() {}
