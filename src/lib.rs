@@ -47,6 +47,7 @@ pub mod regress;
 pub mod report;
 pub mod response;
 pub mod rng;
+pub mod sensitivity;
 pub mod simulation;
 pub mod store;
 pub mod study;
