@@ -8,6 +8,7 @@ mod profile;
 mod regress;
 mod report;
 mod response;
+mod sensitivity;
 mod simulate;
 mod study;
 

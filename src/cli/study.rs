@@ -30,8 +30,12 @@ pub fn study_copy_name(study: &Path) -> &'static str {
     after_help = "Examples:\n  wlppm plan studies/minor_road.toml\n  wlppm plan studies/minor_road.toml --json | head"
 )]
 pub struct PlanArgs {
-    /// Study file (TOML, or JSON by extension).
-    pub study: PathBuf,
+    /// Study file (TOML, or JSON by extension); not needed with --factors.
+    #[arg(required_unless_present = "factors")]
+    pub study: Option<PathBuf>,
+    /// List every study-file path a sensitivity factor can set, with its unit and default.
+    #[arg(long)]
+    pub factors: bool,
     /// One JSON object per realization (JSON lines) instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -131,15 +135,22 @@ fn study_from_bytes(bytes: Vec<u8>, path: &Path) -> anyhow::Result<(spec::StudyP
 }
 
 /// Worker threads: `--threads`, else the CPUs Slurm gave the task (`SLURM_CPUS_PER_TASK`).
-fn threads_from(arg: Option<usize>) -> Option<usize> {
+pub(super) fn threads_from(arg: Option<usize>) -> Option<usize> {
     arg.or_else(|| {
         std::env::var("SLURM_CPUS_PER_TASK").ok().and_then(|v| v.trim().parse::<usize>().ok()).filter(|&n| n >= 1)
     })
 }
 
 /// Runs `wlppm plan`.
-pub fn plan(args: PlanArgs, _v: Verbosity) -> anyhow::Result<i32> {
-    let (p, _) = load_study(&args.study)?;
+pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
+    if args.factors {
+        return super::sensitivity::list_factors();
+    }
+    let study = args.study.clone().expect("clap requires the study without --factors");
+    if let Some(code) = super::sensitivity::plan_if_sensitivity(&study, args.json, v)? {
+        return Ok(code);
+    }
+    let (p, _) = load_study(&study)?;
     if args.json {
         for r in plan::realizations(&p) {
             println!(
@@ -206,7 +217,7 @@ pub fn parse_shard(s: &str) -> anyhow::Result<Shard> {
     Ok(Shard { index, count })
 }
 
-fn progress_bar(total: u64, v: Verbosity) -> ProgressBar {
+pub(super) fn progress_bar(total: u64, v: Verbosity) -> ProgressBar {
     let bar = ProgressBar::new(total);
     if v == Verbosity::Quiet || !std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::hidden());
@@ -222,6 +233,9 @@ fn progress_bar(total: u64, v: Verbosity) -> ProgressBar {
 /// Runs `wlppm run`. Everything is checked (study file, flags, the output directory) before the
 /// first byte is written.
 pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
+    if let Some(code) = super::sensitivity::run_if_sensitivity(&args, v)? {
+        return Ok(code);
+    }
     let (p, bytes) = load_study(&args.study)?;
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     if args.threads == Some(0) {
@@ -321,6 +335,9 @@ pub fn study_of(dir: &Path, explicit: Option<&Path>) -> anyhow::Result<(spec::St
 
 /// Runs `wlppm merge`.
 pub fn merge(args: MergeArgs, v: Verbosity) -> anyhow::Result<i32> {
+    if let Some(code) = super::sensitivity::merge_if_sensitivity(&args, v)? {
+        return Ok(code);
+    }
     let (p, bytes) = study_of(&args.dir, args.study.as_deref())?;
     let summary = runner::merge(&p, &bytes, &args.dir)?;
     let failed: u32 = summary.groups.iter().map(|g| g.failed_realizations).sum();

@@ -15,3 +15,9 @@
 
 pub mod design;
 pub mod estimate;
+pub mod factors;
+pub mod l1_rule;
+pub mod qoi;
+pub mod report;
+pub mod study;
+pub mod tables;

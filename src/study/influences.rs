@@ -109,16 +109,31 @@ impl StudyInfluences {
         modulus_nodes: usize,
     ) -> Result<Self> {
         let e_range = modulus_range(config, fleets.clone(), h_range);
+        Self::build_ranges(config, &tyres_of(fleets), h_range, e_range, thickness_nodes, modulus_nodes)
+    }
+
+    /// Builds one table per tyre of `tyres` over given thickness (m) and modulus (MPa) ranges —
+    /// for a sensitivity study, whose design points share a structure's tables over the union of
+    /// their modulus ranges.
+    pub fn build_ranges(
+        config: &InstanceConfig,
+        tyres: &[Tyre],
+        h_range: (f64, f64),
+        e_range: (f64, f64),
+        thickness_nodes: usize,
+        modulus_nodes: usize,
+    ) -> Result<Self> {
         let mut tables = Vec::new();
-        for tyre in tyres_of(fleets) {
+        for &tyre in tyres {
             let spec = TableSpec::uniform(setup_for(config, tyre), h_range, thickness_nodes, e_range, modulus_nodes);
             tables.push((tyre, InfluenceTable::build(&spec)?));
         }
         Ok(StudyInfluences { tables, dx_m: config.section.dx_m })
     }
 
-    /// The tables of a study plan (thickness range from its nominal thickness and CoV).
-    pub fn for_plan(plan: &StudyPlan) -> Result<Self> {
+    /// The thickness range (m) a plan's tables cover: its nominal thickness ± 6σ of the random
+    /// thickness (or ± 2 % without random thickness), or a measured thickness's levels.
+    pub fn thickness_range(plan: &StudyPlan) -> (f64, f64) {
         let h = plan.base.asphalt.thickness_m;
         let random = plan.cases.iter().any(|c| c.thickness == ThicknessKind::Random);
         let half_width = if random && plan.thickness.cov > 0.0 { 6.0 * plan.thickness.cov * h } else { 0.02 * h };
@@ -128,6 +143,12 @@ impl StudyInfluences {
         if let (true, Some(m)) = (random, &plan.measured_thickness) {
             h_range = ((0.98 * h).min(0.98 * m.range_m.0), (1.02 * h).max(1.02 * m.range_m.1));
         }
+        h_range
+    }
+
+    /// The tables of a study plan (thickness range from its nominal thickness and CoV).
+    pub fn for_plan(plan: &StudyPlan) -> Result<Self> {
+        let h_range = Self::thickness_range(plan);
         let fleets: Vec<&Fleet> = plan.fleets.iter().map(|f| &f.1).collect();
         Self::build(
             &plan.base,

@@ -524,7 +524,7 @@ impl Problems {
 // ---------------------------------------------------------------------------------------------
 
 /// The generic tree both TOML and JSON study files are checked as.
-type Tree = toml::map::Map<String, toml::Value>;
+pub type Tree = toml::map::Map<String, toml::Value>;
 
 /// The type of a field in the study-file schema.
 #[derive(Debug, Clone, Copy)]
@@ -647,6 +647,8 @@ const SUSPENSION: &[Field] = &[
 ];
 const RADIUS: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108))];
 const DUAL: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108)), req("spacing_m", Ty::Num, Ph::Num(0.35))];
+/// The tyre kinds (the tags of [`TYRE`]).
+const TYRE_KINDS: &[&str] = &["dual", "single", "super-single"];
 const TYRE: Ty = Ty::Tagged { tag: "kind", variants: &[("dual", DUAL), ("single", RADIUS), ("super-single", RADIUS)] };
 const VEHICLE: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
@@ -1094,31 +1096,32 @@ struct Parsed {
 }
 
 fn parse_structure(text: &str, path: &Path) -> Parsed {
+    match parse_tree(text, path) {
+        Ok(root) => structure_of(root, path),
+        Err(e) => Parsed { file: None, errs: vec![e], bad: Vec::new(), present: Default::default() },
+    }
+}
+
+/// Parses study-file text (TOML, or JSON for a `.json` path) into the generic tree, without any
+/// schema check; only a syntax error (or a JSON integer beyond TOML's range) is an error.
+pub fn parse_tree(text: &str, path: &Path) -> Result<Tree> {
     let src = path.display().to_string();
     let mut s = Structure { src: &src, errs: Vec::new(), bad: Vec::new(), present: Default::default() };
     let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let syntax = |problem: String, loc: String| Parsed {
-        file: None,
-        errs: vec![Error::input(
-            &src,
-            loc,
-            problem,
-            Some("fix the syntax first; see the study-file reference in the README"),
-        )],
-        bad: Vec::new(),
-        present: Default::default(),
+    let syntax = |problem: String, loc: String| {
+        Error::input(&src, loc, problem, Some("fix the syntax first; see the study-file reference in the README"))
     };
-    let mut root: Tree = if is_json {
+    let root: Tree = if is_json {
         match serde_json::from_str::<serde_json::Value>(text) {
             Err(e) => {
-                return syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column()))
+                return Err(syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column())))
             }
             Ok(serde_json::Value::Object(m)) => match json_to_tree(serde_json::Value::Object(m), "", &mut s) {
                 Some(toml::Value::Table(t)) => t,
                 _ => Tree::new(),
             },
             Ok(other) => {
-                return syntax(format!("the document must be a JSON object, got {other}"), "(document)".into())
+                return Err(syntax(format!("the document must be a JSON object, got {other}"), "(document)".into()))
             }
         }
     } else {
@@ -1129,10 +1132,18 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
                     .span()
                     .map(|sp| format!("line {}", text[..sp.start.min(text.len())].matches('\n').count() + 1))
                     .unwrap_or_else(|| "(document)".into());
-                return syntax(format!("not valid TOML: {}", e.message().trim().replace('\n', " ")), loc);
+                return Err(syntax(format!("not valid TOML: {}", e.message().trim().replace('\n', " ")), loc));
             }
         }
     };
+    into_result(s.errs)?;
+    Ok(root)
+}
+
+/// Pass 1 on a parsed tree: the schema walk and the typed file.
+fn structure_of(mut root: Tree, path: &Path) -> Parsed {
+    let src = path.display().to_string();
+    let mut s = Structure { src: &src, errs: Vec::new(), bad: Vec::new(), present: Default::default() };
     s.table("", &mut root, SCHEMA, None);
     let file = match StudyFile::deserialize(toml::Value::Table(root)) {
         Ok(f) => Some(f),
@@ -1148,6 +1159,126 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
         }
     };
     Parsed { file, errs: s.errs, bad: s.bad, present: s.present }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Field paths (what the sensitivity layer may set in a study tree)
+// ---------------------------------------------------------------------------------------------
+
+/// The kind of value a leaf field of the study file holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A number.
+    Number,
+    /// A whole number in `min ..= max`.
+    Integer {
+        /// Smallest value.
+        min: i64,
+        /// Largest value.
+        max: i64,
+    },
+    /// `true` / `false`.
+    Bool,
+    /// Free text (names, file paths).
+    Text,
+    /// One of these strings.
+    Choice(&'static [&'static str]),
+}
+
+fn kind_of(ty: &Ty) -> Option<FieldKind> {
+    Some(match ty {
+        Ty::Num => FieldKind::Number,
+        Ty::Int { min, max } => FieldKind::Integer { min: *min, max: *max },
+        Ty::Bool => FieldKind::Bool,
+        Ty::Str => FieldKind::Text,
+        Ty::Enum(o) => FieldKind::Choice(o),
+        _ => return None,
+    })
+}
+
+/// The kind of the leaf field at a dotted `path` (array entries written `name[i]` or `name[*]`),
+/// or `None` when the schema has no such leaf. A tagged table (a vehicle's `tyre`) offers the
+/// fields of every variant.
+pub fn field_kind(path: &str) -> Option<FieldKind> {
+    let mut fields: Vec<Field> = SCHEMA.to_vec();
+    let segs: Vec<&str> = path.split('.').collect();
+    for (n, seg) in segs.iter().enumerate() {
+        let (name, indexed) = match seg.split_once('[') {
+            Some((name, rest)) => {
+                let idx = rest.strip_suffix(']')?;
+                if idx != "*" && idx.parse::<usize>().is_err() {
+                    return None;
+                }
+                (name, true)
+            }
+            None => (*seg, false),
+        };
+        let f = *fields.iter().find(|f| f.name == name)?;
+        let last = n + 1 == segs.len();
+        match f.ty {
+            Ty::Table(sub) if !indexed && !last => fields = sub.to_vec(),
+            Ty::Tables(sub) if indexed && !last => fields = sub.to_vec(),
+            Ty::Tagged { tag, variants } if !indexed && !last => {
+                fields = vec![opt(tag, Ty::Enum(TYRE_KINDS))];
+                for (_, vf) in variants {
+                    for x in vf.iter() {
+                        if !fields.iter().any(|y| y.name == x.name) {
+                            fields.push(*x);
+                        }
+                    }
+                }
+            }
+            ref ty if last && !indexed => return kind_of(ty),
+            _ => return None,
+        }
+    }
+    None
+}
+
+/// Every leaf field of the schema that a factor can set: (path, with `[*]` for array entries;
+/// kind; the default serde gives it, `None` for a required field or one without a default).
+pub fn leaf_fields() -> Vec<(String, FieldKind, Option<serde_json::Value>)> {
+    let defaults = StudyFile::deserialize(toml::Value::Table(required_placeholders(SCHEMA)))
+        .ok()
+        .and_then(|f| serde_json::to_value(&f).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let mut out = Vec::new();
+    fn walk(
+        fields: &[Field],
+        path: &str,
+        json: Option<&serde_json::Value>,
+        out: &mut Vec<(String, FieldKind, Option<serde_json::Value>)>,
+    ) {
+        for f in fields {
+            let p = join(path, f.name);
+            let j = json.and_then(|j| j.get(f.name));
+            match f.ty {
+                Ty::Table(sub) => walk(sub, &p, j, out),
+                Ty::Tables(sub) => walk(sub, &format!("{p}[*]"), None, out),
+                Ty::Tagged { tag, variants } => {
+                    out.push((join(&p, tag), FieldKind::Choice(TYRE_KINDS), None));
+                    let mut seen: Vec<&str> = Vec::new();
+                    for (_, vf) in variants {
+                        for x in vf.iter() {
+                            if seen.contains(&x.name) {
+                                continue;
+                            }
+                            seen.push(x.name);
+                            walk(std::slice::from_ref(x), &p, None, out);
+                        }
+                    }
+                }
+                ref ty => {
+                    if let Some(k) = kind_of(ty) {
+                        let d = if f.required.is_some() { None } else { j.filter(|v| !v.is_null()).cloned() };
+                        out.push((p, k, d));
+                    }
+                }
+            }
+        }
+    }
+    walk(SCHEMA, "", Some(&defaults), &mut out);
+    out
 }
 
 /// Whether `field` (a semantic finding's path) is `bad`, inside it, or one of its parents.
@@ -1185,7 +1316,21 @@ pub fn load(path: &Path) -> Result<StudyPlan> {
 /// Parses and validates study-file text, reporting every problem at once. `path` names the
 /// source in errors, selects JSON for `.json`, and is the base of relative file paths in it.
 pub fn from_text(text: &str, path: &Path) -> Result<StudyPlan> {
-    let parsed = parse_structure(text, path);
+    let mut plan = plan_of(parse_structure(text, path), path)?;
+    plan.file_hash = fnv1a64(text.as_bytes());
+    Ok(plan)
+}
+
+/// Validates a study tree (as [`parse_tree`] returns it, possibly edited — the sensitivity
+/// layer sets factor values in it) like [`from_text`] validates text: every structural and
+/// semantic problem at once. The plan's `file_hash` is `file_hash`.
+pub fn from_tree(root: Tree, path: &Path, file_hash: u64) -> Result<StudyPlan> {
+    let mut plan = plan_of(structure_of(root, path), path)?;
+    plan.file_hash = file_hash;
+    Ok(plan)
+}
+
+fn plan_of(parsed: Parsed, path: &Path) -> Result<StudyPlan> {
     let mut errs = parsed.errs;
     let mut plan = None;
     if let Some(file) = &parsed.file {
@@ -1202,10 +1347,7 @@ pub fn from_text(text: &str, path: &Path) -> Result<StudyPlan> {
         }
     }
     into_result(errs)?;
-    let mut plan =
-        plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))?;
-    plan.file_hash = fnv1a64(text.as_bytes());
-    Ok(plan)
+    plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))
 }
 
 /// Parses study-file text into the typed file, reporting every structural problem (syntax,

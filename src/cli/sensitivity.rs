@@ -1,0 +1,164 @@
+//! Sensitivity studies from the command line: `wlppm run`, `plan` and `merge` on a study file
+//! with a `[sensitivity]` table, and `wlppm plan --factors`.
+
+use std::path::Path;
+use std::time::Instant;
+
+use super::study::{parse_shard, progress_bar, study_copy_name, threads_from, MergeArgs, RunArgs};
+use super::{Verbosity, EXIT_ERROR, EXIT_OK};
+use wlppm::sensitivity::factors::PAPER_L2;
+use wlppm::sensitivity::study::{self as sens, SensitivityStudy};
+use wlppm::study::spec::{self, FieldKind};
+
+/// The unit of a field from its name's suffix (the study file's convention).
+fn unit_of(path: &str) -> &'static str {
+    const SUFFIXES: &[(&str, &str)] = &[
+        ("_mm_per_m", "mm/m"),
+        ("_ns_per_m", "N·s/m"),
+        ("_n_per_m", "N/m"),
+        ("_m_per_s", "m/s"),
+        ("_c2_per_h", "°C²/h"),
+        ("_mm", "mm"),
+        ("_m", "m"),
+        ("_mpa", "MPa"),
+        ("_percent", "%"),
+        ("_kg", "kg"),
+        ("_c", "°C"),
+        ("_passes", "passes"),
+    ];
+    let leaf = path.rsplit('.').next().unwrap_or(path);
+    SUFFIXES.iter().find(|(s, _)| leaf.ends_with(s)).map_or("", |(_, u)| u)
+}
+
+/// `wlppm plan --factors`.
+pub fn list_factors() -> anyhow::Result<i32> {
+    println!("{:<66}  {:<8}  {:<34}  default", "path", "unit", "kind");
+    for (path, kind, default) in spec::leaf_fields() {
+        let k = match kind {
+            FieldKind::Number => "number".to_owned(),
+            FieldKind::Integer { .. } => "whole number".to_owned(),
+            FieldKind::Bool => "true / false".to_owned(),
+            FieldKind::Choice(o) => o.join(" | "),
+            FieldKind::Text => continue,
+        };
+        let d = match default {
+            Some(serde_json::Value::String(s)) => format!("{s:?}"),
+            Some(v) => v.to_string(),
+            None => "(required, or set by the file)".to_owned(),
+        };
+        println!("{path:<66}  {:<8}  {k:<34}  {d}", unit_of(&path));
+    }
+    println!("{PAPER_L2:<66}  {:<8}  {:<34}  (virtual: L2 of Eq 15, L1 by the paper's rule)", "", "number");
+    println!("\n[*] reaches every entry of an array, [i] one; `scale = true` multiplies the file's value.");
+    Ok(EXIT_OK)
+}
+
+fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
+    let bytes = std::fs::read(path).map_err(|e| wlppm::Error::io(path, e))?;
+    let Ok(text) = std::str::from_utf8(&bytes) else { return Ok(None) };
+    if !sens::is_sensitivity(text, path) {
+        return Ok(None);
+    }
+    match sens::load(text, path) {
+        Ok(s) => Ok(Some((s, bytes))),
+        Err(wlppm::Error::Inputs(problems)) => {
+            for e in &problems {
+                eprintln!("error: {}", e.to_string().replace('\n', " "));
+            }
+            Err(anyhow::anyhow!("{} problems in {} (listed above); nothing was written", problems.len(), path.display()))
+        }
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// `wlppm plan` of a sensitivity study: the design points and their factor values.
+pub fn plan_if_sensitivity(path: &Path, json: bool, _v: Verbosity) -> anyhow::Result<Option<i32>> {
+    let Some((s, _)) = load(path)? else { return Ok(None) };
+    if json {
+        for (p, vals) in s.values.iter().enumerate() {
+            let m: serde_json::Map<String, serde_json::Value> = s
+                .factors
+                .iter()
+                .zip(vals)
+                .map(|(f, v)| (f.name.clone(), serde_json::to_value(v).unwrap_or_default()))
+                .collect();
+            println!("{}", serde_json::json!({"point": p, "values": m}));
+        }
+        return Ok(Some(EXIT_OK));
+    }
+    println!(
+        "sensitivity study {} (design {}, seed {}): {} points, {} realizations",
+        s.name,
+        s.spec.design.map_or("?", |d| d.name()),
+        s.design_seed,
+        s.points(),
+        s.realizations()
+    );
+    let names: Vec<&str> = s.factors.iter().map(|f| f.name.as_str()).collect();
+    println!("{:>6}  {}", "point", names.join("  "));
+    for (p, vals) in s.values.iter().enumerate() {
+        let v: Vec<String> = vals.iter().map(wlppm::sensitivity::factors::text).collect();
+        println!("{p:>6}  {}", v.join("  "));
+    }
+    Ok(Some(EXIT_OK))
+}
+
+/// `wlppm run` of a sensitivity study.
+pub fn run_if_sensitivity(args: &RunArgs, v: Verbosity) -> anyhow::Result<Option<i32>> {
+    let Some((s, bytes)) = load(&args.study)? else { return Ok(None) };
+    let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if args.threads == Some(0) {
+        return Err(wlppm::Error::input("command line", "--threads", "must be ≥ 1", None).into());
+    }
+    let out = args.out.clone().unwrap_or_else(|| s.output_dir.clone());
+    let threads = threads_from(args.threads);
+    sens::check_out(&s, &out, threads, shard, args.resume)?;
+    let total = s.plans.iter().map(|p| wlppm::study::run::shard_groups(p, shard).len() as u64 * p.cases.len() as u64).sum();
+    let bar = progress_bar(total, v);
+    let t0 = Instant::now();
+    std::fs::create_dir_all(&out).map_err(|e| wlppm::Error::io(&out, e))?;
+    wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
+    let report = sens::run(&s, &out, threads, shard, args.resume, &|n| bar.inc(n))?;
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    let failed: Vec<&(String, String)> = report.runs.iter().flat_map(|r| r.failed.iter()).collect();
+    let computed: u64 = report.runs.iter().zip(&s.plans).map(|(r, p)| r.groups_run * p.cases.len() as u64).sum();
+    if v != Verbosity::Quiet {
+        eprintln!(
+            "{}: {} design points, {} realizations ({computed} computed) in {wall:.1} s — {:.1} realizations/s; \
+             influence tables: {} structures built in {:.2} s ({:.1} % of the wall time); results in {}",
+            s.name,
+            s.points(),
+            s.realizations(),
+            computed as f64 / report.run_s.max(1e-9),
+            report.tables.0,
+            report.tables.1,
+            100.0 * report.tables.1 / wall.max(1e-9),
+            out.display()
+        );
+    }
+    for (id, msg) in &failed {
+        eprintln!("error: realization {id} failed: {msg}");
+    }
+    if shard.is_some() && v != Verbosity::Quiet {
+        eprintln!("shard done; when every shard has finished, run `wlppm merge {}`", out.display());
+    }
+    Ok(Some(if failed.is_empty() { EXIT_OK } else { EXIT_ERROR }))
+}
+
+/// `wlppm merge` of a sensitivity results directory.
+pub fn merge_if_sensitivity(args: &MergeArgs, v: Verbosity) -> anyhow::Result<Option<i32>> {
+    if !args.dir.join("points").is_dir() {
+        return Ok(None);
+    }
+    let path = match &args.study {
+        Some(p) => p.clone(),
+        None => ["study.toml", "study.json"].iter().map(|n| args.dir.join(n)).find(|p| p.exists()).unwrap_or_else(|| args.dir.join("study.toml")),
+    };
+    let Some((s, _)) = load(&path)? else { return Ok(None) };
+    sens::merge(&s, &args.dir)?;
+    if v != Verbosity::Quiet {
+        eprintln!("merged {} design points of {} into {}", s.points(), s.name, args.dir.display());
+    }
+    Ok(Some(EXIT_OK))
+}

@@ -1,0 +1,645 @@
+//! A sensitivity study: the study file with its `[sensitivity]` table, expanded into one
+//! validated study plan per design point, run point by point by the ordinary runner, then
+//! analysed.
+//!
+//! ## Layout of the results directory
+//!
+//! ```text
+//! OUT/points/p00000/ …   one ordinary results directory per design point (manifest, parts,
+//!                        aggregated tables, study.json: the point's own study file)
+//! OUT/design.parquet, point_summary.parquet, sensitivity.parquet, sensitivity.json,
+//! OUT/report.md, OUT/figures/*.svg
+//! ```
+//!
+//! Every point is a complete study (so `--resume` and shards work per point, unchanged). The
+//! replicate seeds depend only on the study seed and the replicate number (study::plan), and no
+//! factor can change the seed, so replicate r has the same road and thickness phases at every
+//! design point: common random numbers across the design.
+//!
+//! ## Influence tables
+//!
+//! Points with the same structure (asphalt thickness range, Poisson's ratio, layers below, `dx`,
+//! viscous method, table resolution) share one table set, built once over the union of their
+//! modulus ranges and tyres. A point's results can therefore differ in the last digits
+//! (interpolation) from the same study run alone; they do not depend on threads, shards or
+//! resume.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::store::{self, TableMeta};
+use crate::study::influences::{self, StudyInfluences};
+use crate::study::run::{self as runner, RunOptions, RunReport};
+use crate::study::spec::{self, StudyPlan, MAX_REALIZATIONS};
+use crate::study::plan;
+use crate::vehicle::Tyre;
+use crate::{Error, Result};
+
+use super::design::{self, MorrisDesign, SobolDesign};
+use super::estimate::{self, Bootstrap, Estimate};
+use super::factors::{self, DesignKind, Factor, SensitivitySpec, Target};
+use super::qoi::{self, PointValues, QOIS};
+use super::tables::{DesignRow, PointSummaryRow, SensitivityRow};
+
+/// The expanded design.
+#[derive(Debug, Clone)]
+pub enum Layout {
+    /// Full factorial.
+    Grid,
+    /// Base point then one factor moved per point (`moved[i]` for point i + 1).
+    OneAtATime {
+        /// The factor each point after the base moves.
+        moved: Vec<usize>,
+    },
+    /// Morris trajectories.
+    Morris(MorrisDesign),
+    /// Saltelli A/B/AB.
+    Sobol(SobolDesign),
+}
+
+/// A validated sensitivity study.
+#[derive(Debug, Clone)]
+pub struct SensitivityStudy {
+    /// The `[sensitivity]` table.
+    pub spec: SensitivitySpec,
+    /// Its factors.
+    pub factors: Vec<Factor>,
+    /// The design.
+    pub layout: Layout,
+    /// Unit coordinates per point (NaN where a one-at-a-time base is the file's value).
+    pub unit: Vec<Vec<f64>>,
+    /// Factor values per point.
+    pub values: Vec<Vec<toml::Value>>,
+    /// One validated plan per point.
+    pub plans: Vec<StudyPlan>,
+    /// The point's study file (JSON of its tree): its manifest hash and `study.json` copy.
+    pub point_bytes: Vec<Vec<u8>>,
+    /// Study name and seed (the base study's).
+    pub name: String,
+    /// Study seed.
+    pub seed: u64,
+    /// Design and bootstrap seed.
+    pub design_seed: u64,
+    /// Default output directory.
+    pub output_dir: PathBuf,
+    /// The study file.
+    pub source: PathBuf,
+}
+
+/// Whether study text has a `[sensitivity]` table (a syntax error: `false`, the ordinary
+/// loader reports it).
+pub fn is_sensitivity(text: &str, path: &Path) -> bool {
+    spec::parse_tree(text, path).is_ok_and(|t| t.contains_key("sensitivity"))
+}
+
+fn src(path: &Path) -> String {
+    path.display().to_string()
+}
+
+/// Parses and validates a sensitivity study: the base study (as any study file), the
+/// `[sensitivity]` table, the design size against the realization cap, and every design point's
+/// study. Nothing is run or written.
+pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
+    let mut tree = spec::parse_tree(text, path)?;
+    let table = tree.remove("sensitivity").ok_or_else(|| {
+        Error::input(src(path), "sensitivity", "is missing", Some("add a [sensitivity] table with a design and factors"))
+    })?;
+    let hash = spec::fnv1a64(text.as_bytes());
+    // The base study first: its problems are reported as for any study file.
+    let base = spec::from_tree(tree.clone(), path, hash)?;
+    let (spec_, factors) = factors::parse_sensitivity(&table, &tree, &src(path))?;
+    if base.laws.len() != 1 || base.fleets.len() != 1 {
+        return Err(Error::input(
+            src(path),
+            "subgrade_laws",
+            format!(
+                "a sensitivity study runs one subgrade law and one fleet per design point, the file has {} and {}",
+                base.laws.len(),
+                base.fleets.len()
+            ),
+            Some("keep one [[subgrade_laws]] and one [[fleets]] entry; vary them with factors (e.g. subgrade_laws[*].l2_with_paper_l1)"),
+        ));
+    }
+    let design_seed = spec_.seed.unwrap_or(base.seed);
+    let k = factors.len();
+    let kind = spec_.design.expect("checked by parse_sensitivity");
+    let levels = spec_.levels;
+    let (layout, unit, base_values): (Layout, Vec<Vec<f64>>, Option<Vec<toml::Value>>) = match kind {
+        DesignKind::Grid => {
+            let lv: Vec<Vec<f64>> = factors.iter().map(|f| f.dist.grid_levels(levels.unwrap_or(3))).collect();
+            // The size before enumerating it.
+            let n: f64 = lv.iter().map(|l| l.len() as f64).product();
+            check_cap(path, n, &base)?;
+            (Layout::Grid, design::grid(&lv), None)
+        }
+        DesignKind::OneAtATime => {
+            let lv: Vec<Vec<f64>> = factors
+                .iter()
+                .map(|f| match &f.dist {
+                    factors::Dist::Discrete(..) => f.dist.grid_levels(0),
+                    _ => vec![0.0, 1.0],
+                })
+                .collect();
+            // Base: the factor's `base`, else the file's value (or its default), else the median.
+            let mut bv = Vec::new();
+            let mut bu = Vec::new();
+            for f in &factors {
+                let from_file = match &f.target {
+                    Target::Field { path, scale: false, .. } => {
+                        factors::file_value(&tree, path).or_else(|| factors::default_value(path))
+                    }
+                    _ => None,
+                };
+                match f.base.clone().or(from_file) {
+                    Some(v) => {
+                        bu.push(f64::NAN);
+                        bv.push(v);
+                    }
+                    None => {
+                        bu.push(0.5);
+                        bv.push(f.dist.quantile(0.5));
+                    }
+                }
+            }
+            let (pts, moved) = design::one_at_a_time(&bu, &lv);
+            check_cap(path, pts.len() as f64, &base)?;
+            (Layout::OneAtATime { moved }, pts, Some(bv))
+        }
+        DesignKind::Morris => {
+            let (r, p) = (spec_.trajectories.unwrap_or(10), levels.unwrap_or(4));
+            check_cap(path, (r * (k + 1)) as f64, &base)?;
+            let d = design::morris(k, p, r, crate::rng::stream_seed(design_seed, "morris", &[]));
+            let pts = d.points.clone();
+            (Layout::Morris(d), pts, None)
+        }
+        DesignKind::Sobol => {
+            let n = spec_.samples.expect("checked");
+            check_cap(path, (n * (k + 2)) as f64, &base)?;
+            let d = design::sobol(k, n, crate::rng::stream_seed(design_seed, "sobol", &[]));
+            let pts = d.points.clone();
+            (Layout::Sobol(d), pts, None)
+        }
+    };
+    // Values: a unit coordinate through the factor's quantile function (NaN: the base value).
+    let values: Vec<Vec<toml::Value>> = unit
+        .iter()
+        .map(|u| {
+            u.iter()
+                .enumerate()
+                .map(|(i, &x)| match (&base_values, x.is_nan()) {
+                    (Some(b), true) => b[i].clone(),
+                    _ => {
+                        let v = factors[i].dist.quantile(x);
+                        match (&factors[i].target, factors::number(&v)) {
+                            (Target::Field { kind, scale: false, .. }, Some(n)) => factors::typed_number(n, *kind),
+                            _ => v,
+                        }
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    // L1 by the paper's rule, once per distinct L2.
+    let mut l1_cache: BTreeMap<u64, f64> = BTreeMap::new();
+    let mut plans = Vec::with_capacity(values.len());
+    let mut point_bytes = Vec::with_capacity(values.len());
+    let mut failing: Vec<(usize, Error)> = Vec::new();
+    for (p, vals) in values.iter().enumerate() {
+        let mut t = tree.clone();
+        let mut problems = Vec::new();
+        for (f, v) in factors.iter().zip(vals) {
+            match &f.target {
+                Target::Field { path: fp, scale, .. } => {
+                    if let Err(e) = factors::set(&mut t, fp, v, *scale) {
+                        problems.push(Error::input(src(path), format!("sensitivity factor {}", f.name), e, None));
+                    }
+                }
+                Target::PaperL2 => {
+                    let l2 = factors::number(v).unwrap_or(f64::NAN);
+                    let l1 = match l1_cache.get(&l2.to_bits()) {
+                        Some(&l1) => l1,
+                        None => {
+                            let l1 = super::l1_rule::paper_l1(l2).map_err(|e| {
+                                Error::input(src(path), format!("sensitivity factor {}", f.name), e.to_string(), None)
+                            })?;
+                            l1_cache.insert(l2.to_bits(), l1);
+                            l1
+                        }
+                    };
+                    let _ = factors::set(&mut t, "subgrade_laws[*].l2", &toml::Value::Float(l2), false);
+                    let _ = factors::set(&mut t, "subgrade_laws[*].l1_mm", &toml::Value::Float(l1), false);
+                }
+            }
+        }
+        let bytes = serde_json::to_vec(&toml::Value::Table(t.clone())).unwrap_or_default();
+        if problems.is_empty() {
+            match spec::from_tree(t, path, spec::fnv1a64(&bytes)) {
+                Ok(mut pl) => {
+                    pl.name = base.name.clone();
+                    plans.push(pl);
+                }
+                Err(e) => failing.push((p, e)),
+            }
+        } else {
+            failing.push((p, Error::Inputs(problems)));
+        }
+        point_bytes.push(bytes);
+    }
+    let n_fail = failing.len();
+    if let Some((p, e)) = failing.into_iter().next() {
+        let shown: Vec<String> =
+            factors.iter().zip(&values[p]).map(|(f, v)| format!("{} = {}", f.name, factors::text(v))).collect();
+        let mut errs = Vec::new();
+        flatten(e, &mut errs);
+        let errs: Vec<Error> = errs
+            .into_iter()
+            .map(|e| match e {
+                Error::Input { source_name, field, problem, fix } => Error::Input {
+                    source_name,
+                    field,
+                    problem: format!(
+                        "{problem} — at design point {p} ({}){}",
+                        shown.join(", "),
+                        if n_fail > 1 { format!("; {} of {} points fail", n_fail, values.len()) } else { String::new() }
+                    ),
+                    fix: Some(fix.unwrap_or_else(|| "narrow the factor's range or levels in [sensitivity]".into())),
+                },
+                other => other,
+            })
+            .collect();
+        return Err(if errs.len() == 1 { errs.into_iter().next().expect("one") } else { Error::Inputs(errs) });
+    }
+    Ok(SensitivityStudy {
+        spec: spec_,
+        factors,
+        layout,
+        unit,
+        values,
+        plans,
+        point_bytes,
+        name: base.name.clone(),
+        seed: base.seed,
+        design_seed,
+        output_dir: base.output_dir.clone(),
+        source: path.to_path_buf(),
+    })
+}
+
+fn flatten(e: Error, out: &mut Vec<Error>) {
+    match e {
+        Error::Inputs(v) => v.into_iter().for_each(|e| flatten(e, out)),
+        other => out.push(other),
+    }
+}
+
+fn check_cap(path: &Path, points: f64, base: &StudyPlan) -> Result<()> {
+    let per_point = plan::realization_count(base) as f64;
+    let total = points * per_point;
+    if total > MAX_REALIZATIONS as f64 {
+        return Err(Error::input(
+            src(path),
+            "sensitivity",
+            format!(
+                "the design expands to {total:.0} realizations ({points:.0} points × {per_point:.0} per point), more than {MAX_REALIZATIONS}"
+            ),
+            Some("use fewer trajectories, samples or levels, or fewer study.replicates"),
+        ));
+    }
+    Ok(())
+}
+
+impl SensitivityStudy {
+    /// Design points.
+    pub fn points(&self) -> usize {
+        self.plans.len()
+    }
+
+    /// Realizations over all points.
+    pub fn realizations(&self) -> u64 {
+        self.plans.iter().map(plan::realization_count).sum()
+    }
+
+    /// The directory of point `p` under `out`.
+    pub fn point_dir(out: &Path, p: usize) -> PathBuf {
+        out.join("points").join(format!("p{p:05}"))
+    }
+}
+
+/// What a sensitivity run did.
+#[derive(Debug, Clone, Default)]
+pub struct SensitivityReport {
+    /// Per point runner reports.
+    pub runs: Vec<RunReport>,
+    /// Distinct structures (table sets) and the seconds spent building them.
+    pub tables: (usize, f64),
+    /// Seconds running the points.
+    pub run_s: f64,
+    /// True when the analysis was written (a whole run; shards need `merge`).
+    pub analysed: bool,
+}
+
+/// Key of a structure's tables (everything of the table spec but the modulus range and tyres).
+fn structure_key(p: &StudyPlan) -> String {
+    format!(
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{}|{}",
+        p.base.lower,
+        p.base.asphalt.poisson,
+        StudyInfluences::thickness_range(p),
+        p.base.section.dx_m,
+        p.base.damage.viscous_method,
+        p.numerics.table_thickness_nodes,
+        p.numerics.table_modulus_nodes
+    )
+}
+
+/// Builds one table set per distinct structure of the design (union of modulus ranges and
+/// tyres); returns the sets and each point's set index.
+pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<usize>)> {
+    let mut keys: Vec<String> = Vec::new();
+    let mut acc: Vec<(usize, (f64, f64), Vec<Tyre>)> = Vec::new();
+    let mut of_point = Vec::with_capacity(s.plans.len());
+    for (i, p) in s.plans.iter().enumerate() {
+        let key = structure_key(p);
+        let h = StudyInfluences::thickness_range(p);
+        let fleets: Vec<&crate::vehicle::Fleet> = p.fleets.iter().map(|f| &f.1).collect();
+        let e = influences::modulus_range(&p.base, fleets.iter().copied(), h);
+        let tyres = influences::tyres_of(fleets.iter().copied());
+        let k = match keys.iter().position(|x| *x == key) {
+            Some(k) => k,
+            None => {
+                keys.push(key);
+                acc.push((i, e, Vec::new()));
+                keys.len() - 1
+            }
+        };
+        let a = &mut acc[k];
+        a.1 = (a.1 .0.min(e.0), a.1 .1.max(e.1));
+        for t in tyres {
+            if !a.2.contains(&t) {
+                a.2.push(t);
+            }
+        }
+        of_point.push(k);
+    }
+    let sets = acc
+        .iter()
+        .map(|(first, e, tyres)| {
+            let p = &s.plans[*first];
+            StudyInfluences::build_ranges(
+                &p.base,
+                tyres,
+                StudyInfluences::thickness_range(p),
+                *e,
+                p.numerics.table_thickness_nodes,
+                p.numerics.table_modulus_nodes,
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((sets, of_point))
+}
+
+/// The marker file of a sensitivity results directory.
+pub const MARKER: &str = "sensitivity.json";
+
+/// Checks the output directory and every point directory without writing anything.
+pub fn check_out(s: &SensitivityStudy, out: &Path, threads: Option<usize>, shard: Option<store::Shard>, resume: bool) -> Result<()> {
+    if out.exists() {
+        let foreign = std::fs::read_dir(out)
+            .map_err(|e| Error::io(out, e))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| !is_ours(n))
+            .collect::<Vec<_>>();
+        if !foreign.is_empty() {
+            return Err(Error::input(
+                out.display().to_string(),
+                "--out",
+                format!("holds files that are not a sensitivity study's results ({})", foreign.join(", ")),
+                Some("point --out at a new or empty directory, or at this sensitivity study's results"),
+            ));
+        }
+    }
+    for (p, pl) in s.plans.iter().enumerate() {
+        let opts = point_options(out, p, threads, shard, resume);
+        runner::check_out_dir(pl, &s.point_bytes[p], &opts)?;
+    }
+    Ok(())
+}
+
+fn is_ours(name: &str) -> bool {
+    ["points", "figures", "report.md", MARKER, "study.toml", "study.json"].contains(&name)
+        || name.ends_with(".parquet")
+        || name.contains(".tmp-")
+        || store::lock::is_lock_file(name)
+}
+
+fn point_options(out: &Path, p: usize, threads: Option<usize>, shard: Option<store::Shard>, resume: bool) -> RunOptions {
+    RunOptions { out_dir: SensitivityStudy::point_dir(out, p), threads, shard, resume, profile_replicates: 0 }
+}
+
+/// Runs every design point (or one shard of each) into `out`, then, for a whole run, analyses.
+/// `on_group` is called after each finished group with its realization count.
+pub fn run(
+    s: &SensitivityStudy,
+    out: &Path,
+    threads: Option<usize>,
+    shard: Option<store::Shard>,
+    resume: bool,
+    on_group: &(dyn Fn(u64) + Sync),
+) -> Result<SensitivityReport> {
+    check_out(s, out, threads, shard, resume)?;
+    let t0 = Instant::now();
+    let (sets, of_point) = build_tables(s)?;
+    let table_s = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let t1 = Instant::now();
+    let mut runs = Vec::with_capacity(s.points());
+    for (p, pl) in s.plans.iter().enumerate() {
+        let opts = point_options(out, p, threads, shard, resume);
+        let lock = runner::open_out_dir(pl, &s.point_bytes[p], &opts)?;
+        store::write_atomic(&opts.out_dir.join("study.json"), &s.point_bytes[p])?;
+        runs.push(runner::run_study(pl, &s.point_bytes[p], &sets[of_point[p]], &opts, &lock, on_group)?);
+    }
+    let run_s = t1.elapsed().as_secs_f64();
+    let mut report = SensitivityReport { runs, tables: (sets.len(), table_s), run_s, analysed: false };
+    if shard.is_none() {
+        analyse(s, out)?;
+        report.analysed = true;
+    }
+    Ok(report)
+}
+
+/// Merges the shards of every point (`wlppm merge` on a sensitivity directory), then analyses.
+pub fn merge(s: &SensitivityStudy, out: &Path) -> Result<()> {
+    for (p, pl) in s.plans.iter().enumerate() {
+        runner::merge(pl, &s.point_bytes[p], &SensitivityStudy::point_dir(out, p))?;
+    }
+    analyse(s, out)
+}
+
+/// One output of one case over the design: per point, the replicate values.
+struct Series {
+    case: String,
+    output: String,
+    per_point: Vec<Vec<Option<f64>>>,
+}
+
+fn mean_of(v: &[Option<f64>]) -> Option<f64> {
+    let d: Vec<f64> = v.iter().flatten().copied().collect();
+    (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64)
+}
+
+fn median_of(v: &[Option<f64>]) -> Option<f64> {
+    let mut d: Vec<f64> = v.iter().flatten().copied().collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    let n = d.len();
+    Some(if n % 2 == 1 { d[n / 2] } else { 0.5 * (d[n / 2 - 1] + d[n / 2]) })
+}
+
+fn sd_of(v: &[Option<f64>]) -> Option<f64> {
+    let d: Vec<f64> = v.iter().flatten().copied().collect();
+    if d.len() < 2 {
+        return None;
+    }
+    let m = d.iter().sum::<f64>() / d.len() as f64;
+    Some((d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (d.len() - 1) as f64).sqrt())
+}
+
+/// Reads every point's quantities and writes design.parquet, point_summary.parquet,
+/// sensitivity.parquet, sensitivity.json, report.md and the figures.
+pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<()> {
+    let mut values: Vec<PointValues> = Vec::with_capacity(s.points());
+    for (p, pl) in s.plans.iter().enumerate() {
+        values.push(qoi::point_values(pl, &SensitivityStudy::point_dir(out, p))?);
+    }
+    let outputs: Vec<String> = match &s.spec.outputs {
+        Some(o) => o.clone(),
+        None => QOIS.iter().map(|q| q.0.to_owned()).collect(),
+    };
+    let cases: Vec<String> = match &s.spec.cases {
+        Some(c) => c.clone(),
+        None => s.plans[0].cases.iter().map(|c| c.name.clone()).collect(),
+    };
+    let mut series = Vec::new();
+    for case in &cases {
+        for o in &outputs {
+            let key = (case.clone(), o.clone());
+            let per_point = values.iter().map(|v| v.get(&key).cloned().unwrap_or_default()).collect();
+            series.push(Series { case: case.clone(), output: o.clone(), per_point });
+        }
+    }
+    let meta = TableMeta { study: s.name.clone(), seed: s.seed };
+
+    // design.parquet
+    let mut design_rows = Vec::new();
+    for (p, vals) in s.values.iter().enumerate() {
+        for (i, v) in vals.iter().enumerate() {
+            design_rows.push(DesignRow {
+                point: p as u32,
+                factor: s.factors[i].name.clone(),
+                value: factors::number(v),
+                label: factors::text(v),
+                unit_coordinate: Some(s.unit[p][i]).filter(|x| x.is_finite()),
+            });
+        }
+    }
+    // point_summary.parquet
+    let mut summary_rows = Vec::new();
+    for sr in &series {
+        for (p, v) in sr.per_point.iter().enumerate() {
+            summary_rows.push(PointSummaryRow {
+                point: p as u32,
+                case: sr.case.clone(),
+                output: sr.output.clone(),
+                replicates: v.len() as u32,
+                defined: v.iter().flatten().count() as u32,
+                mean: mean_of(v),
+                median: median_of(v),
+                sd: sd_of(v),
+            });
+        }
+    }
+    // sensitivity.parquet
+    let boot = Bootstrap { resamples: s.spec.bootstrap.unwrap_or(1000), level: 0.95, seed: 0 };
+    let mut rows = Vec::new();
+    for sr in &series {
+        let bseed = crate::rng::stream_seed(s.design_seed, "bootstrap", &[&sr.case, &sr.output]);
+        let b = Bootstrap { seed: bseed, ..boot };
+        let y: Option<Vec<f64>> = sr.per_point.iter().map(|v| mean_of(v)).collect();
+        let mut push = |factor: &str, index: &str, e: Estimate| {
+            rows.push(SensitivityRow {
+                output: sr.output.clone(),
+                case: sr.case.clone(),
+                factor: factor.to_owned(),
+                index: index.to_owned(),
+                value: Some(e.value).filter(|x| x.is_finite()),
+                ci_low: Some(e.lo).filter(|x| x.is_finite()),
+                ci_high: Some(e.hi).filter(|x| x.is_finite()),
+            })
+        };
+        // Replicate share (needs every point with every replicate defined).
+        let full: Option<Vec<Vec<f64>>> =
+            sr.per_point.iter().map(|v| v.iter().copied().collect::<Option<Vec<f64>>>()).collect();
+        if let Some(e) = full.as_ref().and_then(|f| estimate::replicate_share(f, b)) {
+            push("(replicate)", "replicate_share", e);
+        }
+        let Some(y) = y else { continue };
+        match &s.layout {
+            Layout::Morris(d) => {
+                for (f, m) in s.factors.iter().zip(estimate::morris_indices(d, &y, b)) {
+                    push(&f.name, "mu", m.mu);
+                    push(&f.name, "mu_star", m.mu_star);
+                    push(&f.name, "sigma", m.sigma);
+                }
+            }
+            Layout::Sobol(d) => {
+                for (f, m) in s.factors.iter().zip(estimate::sobol_indices(d, &y, b)) {
+                    push(&f.name, "S1", m.s1);
+                    push(&f.name, "ST", m.st);
+                }
+            }
+            Layout::OneAtATime { moved } => {
+                let base = y[0];
+                for (i, f) in s.factors.iter().enumerate() {
+                    let ys: Vec<f64> = moved.iter().enumerate().filter(|(_, &m)| m == i).map(|(j, _)| y[j + 1]).collect();
+                    let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    let none = Estimate { value: f64::NAN, lo: f64::NAN, hi: f64::NAN };
+                    push(&f.name, "oat_low", Estimate { value: lo - base, ..none });
+                    push(&f.name, "oat_high", Estimate { value: hi - base, ..none });
+                }
+            }
+            Layout::Grid => {
+                // Main effects: the range of the factor's level means.
+                for (i, f) in s.factors.iter().enumerate() {
+                    let mut by: BTreeMap<String, (f64, usize)> = BTreeMap::new();
+                    for (p, v) in s.values.iter().enumerate() {
+                        let e = by.entry(factors::text(&v[i])).or_insert((0.0, 0));
+                        e.0 += y[p];
+                        e.1 += 1;
+                    }
+                    let means: Vec<f64> = by.values().map(|(s, n)| s / *n as f64).collect();
+                    let lo = means.iter().copied().fold(f64::INFINITY, f64::min);
+                    let hi = means.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    push(&f.name, "main_effect_range", Estimate { value: hi - lo, lo: f64::NAN, hi: f64::NAN });
+                }
+            }
+        }
+    }
+    store::write_whole(out, &design_rows, &meta)?;
+    store::write_whole(out, &summary_rows, &meta)?;
+    store::write_whole(out, &rows, &meta)?;
+    let doc = serde_json::json!({
+        "study": s.name, "seed": s.seed, "design": s.spec.design.map(|d| d.name()),
+        "design_seed": s.design_seed, "points": s.points(), "realizations": s.realizations(),
+        "factors": s.factors.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+    });
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| Error::numerical("sensitivity.json", e.to_string()))? + "\n";
+    store::write_atomic(&out.join(MARKER), text.as_bytes())?;
+    super::report::write(s, out, &rows, &summary_rows)?;
+    Ok(())
+}

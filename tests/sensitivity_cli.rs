@@ -1,0 +1,123 @@
+//! `wlppm run` / `plan` on sensitivity studies: bad `[sensitivity]` input is refused before
+//! anything is written (exit 2, the field named), and a small Morris study gives byte-identical
+//! tables for any thread count and after a resume.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn wlppm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wlppm")).args(args).output().expect("run wlppm")
+}
+
+/// The smoke study with one law, cases 0 and 3, 2 replicates, and `sensitivity` appended.
+fn study(dir: &Path, sensitivity: &str) -> PathBuf {
+    let smoke = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/smoke.toml")).unwrap();
+    let i = smoke.find("[[subgrade_laws]]").unwrap();
+    let j = smoke.find("[[fleets]]").unwrap();
+    let text = format!("{}[[subgrade_laws]]\nl2 = 3.5\nl1_mm = 4.63e6\n\n{}", &smoke[..i], &smoke[j..])
+        .replace("replicates = 3", "replicates = 2")
+        .replace(r#"run = ["0", "1", "2", "3"]"#, r#"run = ["0", "3"]"#);
+    let p = dir.join("s.toml");
+    std::fs::write(&p, format!("{text}\n{sensitivity}")).unwrap();
+    p
+}
+
+const MORRIS: &str = r#"
+[sensitivity]
+design = "morris"
+trajectories = 2
+levels = 4
+seed = 3
+bootstrap = 50
+[[sensitivity.factors]]
+path = "pavement.asphalt.thickness_mm"
+min = 115.0
+max = 135.0
+[[sensitivity.factors]]
+path = "damage.cycle_counting"
+values = ["peak", "rainflow"]
+[[sensitivity.factors]]
+path = "fleets[*].vehicles[*].suspension.suspension_damping_ns_per_m"
+name = "damping scale"
+scale = true
+min = 0.8
+max = 1.2
+"#;
+
+fn refused(sensitivity: &str, field: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), sensitivity);
+    let out = dir.path().join("out");
+    let o = wlppm(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("field `{field}`")), "expected field {field}: {err}");
+    assert!(!out.exists(), "nothing may be written: {err}");
+}
+
+#[test]
+fn bad_sensitivity_tables_are_refused_with_the_field_named_and_nothing_written() {
+    refused("[sensitivity]\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n", "sensitivity.design");
+    refused(
+        "[sensitivity]\ndesign = \"morris\"\n[[sensitivity.factors]]\npath = \"pavement.asphalt.thicknes_mm\"\nmin = 1.0\nmax = 2.0\n",
+        "sensitivity.factors[0].path",
+    );
+    refused(
+        "[sensitivity]\ndesign = \"morris\"\n[[sensitivity.factors]]\npath = \"damage.cycle_counting\"\nvalues = [\"peak\", \"rainflo\"]\n",
+        "sensitivity.factors[0].values[1]",
+    );
+    refused(
+        "[sensitivity]\ndesign = \"sobol\"\nsamples = 100\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+        "sensitivity.samples",
+    );
+    // 2^16 · (1 + 2) points × 4 realizations > the 1 000 000 cap.
+    refused(
+        "[sensitivity]\ndesign = \"sobol\"\nsamples = 65536\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+        "sensitivity",
+    );
+    // A factor value the study validation refuses names the field and the design point.
+    refused(
+        "[sensitivity]\ndesign = \"grid\"\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nvalues = [0.05, -0.5]\n",
+        "thickness.cov",
+    );
+}
+
+#[test]
+fn plan_lists_factor_paths_with_unit_and_default() {
+    let o = wlppm(&["plan", "--factors"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let line = |p: &str| text.lines().find(|l| l.starts_with(&format!("{p} "))).unwrap_or_else(|| panic!("{p}: {text}")).to_owned();
+    assert!(line("damage.fatigue_constant").contains("-40.7"));
+    assert!(line("pavement.subgrade.cbr_percent").contains('%') && line("pavement.subgrade.cbr_percent").contains('4'));
+    assert!(line("damage.cycle_counting").contains("peak | rainflow"));
+    assert!(line("fleets[*].vehicles[*].suspension.suspension_damping_ns_per_m").contains("N·s/m"));
+}
+
+#[test]
+fn morris_study_is_byte_identical_for_any_thread_count_and_after_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), MORRIS);
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    let o = wlppm(&["run", s.to_str().unwrap(), "--out", a.to_str().unwrap(), "--threads", "1", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wlppm(&["run", s.to_str().unwrap(), "--out", b.to_str().unwrap(), "--threads", "2", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let files = ["design.parquet", "point_summary.parquet", "sensitivity.parquet", "sensitivity.json", "report.md"];
+    for f in files {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between 1 and 2 threads");
+    }
+    // 2 trajectories × (3 + 1) points.
+    assert!(a.join("points/p00007/summary.json").exists() && !a.join("points/p00008").exists());
+    let report = std::fs::read_to_string(a.join("report.md")).unwrap();
+    assert!(report.contains("μ*") && report.contains("damping scale"), "{report}");
+    // Resume after losing a point's aggregated tables: the same bytes.
+    std::fs::remove_file(a.join("points/p00003/summary.json")).unwrap();
+    let o = wlppm(&["run", s.to_str().unwrap(), "--out", a.to_str().unwrap(), "--threads", "2", "--resume", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in files {
+        assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{f} differs after resume");
+    }
+}
