@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aggregate::Criteria;
 use crate::climate::Climate;
-use crate::damage::{CycleCounting, ModulusDegradation, SubgradeRutLaw};
+use crate::damage::{CycleCounting, ModulusDegradation, ModulusStepping, SubgradeRutLaw};
 use crate::materials::{MixDesign, FATIGUE_CONSTANT_LR1132};
 use crate::simulation::{
     AsphaltLayer, DamageModel, Increments, InstanceConfig, LowerLayers, Section, Traffic, ViscousMethod,
@@ -225,6 +225,10 @@ pub struct ThicknessSpec {
     pub cov: f64,
     /// Quantisation levels. Paper: 6.
     pub levels: usize,
+    /// The evaluated section's mean: "free" (the window's own) or "nominal" (the design).
+    pub section_mean: crate::profile::SectionMean,
+    /// What `cov` is the σ/mean of: "all-wavelengths" (Eq 17) or "section" (inside the section).
+    pub cov_basis: crate::profile::CovBasis,
     /// A measured asphalt thickness (CSV `distance_m,thickness_m`, metres, spacing
     /// `section.dx_m`, covering the section from its first sample) used instead of random fields
     /// by cases with `thickness = "random"`: every replicate then shares it. Relative paths are
@@ -234,7 +238,13 @@ pub struct ThicknessSpec {
 
 impl Default for ThicknessSpec {
     fn default() -> Self {
-        ThicknessSpec { cov: 0.067, levels: 6, thickness_file: None }
+        ThicknessSpec {
+            cov: 0.067,
+            levels: 6,
+            section_mean: Default::default(),
+            cov_basis: Default::default(),
+            thickness_file: None,
+        }
     }
 }
 
@@ -269,6 +279,9 @@ pub struct DamageSpec {
     pub modulus_residual_ratio: f64,
     /// Modulus levels from 1 down to (E/E0)_c. Paper: 9.
     pub modulus_levels: usize,
+    /// When a sub-section takes a modulus level: "nearest", "when-reached" or "continuous"
+    /// ([`ModulusStepping`]; the paper does not say).
+    pub modulus_stepping: ModulusStepping,
     /// "elastic-viscous-analogy" (default) or "deviator-integral".
     pub viscous_method: ViscousMethod,
 }
@@ -281,6 +294,7 @@ impl Default for DamageSpec {
             modulus_feedback: true,
             modulus_residual_ratio: 0.2,
             modulus_levels: 9,
+            modulus_stepping: ModulusStepping::Nearest,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
         }
     }
@@ -298,6 +312,18 @@ pub struct FleetSpec {
     /// Explicit vehicles (instead of a preset).
     #[serde(default)]
     pub vehicles: Option<Vec<Vehicle>>,
+    /// Speeds per vehicle band: n equally spaced speeds inside each band's
+    /// `speed_range_m_per_s`, sharing its traffic (default 1: the band's own speed).
+    #[serde(default = "d_one")]
+    pub speeds_per_band: u32,
+    /// A suspension damping ratio ζ_s = c_s/(2√(k_s·m_s)) applied to every vehicle of the fleet
+    /// (replacing each one's own damping); `None` keeps them.
+    #[serde(default)]
+    pub suspension_damping_ratio: Option<f64>,
+}
+
+fn d_one() -> u32 {
+    1
 }
 
 /// Initial profile of a case.
@@ -524,7 +550,7 @@ impl Problems {
 // ---------------------------------------------------------------------------------------------
 
 /// The generic tree both TOML and JSON study files are checked as.
-type Tree = toml::map::Map<String, toml::Value>;
+pub type Tree = toml::map::Map<String, toml::Value>;
 
 /// The type of a field in the study-file schema.
 #[derive(Debug, Clone, Copy)]
@@ -610,9 +636,20 @@ const PAVEMENT: &[Field] = &[
 ];
 const SURFACE: &[Field] =
     &[opt("initial_iri_mm_per_m", Ty::Num), opt("profile_file", Ty::Str), opt("profile_channel", USIZE)];
-const THICKNESS: &[Field] = &[opt("cov", Ty::Num), opt("levels", USIZE), opt("thickness_file", Ty::Str)];
+const THICKNESS: &[Field] = &[
+    opt("cov", Ty::Num),
+    opt("levels", USIZE),
+    opt("section_mean", Ty::Enum(&["free", "nominal"])),
+    opt("cov_basis", Ty::Enum(&["all-wavelengths", "section"])),
+    opt("thickness_file", Ty::Str),
+];
 const CLIMATE: &[Field] =
-    &[req("air_max_c", Ty::Num, Ph::Num(18.0)), req("air_min_c", Ty::Num, Ph::Num(4.0)), opt("warmest_month", U32)];
+    &[
+        req("air_max_c", Ty::Num, Ph::Num(18.0)),
+        req("air_min_c", Ty::Num, Ph::Num(4.0)),
+        opt("warmest_month", U32),
+        opt("increment_temperature", Ty::Enum(&["per-month", "averaged"])),
+    ];
 const TRAFFIC: &[Field] = &[
     opt("passes_per_year", Ty::Num),
     req("horizon_passes", Ty::Num, Ph::Num(1e6)),
@@ -625,6 +662,7 @@ const DAMAGE: &[Field] = &[
     opt("modulus_feedback", Ty::Bool),
     opt("modulus_residual_ratio", Ty::Num),
     opt("modulus_levels", USIZE),
+    opt("modulus_stepping", Ty::Enum(&["nearest", "when-reached", "continuous"])),
     opt("viscous_method", Ty::Enum(&["elastic-viscous-analogy", "deviator-integral"])),
 ];
 const CRITERIA: &[Field] = &[
@@ -642,11 +680,15 @@ const SUSPENSION: &[Field] = &[
     req("sprung_mass_kg", Ty::Num, Ph::Num(4500.0)),
     req("unsprung_mass_kg", Ty::Num, Ph::Num(500.0)),
     req("suspension_stiffness_n_per_m", Ty::Num, Ph::Num(1.6e6)),
-    req("suspension_damping_ns_per_m", Ty::Num, Ph::Num(15e3)),
+    opt("suspension_damping_ns_per_m", Ty::Num),
+    opt("suspension_damping_ratio", Ty::Num),
     req("tyre_stiffness_n_per_m", Ty::Num, Ph::Num(3.5e6)),
+    opt("tyre_damping_ns_per_m", Ty::Num),
 ];
 const RADIUS: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108))];
 const DUAL: &[Field] = &[req("radius_m", Ty::Num, Ph::Num(0.108)), req("spacing_m", Ty::Num, Ph::Num(0.35))];
+/// The tyre kinds (the tags of [`TYRE`]).
+const TYRE_KINDS: &[&str] = &["dual", "single", "super-single"];
 const TYRE: Ty = Ty::Tagged { tag: "kind", variants: &[("dual", DUAL), ("single", RADIUS), ("super-single", RADIUS)] };
 const VEHICLE: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
@@ -654,11 +696,14 @@ const VEHICLE: &[Field] = &[
     req("speed_m_per_s", Ty::Num, Ph::Num(20.0)),
     req("share", Ty::Num, Ph::Num(1.0)),
     req("tyre", TYRE, AUTO),
+    opt("speed_range_m_per_s", Ty::List(&Ty::Num)),
 ];
 const FLEET: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
     opt("preset", Ty::Enum(&["minor-road", "simplified-case"])),
     opt("vehicles", Ty::Tables(VEHICLE)),
+    opt("speeds_per_band", U32),
+    opt("suspension_damping_ratio", Ty::Num),
 ];
 const CASE: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
@@ -1094,31 +1139,32 @@ struct Parsed {
 }
 
 fn parse_structure(text: &str, path: &Path) -> Parsed {
+    match parse_tree(text, path) {
+        Ok(root) => structure_of(root, path),
+        Err(e) => Parsed { file: None, errs: vec![e], bad: Vec::new(), present: Default::default() },
+    }
+}
+
+/// Parses study-file text (TOML, or JSON for a `.json` path) into the generic tree, without any
+/// schema check; only a syntax error (or a JSON integer beyond TOML's range) is an error.
+pub fn parse_tree(text: &str, path: &Path) -> Result<Tree> {
     let src = path.display().to_string();
     let mut s = Structure { src: &src, errs: Vec::new(), bad: Vec::new(), present: Default::default() };
     let is_json = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json"));
-    let syntax = |problem: String, loc: String| Parsed {
-        file: None,
-        errs: vec![Error::input(
-            &src,
-            loc,
-            problem,
-            Some("fix the syntax first; see the study-file reference in the README"),
-        )],
-        bad: Vec::new(),
-        present: Default::default(),
+    let syntax = |problem: String, loc: String| {
+        Error::input(&src, loc, problem, Some("fix the syntax first; see the study-file reference in the README"))
     };
-    let mut root: Tree = if is_json {
+    let root: Tree = if is_json {
         match serde_json::from_str::<serde_json::Value>(text) {
             Err(e) => {
-                return syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column()))
+                return Err(syntax(format!("not valid JSON: {e}"), format!("line {} column {}", e.line(), e.column())))
             }
             Ok(serde_json::Value::Object(m)) => match json_to_tree(serde_json::Value::Object(m), "", &mut s) {
                 Some(toml::Value::Table(t)) => t,
                 _ => Tree::new(),
             },
             Ok(other) => {
-                return syntax(format!("the document must be a JSON object, got {other}"), "(document)".into())
+                return Err(syntax(format!("the document must be a JSON object, got {other}"), "(document)".into()))
             }
         }
     } else {
@@ -1129,10 +1175,18 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
                     .span()
                     .map(|sp| format!("line {}", text[..sp.start.min(text.len())].matches('\n').count() + 1))
                     .unwrap_or_else(|| "(document)".into());
-                return syntax(format!("not valid TOML: {}", e.message().trim().replace('\n', " ")), loc);
+                return Err(syntax(format!("not valid TOML: {}", e.message().trim().replace('\n', " ")), loc));
             }
         }
     };
+    into_result(s.errs)?;
+    Ok(root)
+}
+
+/// Pass 1 on a parsed tree: the schema walk and the typed file.
+fn structure_of(mut root: Tree, path: &Path) -> Parsed {
+    let src = path.display().to_string();
+    let mut s = Structure { src: &src, errs: Vec::new(), bad: Vec::new(), present: Default::default() };
     s.table("", &mut root, SCHEMA, None);
     let file = match StudyFile::deserialize(toml::Value::Table(root)) {
         Ok(f) => Some(f),
@@ -1148,6 +1202,126 @@ fn parse_structure(text: &str, path: &Path) -> Parsed {
         }
     };
     Parsed { file, errs: s.errs, bad: s.bad, present: s.present }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Field paths (what the sensitivity layer may set in a study tree)
+// ---------------------------------------------------------------------------------------------
+
+/// The kind of value a leaf field of the study file holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldKind {
+    /// A number.
+    Number,
+    /// A whole number in `min ..= max`.
+    Integer {
+        /// Smallest value.
+        min: i64,
+        /// Largest value.
+        max: i64,
+    },
+    /// `true` / `false`.
+    Bool,
+    /// Free text (names, file paths).
+    Text,
+    /// One of these strings.
+    Choice(&'static [&'static str]),
+}
+
+fn kind_of(ty: &Ty) -> Option<FieldKind> {
+    Some(match ty {
+        Ty::Num => FieldKind::Number,
+        Ty::Int { min, max } => FieldKind::Integer { min: *min, max: *max },
+        Ty::Bool => FieldKind::Bool,
+        Ty::Str => FieldKind::Text,
+        Ty::Enum(o) => FieldKind::Choice(o),
+        _ => return None,
+    })
+}
+
+/// The kind of the leaf field at a dotted `path` (array entries written `name[i]` or `name[*]`),
+/// or `None` when the schema has no such leaf. A tagged table (a vehicle's `tyre`) offers the
+/// fields of every variant.
+pub fn field_kind(path: &str) -> Option<FieldKind> {
+    let mut fields: Vec<Field> = SCHEMA.to_vec();
+    let segs: Vec<&str> = path.split('.').collect();
+    for (n, seg) in segs.iter().enumerate() {
+        let (name, indexed) = match seg.split_once('[') {
+            Some((name, rest)) => {
+                let idx = rest.strip_suffix(']')?;
+                if idx != "*" && idx.parse::<usize>().is_err() {
+                    return None;
+                }
+                (name, true)
+            }
+            None => (*seg, false),
+        };
+        let f = *fields.iter().find(|f| f.name == name)?;
+        let last = n + 1 == segs.len();
+        match f.ty {
+            Ty::Table(sub) if !indexed && !last => fields = sub.to_vec(),
+            Ty::Tables(sub) if indexed && !last => fields = sub.to_vec(),
+            Ty::Tagged { tag, variants } if !indexed && !last => {
+                fields = vec![opt(tag, Ty::Enum(TYRE_KINDS))];
+                for (_, vf) in variants {
+                    for x in vf.iter() {
+                        if !fields.iter().any(|y| y.name == x.name) {
+                            fields.push(*x);
+                        }
+                    }
+                }
+            }
+            ref ty if last && !indexed => return kind_of(ty),
+            _ => return None,
+        }
+    }
+    None
+}
+
+/// Every leaf field of the schema that a factor can set: (path, with `[*]` for array entries;
+/// kind; the default serde gives it, `None` for a required field or one without a default).
+pub fn leaf_fields() -> Vec<(String, FieldKind, Option<serde_json::Value>)> {
+    let defaults = StudyFile::deserialize(toml::Value::Table(required_placeholders(SCHEMA)))
+        .ok()
+        .and_then(|f| serde_json::to_value(&f).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let mut out = Vec::new();
+    fn walk(
+        fields: &[Field],
+        path: &str,
+        json: Option<&serde_json::Value>,
+        out: &mut Vec<(String, FieldKind, Option<serde_json::Value>)>,
+    ) {
+        for f in fields {
+            let p = join(path, f.name);
+            let j = json.and_then(|j| j.get(f.name));
+            match f.ty {
+                Ty::Table(sub) => walk(sub, &p, j, out),
+                Ty::Tables(sub) => walk(sub, &format!("{p}[*]"), None, out),
+                Ty::Tagged { tag, variants } => {
+                    out.push((join(&p, tag), FieldKind::Choice(TYRE_KINDS), None));
+                    let mut seen: Vec<&str> = Vec::new();
+                    for (_, vf) in variants {
+                        for x in vf.iter() {
+                            if seen.contains(&x.name) {
+                                continue;
+                            }
+                            seen.push(x.name);
+                            walk(std::slice::from_ref(x), &p, None, out);
+                        }
+                    }
+                }
+                ref ty => {
+                    if let Some(k) = kind_of(ty) {
+                        let d = if f.required.is_some() { None } else { j.filter(|v| !v.is_null()).cloned() };
+                        out.push((p, k, d));
+                    }
+                }
+            }
+        }
+    }
+    walk(SCHEMA, "", Some(&defaults), &mut out);
+    out
 }
 
 /// Whether `field` (a semantic finding's path) is `bad`, inside it, or one of its parents.
@@ -1185,7 +1359,21 @@ pub fn load(path: &Path) -> Result<StudyPlan> {
 /// Parses and validates study-file text, reporting every problem at once. `path` names the
 /// source in errors, selects JSON for `.json`, and is the base of relative file paths in it.
 pub fn from_text(text: &str, path: &Path) -> Result<StudyPlan> {
-    let parsed = parse_structure(text, path);
+    let mut plan = plan_of(parse_structure(text, path), path)?;
+    plan.file_hash = fnv1a64(text.as_bytes());
+    Ok(plan)
+}
+
+/// Validates a study tree (as [`parse_tree`] returns it, possibly edited — the sensitivity
+/// layer sets factor values in it) like [`from_text`] validates text: every structural and
+/// semantic problem at once. The plan's `file_hash` is `file_hash`.
+pub fn from_tree(root: Tree, path: &Path, file_hash: u64) -> Result<StudyPlan> {
+    let mut plan = plan_of(structure_of(root, path), path)?;
+    plan.file_hash = file_hash;
+    Ok(plan)
+}
+
+fn plan_of(parsed: Parsed, path: &Path) -> Result<StudyPlan> {
     let mut errs = parsed.errs;
     let mut plan = None;
     if let Some(file) = &parsed.file {
@@ -1202,10 +1390,7 @@ pub fn from_text(text: &str, path: &Path) -> Result<StudyPlan> {
         }
     }
     into_result(errs)?;
-    let mut plan =
-        plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))?;
-    plan.file_hash = fnv1a64(text.as_bytes());
-    Ok(plan)
+    plan.ok_or_else(|| Error::input(path.display().to_string(), "(document)", "could not be validated", None))
 }
 
 /// Parses study-file text into the typed file, reporting every structural problem (syntax,
@@ -1542,7 +1727,22 @@ fn validate_with(
             },
             (None, Some(v)) => {
                 for (j, veh) in v.iter().enumerate() {
-                    vehicle_units(&mut p, &format!("{path}.vehicles[{j}]"), veh);
+                    let vp = format!("{path}.vehicles[{j}]");
+                    vehicle_units(&mut p, &vp, veh);
+                    let sp = format!("{vp}.suspension");
+                    let abs = given(&format!("{sp}.suspension_damping_ns_per_m"));
+                    let ratio = veh.suspension.suspension_damping_ratio.is_some();
+                    if present.is_some() && abs == ratio && fs.suspension_damping_ratio.is_none() {
+                        p.bad(
+                            &format!("{sp}.suspension_damping_ns_per_m"),
+                            if abs {
+                                "give either suspension_damping_ns_per_m or suspension_damping_ratio, not both".into()
+                            } else {
+                                "missing: give suspension_damping_ns_per_m (e.g. 15e3) or suspension_damping_ratio (e.g. 0.1)".into()
+                            },
+                            None,
+                        );
+                    }
                 }
                 Some(Fleet { vehicles: v.clone() })
             }
@@ -1551,9 +1751,34 @@ fn validate_with(
                 None
             }
         };
-        if let Some(fleet) = fleet {
+        if let Some(mut fleet) = fleet {
+            if let Some(z) = fs.suspension_damping_ratio {
+                for v in &mut fleet.vehicles {
+                    v.suspension.suspension_damping_ratio = Some(z);
+                }
+            }
             if let Err(e) = fleet.validate(&src, &format!("{path}.vehicles")) {
                 p.absorb(e);
+            }
+            // A damping ratio becomes the absolute c_s = 2ζ√(k_s·m_s) everything downstream uses.
+            for v in &mut fleet.vehicles {
+                v.suspension = v.suspension.resolved();
+            }
+            if !(1..=10).contains(&fs.speeds_per_band) {
+                p.bad(
+                    &format!("{path}.speeds_per_band"),
+                    format!("must be in 1 … 10, got {}", fs.speeds_per_band),
+                    Some("each extra speed adds a full vehicle simulation; 3 resolves a band well"),
+                );
+            } else {
+                match fleet.with_speeds_per_band(fs.speeds_per_band) {
+                    Ok(spread) => fleet = spread,
+                    Err(problem) => p.bad(
+                        &format!("{path}.speeds_per_band"),
+                        problem,
+                        Some("give every vehicle speed_range_m_per_s = [low, high], or use speeds_per_band = 1"),
+                    ),
+                }
             }
             fleets.push((fs.name.clone(), fleet));
         }
@@ -1850,7 +2075,11 @@ fn validate_with(
             fatigue_constant: d.fatigue_constant,
             cycle_counting: d.cycle_counting,
             subgrade: f.subgrade_laws[0],
-            degradation: ModulusDegradation { residual_ratio: d.modulus_residual_ratio, levels: d.modulus_levels },
+            degradation: ModulusDegradation {
+                residual_ratio: d.modulus_residual_ratio,
+                levels: d.modulus_levels,
+                stepping: d.modulus_stepping,
+            },
             modulus_feedback: d.modulus_feedback,
             viscous_method: d.viscous_method,
         },
@@ -2107,6 +2336,51 @@ run = ["0", "1", "2", "3"]
                 other => panic!("not an input error: {other}"),
             })
             .collect()
+    }
+
+    #[test]
+    fn issue12_readings_parse_validate_and_resolve() {
+        let text = GOOD
+            .replace("air_min_c = 4", "air_min_c = 4\nincrement_temperature = \"averaged\"")
+            .replace("increment_months = 1", "increment_months = 3")
+            .replace("[[fleets]]", "[damage]\nmodulus_stepping = \"when-reached\"\n[thickness]\nsection_mean = \"nominal\"\ncov_basis = \"section\"\n[[fleets]]")
+            .replace("preset = \"minor-road\"", "preset = \"minor-road\"\nspeeds_per_band = 3\nsuspension_damping_ratio = 0.1");
+        let plan = from_text(&text, Path::new("t.toml")).unwrap();
+        assert_eq!(plan.base.damage.degradation.stepping, ModulusStepping::WhenReached);
+        assert_eq!(plan.base.climate.increment_temperature, crate::climate::IncrementTemperature::Averaged);
+        assert_eq!(plan.thickness.section_mean, crate::profile::SectionMean::Nominal);
+        assert_eq!(plan.thickness.cov_basis, crate::profile::CovBasis::Section);
+        let fleet = &plan.fleets[0].1;
+        assert_eq!(fleet.vehicles.len(), 12);
+        for v in &fleet.vehicles {
+            let q = &v.suspension;
+            assert!(q.suspension_damping_ratio.is_none(), "resolved into c_s");
+            let expect = 0.2 * (q.suspension_stiffness_n_per_m * q.sprung_mass_kg).sqrt();
+            assert!((q.suspension_damping_ns_per_m - expect).abs() < 1e-9 * expect);
+        }
+        // Defaults are today's readings.
+        let plan = from_text(GOOD, Path::new("t.toml")).unwrap();
+        assert_eq!(plan.base.damage.degradation.stepping, ModulusStepping::Nearest);
+        assert_eq!(plan.base.fleet, Fleet::minor_road());
+        // Explicit vehicles: exactly one of the two damping fields.
+        let veh = |susp: &str| {
+            GOOD.replace(
+                "preset = \"minor-road\"",
+                &format!(
+                    "[[fleets.vehicles]]\nname = \"a\"\nspeed_m_per_s = 20\nshare = 1\ntyre = {{ kind = \"dual\", radius_m = 0.108, spacing_m = 0.35 }}\nsuspension = {{ sprung_mass_kg = 4500, unsprung_mass_kg = 500, suspension_stiffness_n_per_m = 1.6e6, tyre_stiffness_n_per_m = 3.5e6{susp} }}"
+                ),
+            )
+        };
+        let ok = from_text(&veh(", suspension_damping_ratio = 0.25, tyre_damping_ns_per_m = 2e3"), Path::new("t.toml")).unwrap();
+        let q = ok.fleets[0].1.vehicles[0].suspension;
+        assert!((q.suspension_damping_ns_per_m - 0.5 * (1.6e6f64 * 4500.0).sqrt()).abs() < 1e-6);
+        assert_eq!(q.tyre_damping_ns_per_m, 2e3);
+        for (susp, word) in [(", suspension_damping_ratio = 0.2, suspension_damping_ns_per_m = 1e4", "not both"), ("", "missing")] {
+            let p = problems(&veh(susp), "t.toml");
+            assert!(p.iter().any(|(f, m, _)| f.ends_with("suspension.suspension_damping_ns_per_m") && m.contains(word)), "{p:?}");
+        }
+        let p = problems(&veh(", suspension_damping_ns_per_m = 1e4").replace("[cases]", "[cases]").replace("name = \"minor-road\"", "name = \"minor-road\"\nspeeds_per_band = 2"), "t.toml");
+        assert!(p.iter().any(|(f, m, _)| f == "fleets[0].speeds_per_band" && m.contains("speed_range_m_per_s")), "{p:?}");
     }
 
     #[test]
