@@ -149,7 +149,11 @@ case "$mode" in
   instance) what="wlppm simulate $(basename "$study") --case $case --l2 $l2" ;;
   bench) what="criterion bench simulation/$filter" ;;
 esac
-echo "compare: $what — $rev ($commit) vs working tree ($(git -C "$root" rev-parse --short HEAD)$(git -C "$root" diff --quiet HEAD || echo '+dirty')), $pairs pairs"
+new_what="working tree ($(git -C "$root" rev-parse --short HEAD)$(git -C "$root" diff --quiet HEAD || echo '+dirty'))"
+[[ $new_bin == "$root/target/release/wlppm" ]] || new_what="$new_bin"
+old_what="$rev ($commit)"
+[[ $old_bin == "$cache/target/release/wlppm" ]] || old_what="$old_bin, given as $rev"
+echo "compare: $what — $old_what vs $new_what, $pairs pairs"
 old_times=() new_times=()
 for ((p = 1; p <= pairs; p++)); do
   if [[ $mode == bench ]]; then
