@@ -3,8 +3,9 @@
 //!
 //! Months are counted from the start of the simulation, which starts on 1 January: month index
 //! `k = 0, 1, 2, …` is calendar month `U = (k mod 12) + 1` of the paper's Eq 1 (U = 1 January,
-//! U0 = 7 July, the warmest month by default). Increments longer than a month average the monthly
-//! temperatures they span (paper, "Temperature of the asphalt layer").
+//! U0 = 7 July, the warmest month by default). An increment longer than a month either averages
+//! the monthly temperatures it spans (the paper's rule, "Temperature of the asphalt layer") or
+//! evaluates each month separately: [`IncrementTemperature`].
 //!
 //! Eq 2 is the empirical relation of the paper's reference \[9\] between mean air temperature
 //! (°C) and the effective temperature of an asphalt layer of thickness `h` (mm).

@@ -33,7 +33,10 @@
 //!    lowered by the rut at the section entrance and the lead-out by the rut at its exit, so the
 //!    road stays continuous and no artificial step excites the vehicles (a constant offset of
 //!    the whole lead-in, where the vehicle starts in equilibrium, excites nothing).
-//! 5. With modulus feedback on, each sub-section's level is set from its mean fatigue damage.
+//! 5. With modulus feedback on, each sub-section's level is set from its mean fatigue damage by
+//!    Eq 16 and `damage.modulus_stepping` (nearest level, the level once reached, or — continuous
+//!    — a position between two adjacent levels whose influence functions are then interpolated
+//!    linearly, [`damage::ModulusStepping`]).
 //!
 //! A history row (passes, time, rut mean / percentile / max with its asphalt and subgrade parts,
 //! fatigue mean / percentile / max, IRI of the section, mean modulus ratio, lift-off count) is

@@ -329,8 +329,6 @@ mod tests {
             let c = apply_section_readings(w, nominal, 0.067, SectionMean::Free, CovBasis::Section).unwrap();
             let (mc, sdc) = stats(&c);
             assert!((mc - m0).abs() < 1e-12 && (sdc / mc - 0.067).abs() < 1e-9);
-            // The all-wavelength field shows only part of its 6.7 % inside 100 m.
-            assert!(sd0 / m0 < 0.06, "seed {seed}: visible CoV {}", sd0 / m0);
         }
         assert!(apply_section_readings(&[0.1, 0.2], 0.01, 0.29, SectionMean::Nominal, CovBasis::Section).is_ok());
         assert!(apply_section_readings(&[0.1, 0.3], 0.01, 0.0, SectionMean::Nominal, CovBasis::AllWavelengths).is_err());

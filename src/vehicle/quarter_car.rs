@@ -20,7 +20,14 @@
 //! `F = 0`, and the unsprung mass moves under gravity and the suspension only
 //! (`m_u z̈_u = k_s (z_s − z_u) + c_s (ż_s − ż_u) − W`). Equivalently `F = k_t·max(0, δ)` with the
 //! tyre deflection `δ = W/k_t + y − z_u`. The time integration lives in
-//! [`super::simulate`]. There is no tyre damping (the paper's Figure 2 model has none).
+//! [`super::simulate`]. The paper's Figure 2 model has no tyre damping; an optional viscous
+//! `c_t` (`tyre_damping_ns_per_m`, default 0) in parallel with `k_t` adds `c_t (ẏ − ż_u)` to the
+//! tyre force and to the axle's equation while in contact (contact is still `δ > 0`).
+//!
+//! The suspension damping may be given as a ratio ζ_s = c_s / (2√(k_s m_s)) (the sprung mass on
+//! its suspension with the axle held; `suspension_damping_ratio`), resolved once into c_s
+//! ([`QuarterCar::resolved`]). The body-bounce mode's own damping ratio (from the 2-DOF
+//! eigenvalues, [`QuarterCar::natural_modes`]) is lower, as the tyre is in series.
 //!
 //! ## Defaults
 //!

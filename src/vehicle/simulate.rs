@@ -880,12 +880,13 @@ mod tests {
             let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
             let dt = dx / v;
             let start = VehicleState { x: [0.01, 0.0, 0.0, 0.0], airborne: false, tyre_deflection_m: car.static_tyre_deflection_m() };
-            let n = (6.0 / dt) as usize;
+            let n = (7.0 / dt) as usize;
             let mut f = Vec::new();
             sim.tyre_forces_resumable(Some(&start), &vec![0.0; n], None, &mut f).unwrap();
             let dynamic: Vec<f64> = f.iter().map(|x| x - car.static_load_n()).collect();
-            // After 0.6 s the wheel-hop mode (ζ ω ≥ 20/s) is gone to < 1e-5 of its start.
-            let peaks = maxima(&dynamic, (0.6 / dt) as usize);
+            // After 2.5 s the wheel-hop mode (decay rate ≥ 6.7/s at ζ_s = 0.05) is gone to
+            // < 1e-7 of its start; the body mode is left alone.
+            let peaks = maxima(&dynamic, (2.5 / dt) as usize);
             assert!(peaks.len() >= 3, "ks {ks} ζ {zeta}: {peaks:?}");
             let period = (peaks[1].0 - peaks[0].0) * dt;
             assert!((period * bb.damped_hz - 1.0).abs() < 2e-3, "period {period} vs {}", 1.0 / bb.damped_hz);
@@ -902,7 +903,7 @@ mod tests {
         let car = QuarterCar { tyre_damping_ns_per_m: 20e3, ..QuarterCar::steel() };
         let (v, dx, lambda, amp) = (20.0, 0.02, 1.6, 1e-3);
         let omega = 2.0 * std::f64::consts::PI * v / lambda;
-        let n = (60.0 / dx) as usize;
+        let n = (240.0 / dx) as usize;
         let road: Vec<f64> = (0..n).map(|i| amp * (2.0 * std::f64::consts::PI * i as f64 * dx / lambda).sin()).collect();
         let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
         let mut f = Vec::new();
