@@ -41,6 +41,7 @@ pub mod aggregate;
 pub mod climate;
 pub mod damage;
 pub mod error;
+pub mod history;
 pub mod materials;
 pub mod profile;
 pub mod regress;

@@ -21,10 +21,19 @@ fn g(x: f64) -> String {
         return "—".into();
     }
     let a = x.abs();
-    if a != 0.0 && !(1e-3..1e5).contains(&a) {
-        format!("{x:.3e}")
+    if a == 0.0 {
+        return "0".into();
+    }
+    if !(1e-3..1e6).contains(&a) {
+        return format!("{x:.3e}");
+    }
+    // Four significant digits.
+    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+    let t = format!("{x:.decimals$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_owned()
     } else {
-        format!("{:.4}", x).trim_end_matches('0').trim_end_matches('.').to_owned()
+        t
     }
 }
 

@@ -18,11 +18,11 @@
 //!
 //! ## Influence tables
 //!
-//! Points with the same structure (asphalt thickness range, Poisson's ratio, layers below, `dx`,
-//! viscous method, table resolution) share one table set, built once over the union of their
-//! modulus ranges and tyres. A point's results can therefore differ in the last digits
-//! (interpolation) from the same study run alone; they do not depend on threads, shards or
-//! resume.
+//! Points with the same structure (nominal asphalt thickness, Poisson's ratio, layers below,
+//! `dx`, viscous method, table resolution) share one table set, built once over the union of
+//! their thickness ranges (which depend on the thickness CoV), modulus ranges and tyres. A
+//! point's results can therefore differ in the last digits (interpolation) from the same study
+//! run alone; they do not depend on threads, shards or resume.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -339,13 +339,15 @@ pub struct SensitivityReport {
     pub analysed: bool,
 }
 
-/// Key of a structure's tables (everything of the table spec but the modulus range and tyres).
+/// Key of a structure's tables: the layers (nominal asphalt thickness, Poisson's ratio, the
+/// layers below), `dx`, the viscous method and the table resolution. The thickness range (which
+/// also depends on the thickness CoV), the modulus range and the tyres are unions over the points.
 fn structure_key(p: &StudyPlan) -> String {
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{}|{}",
         p.base.lower,
+        p.base.asphalt.thickness_m,
         p.base.asphalt.poisson,
-        StudyInfluences::thickness_range(p),
         p.base.section.dx_m,
         p.base.damage.viscous_method,
         p.numerics.table_thickness_nodes,
@@ -357,7 +359,7 @@ fn structure_key(p: &StudyPlan) -> String {
 /// tyres); returns the sets and each point's set index.
 pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<usize>)> {
     let mut keys: Vec<String> = Vec::new();
-    let mut acc: Vec<(usize, (f64, f64), Vec<Tyre>)> = Vec::new();
+    let mut acc: Vec<(usize, (f64, f64), (f64, f64), Vec<Tyre>)> = Vec::new();
     let mut of_point = Vec::with_capacity(s.plans.len());
     for (i, p) in s.plans.iter().enumerate() {
         let key = structure_key(p);
@@ -369,27 +371,28 @@ pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<u
             Some(k) => k,
             None => {
                 keys.push(key);
-                acc.push((i, e, Vec::new()));
+                acc.push((i, h, e, Vec::new()));
                 keys.len() - 1
             }
         };
         let a = &mut acc[k];
-        a.1 = (a.1 .0.min(e.0), a.1 .1.max(e.1));
+        a.1 = (a.1 .0.min(h.0), a.1 .1.max(h.1));
+        a.2 = (a.2 .0.min(e.0), a.2 .1.max(e.1));
         for t in tyres {
-            if !a.2.contains(&t) {
-                a.2.push(t);
+            if !a.3.contains(&t) {
+                a.3.push(t);
             }
         }
         of_point.push(k);
     }
     let sets = acc
         .iter()
-        .map(|(first, e, tyres)| {
+        .map(|(first, h, e, tyres)| {
             let p = &s.plans[*first];
             StudyInfluences::build_ranges(
                 &p.base,
                 tyres,
-                StudyInfluences::thickness_range(p),
+                *h,
                 *e,
                 p.numerics.table_thickness_nodes,
                 p.numerics.table_modulus_nodes,
