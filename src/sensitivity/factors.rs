@@ -84,7 +84,8 @@ pub struct FactorSpec {
     /// Multiply the file's value(s) at `path` instead of replacing them.
     #[serde(default)]
     pub scale: bool,
-    /// Base value of a one-at-a-time design (default: the file's value, else the median).
+    /// Base value of a one-at-a-time design (default: the file's value, else its default, else the
+    /// first of `values`, else the median).
     #[serde(default)]
     pub base: Option<toml::Value>,
 }

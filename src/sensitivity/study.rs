@@ -141,7 +141,8 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
                     _ => vec![0.0, 1.0],
                 })
                 .collect();
-            // Base: the factor's `base`, else the file's value (or its default), else the median.
+            // Base: the factor's `base`, else the file's value (or its default), else the first value
+            // (discrete) or the median.
             let mut bv = Vec::new();
             let mut bu = Vec::new();
             for f in &factors {
@@ -156,9 +157,26 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
                         bu.push(f64::NAN);
                         bv.push(v);
                     }
+                    // No value in the file: a discrete factor's first value, else the median.
                     None => {
-                        bu.push(0.5);
-                        bv.push(f.dist.quantile(0.5));
+                        let u = match &f.dist {
+                            factors::Dist::Discrete(_, w) => w[0] / 2.0,
+                            _ => 0.5,
+                        };
+                        bu.push(u);
+                        bv.push(f.dist.quantile(u));
+                    }
+                }
+            }
+            // A base value that is one of a discrete factor's values is that level (not run twice).
+            for (i, f) in factors.iter().enumerate() {
+                if let (factors::Dist::Discrete(vals, _), true) = (&f.dist, bu[i].is_nan()) {
+                    let same = |a: &toml::Value, b: &toml::Value| match (factors::number(a), factors::number(b)) {
+                        (Some(x), Some(y)) => x == y,
+                        _ => a == b,
+                    };
+                    if let Some(k) = vals.iter().position(|v| same(v, &bv[i])) {
+                        bu[i] = lv[i][k];
                     }
                 }
             }
