@@ -349,7 +349,7 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
         toml::Value::Table(t) => t.clone(),
         _ => {
             c.bad("sensitivity", "must be a table", Some("write it as [sensitivity]".into()));
-            return Err(Error::Inputs(c.errs));
+            return Err(c.errs.pop().expect("one"));
         }
     };
     let raw_factors = t.remove("factors");
@@ -357,7 +357,7 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
         Ok(s) => s,
         Err(e) => {
             c.bad("sensitivity", e.message().replace('\n', " "), Some("see the [sensitivity] reference in STUDY_FILE.md".into()));
-            return Err(Error::Inputs(c.errs));
+            return Err(c.errs.pop().expect("one"));
         }
     };
     let mut factors = Vec::new();
@@ -447,6 +447,7 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
     }
     match c.errs.len() {
         0 => Ok((spec, factors)),
+        1 => Err(c.errs.pop().expect("one")),
         _ => Err(Error::Inputs(c.errs)),
     }
 }
