@@ -318,7 +318,12 @@ impl Criteria {
             ("failure_fatigue", self.failure_fatigue),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                problems.push(Error::input(source, field(name), format!("must be finite and > 0, got {v}"), None));
+                problems.push(Error::input(
+                    source,
+                    field(name),
+                    format!("must be finite and > 0, got {v}"),
+                    Some("the paper: critical 10 mm rut / 0.5 fatigue, failure 20 mm / 1.0"),
+                ));
             }
         }
         for (name, c, f) in [
@@ -344,7 +349,12 @@ impl Criteria {
         }
         for (name, v) in [("baseline_case", &self.baseline_case), ("reference_case", &self.reference_case)] {
             if v.is_empty() {
-                problems.push(Error::input(source, field(name), "must not be empty", None));
+                problems.push(Error::input(
+                    source,
+                    field(name),
+                    "must not be empty",
+                    Some("name a case of cases.run; the paper compares with case \"0\" (Eq 18) and case \"3\" (Eq 19)"),
+                ));
             }
         }
         match problems.len() {

@@ -158,11 +158,28 @@ fn bad_input_exits_2_with_a_message_naming_the_problem() {
     std::fs::write(&short, t).unwrap();
     let o = wlppm(&["iri", short.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("at least"), "{}", stderr(&o));
+    // The file is named once (no "cannot compute IRI: IRI: …"), the spacing rounded.
+    let e = stderr(&o);
+    assert!(e.starts_with(&format!("error: {}: field `elevation_m`: profile has 50 points (4.9 m)", short.display())), "{e}");
+    assert!(e.contains("at least 114 points") && e.contains("dx = 0.1 m)") && !e.contains("IRI: field"), "{e}");
+    // Unequal spacing: the line of the odd gap, the two spacings rounded, no nested quotes.
+    let uneven = dir.path().join("uneven.csv");
+    let t: String = std::iter::once("distance_m,elevation_m\n".to_string())
+        .chain((0..300).map(|i| format!("{},0\n", i as f64 * 0.1 + if i >= 3 { 0.05 } else { 0.0 })))
+        .collect();
+    std::fs::write(&uneven, t).unwrap();
+    let o = wlppm(&["iri", uneven.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("field `distance_m (line 5)`: samples must be equally spaced: 0.35 m is 0.15 m after the previous sample (line 4), the usual spacing is 0.1 m"),
+        "{e}"
+    );
     // profile: too short, negative IRI, bad spacing
     for (args, needle) in [
         (vec!["profile", "--iri", "2", "--length-m", "5", "--seed", "1"], "--length-m"),
-        (vec!["profile", "--iri", "-1", "--length-m", "100", "--seed", "1"], "--iri"),
+        // A negative number reaches the range check (not clap's "unexpected argument '-1'").
+        (vec!["profile", "--iri", "-1", "--length-m", "100", "--seed", "1"], "field `--iri`: must be finite and ≥ 0, got -1"),
         (vec!["profile", "--iri", "2", "--length-m", "100", "--seed", "1", "--dx-m", "0"], "--dx-m"),
     ] {
         let o = wlppm(&args);
@@ -170,6 +187,19 @@ fn bad_input_exits_2_with_a_message_naming_the_problem() {
         assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
         assert!(o.stdout.is_empty());
     }
+}
+
+#[test]
+fn help_lists_global_options_apart_and_each_default_once() {
+    let o = wlppm(&["simulate", "--help"]);
+    assert_eq!(o.status.code(), Some(0));
+    let h = stdout(&o);
+    let (own, global) = h.split_once("Global options:").expect("a Global options heading");
+    assert!(!own.contains("--quiet") && !own.contains("--verbose"), "{h}");
+    assert!(global.contains("--quiet") && global.contains("--verbose"), "{h}");
+    assert!(h.contains("Replicate number [default: 0]") && !h.contains("(default 0)"), "{h}");
+    let o = wlppm(&["run", "--help"]);
+    assert!(stdout(&o).contains("overwritten"), "{}", stdout(&o));
 }
 
 #[test]

@@ -515,6 +515,10 @@ fn broken_studies(dir: &Path) -> Vec<(String, String, &'static str)> {
         ),
         ("number as a string", r("length_m = 30.0 ", "length_m = \"30\" "), "section.length_m"),
         ("count as a float", r("replicates = 3 ", "replicates = 3.5 "), "study.replicates"),
+        // Decidable from the file alone: the section IRI needs 11.3 m at dx = 0.1 m, so every
+        // realization would fail at run time; validation refuses it before anything is written.
+        ("section too short for the IRI", r("length_m = 30.0 ", "length_m = 5 "), "section.length_m"),
+        ("zero replicates", r("replicates = 3 ", "replicates = 0 "), "study.replicates"),
         ("negative count", r("replicates = 3 ", "replicates = -3 "), "study.replicates"),
         ("boolean as a string", r("ageing = true ", "ageing = \"yes\" "), "pavement.asphalt.ageing"),
         ("string as a number", r("name = \"smoke\"", "name = 5"), "study.name"),
@@ -654,6 +658,16 @@ fn results_of_another_study_or_study_file_are_never_touched() {
     let e = stderr(&o);
     assert!(e.contains("field `--resume`") && e.contains("very same file") && e.contains(s(&changed)), "{e}");
     assert_eq!(snapshot(&dir), before);
+    // Without --resume the same study's results are replaced: rerunning the very same file says
+    // nothing, a different file of the same study name is named on stderr before anything is
+    // written.
+    let e = run_ok(&smoke(), &dir, &[]);
+    assert!(!e.contains("warning"), "{e}");
+    let e = run_ok(&changed, &dir, &[]);
+    assert!(
+        e.lines().next().is_some_and(|l| l.starts_with("warning: ") && l.contains("different study file")),
+        "{e}"
+    );
 }
 
 /// Measured inputs: a measured thickness far outside the random field's range (60 and 200 mm on

@@ -217,13 +217,13 @@ pub fn parse_spaced_csv(
     let tol = 1e-6 * dx + printed + 1e-12 * x[0].abs().max(x[n - 1].abs());
     if let Some(bad) = (0..n).find(|&i| (x[i] - (x[0] + i as f64 * dx)).abs() > tol) {
         // The acceptance test is the position against the regular grid; the message names the
-        // first gap that differs from the typical (median) spacing, which is where the file
+        // first gap that differs from the typical (lower median) spacing, which is where the file
         // breaks the grid, rather than the first position the averaged spacing misses.
         let gaps: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
         let typical = {
             let mut g = gaps.clone();
             g.sort_by(f64::total_cmp);
-            g[g.len() / 2]
+            g[(g.len() - 1) / 2]
         };
         let odd = gaps.iter().position(|g| (g - typical).abs() > 2.0 * tol);
         let (i, problem) = match odd {

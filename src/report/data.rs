@@ -113,6 +113,10 @@ pub struct CurveSeries {
     pub fatigue_p95: BandSeries,
     /// Mean rut depth (mm) and its asphalt part, per increment — instance only.
     pub rut_mean_mm: Option<(Vec<f64>, Vec<f64>)>,
+    /// Passes by which half of the replicates had reached the model-validity stop
+    /// (`realizations.stopped_passes`): from there on the median curve holds frozen states.
+    /// `None` when fewer than half stopped (and for an instance, whose stop is not recorded).
+    pub stop_half_passes: Option<f64>,
 }
 
 /// Final-state statistics of one group over its finished realizations.
@@ -169,6 +173,8 @@ pub struct ReportData {
     pub failed: Vec<FailedRealization>,
     /// Realizations that reached the model-validity stop (`realizations.stopped_passes` set).
     pub stopped: usize,
+    /// Each of those: (L2, L1 mm, fleet, case, replicate, passes at the stop), in table order.
+    pub stopped_at: Vec<(f64, f64, String, String, u32, f64)>,
     /// Instance warnings recorded in summary.json.
     pub warnings: Vec<String>,
     /// The files read, relative to DIR, in reading order (listed in report.md).
@@ -373,6 +379,7 @@ fn load_run(dir: &Path) -> Result<ReportData> {
                 rut_p95_mm: BandSeries::default(),
                 fatigue_p95: BandSeries::default(),
                 rut_mean_mm: None,
+                stop_half_passes: None,
             });
         }
         let c = curves.last_mut().expect("pushed above");
@@ -432,6 +439,17 @@ fn load_run(dir: &Path) -> Result<ReportData> {
     let profiles = read_profile_parts(dir, &study, seed, &mut sources)?;
     let thickness = pick_thickness_parts(dir, &study, seed, &groups, &info, &mut sources)?;
     let stopped = real_rows.iter().filter(|r| r.stopped_passes.is_some()).count();
+    for c in &mut curves {
+        let mut at: Vec<f64> = real_rows
+            .iter()
+            .filter(|r| same_law(c.l2, c.l1_mm, r.l2, r.l1_mm) && r.fleet == c.fleet && r.case == c.case)
+            .filter_map(|r| r.stopped_passes)
+            .collect();
+        at.sort_by(f64::total_cmp);
+        // The ⌈n/2⌉-th stop of n replicates: from then on at least half are frozen.
+        let half = (c.replicates as usize).div_ceil(2).max(1);
+        c.stop_half_passes = at.get(half - 1).copied();
+    }
 
     Ok(ReportData {
         dir: dir.to_path_buf(),
@@ -444,6 +462,10 @@ fn load_run(dir: &Path) -> Result<ReportData> {
         thickness,
         failed,
         stopped,
+        stopped_at: real_rows
+            .iter()
+            .filter_map(|r| r.stopped_passes.map(|at| (r.l2, r.l1_mm, r.fleet.clone(), r.case.clone(), r.replicate, at)))
+            .collect(),
         warnings: Vec::new(),
         sources,
     })
@@ -628,6 +650,7 @@ fn load_instance(dir: &Path) -> Result<ReportData> {
         rut_p95_mm: band(col(&|r| r.rut_p95_mm)),
         fatigue_p95: band(col(&|r| r.fatigue_p95)),
         rut_mean_mm: Some((col(&|r| r.rut_mean_mm), col(&|r| r.rut_asphalt_mean_mm))),
+        stop_half_passes: None,
     }];
 
     let profiles: Vec<ProfileRow> = read_whole(dir, &s.study, s.seed, &mut sources)?;
@@ -644,6 +667,7 @@ fn load_instance(dir: &Path) -> Result<ReportData> {
         thickness: thickness_pick(thickness_rows, &info, DirKind::Instance),
         failed: Vec::new(),
         stopped: 0,
+        stopped_at: Vec::new(),
         warnings: s.warnings,
         sources,
     })

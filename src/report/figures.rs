@@ -63,8 +63,17 @@ const CAPTION_FONT: u32 = 20;
 const DESC_FONT: u32 = 19;
 const TICK_FONT: u32 = 16;
 const LEGEND_FONT: u32 = 16;
-const GRID_BOLD: RGBColor = RGBColor(214, 214, 214);
-const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
+const GRID_BOLD: RGBColor = RGBColor(222, 222, 222);
+// The minor grid is faint and sparse (at most 4 lines between major ones): dense grey lines under
+// translucent bands blended into a grey-brown in the rut and fatigue figures.
+const GRID_LIGHT: RGBColor = RGBColor(245, 245, 245);
+const GRID_LIGHT_LINES: usize = 4;
+/// Opacity of a 5–95 % band; overlapping bands stay apart by their edges in the case colour.
+const BAND_ALPHA: f64 = 0.12;
+/// The model-validity stop (criteria.stop_rut_mm): red, dotted, so it is not read as a threshold.
+const STOP: RGBColor = RGBColor(204, 51, 17);
+/// The design thickness on Fig 5.
+const DESIGN: RGBColor = RGBColor(0, 0, 0);
 const CRITICAL: RGBColor = RGBColor(110, 110, 110);
 const FAILURE: RGBColor = RGBColor(30, 30, 30);
 
@@ -134,6 +143,8 @@ pub struct ThicknessFigure {
     pub sub_m: f64,
     /// Colour of the level line (the case's colour).
     pub colour: RGBColor,
+    /// The design (nominal) thickness (mm), drawn as a reference line, if known.
+    pub design_mm: Option<f64>,
 }
 
 /// One line of a profile panel.
@@ -160,6 +171,9 @@ pub struct ProfilePanel {
     pub scale_group: u32,
     /// One line per case.
     pub lines: Vec<ProfileLine>,
+    /// The model-validity stop depth (mm, positive) drawn at −depth in a displacement panel
+    /// whose lines reach below it; `None` for an elevation panel.
+    pub stop_depth_mm: Option<f64>,
 }
 
 /// Figs 6–7: surface elevation along the section at the snapshot pass counts.
@@ -186,6 +200,9 @@ pub struct HistoryLine {
     pub band: Option<(Vec<f64>, Vec<f64>)>,
     /// Further dashed lines in the same colour: (label, values, dash, gap).
     pub extras: Vec<(String, Vec<f64>, u32, u32)>,
+    /// Passes (millions) by which half of the replicates had reached the model-validity stop:
+    /// from there on the median holds frozen states, so the curve's plateau is not physics.
+    pub stop_x: Option<f64>,
 }
 
 /// A horizontal threshold line.
@@ -227,6 +244,19 @@ pub struct HistoryFigure {
     pub banded: bool,
     /// Logarithmic y axis (fatigue damage spans decades).
     pub log_y: bool,
+    /// The model-validity stop (criteria.stop_rut_mm), see [`StopMark`].
+    pub stop: Option<StopMark>,
+}
+
+/// The model-validity stop on a history figure: a horizontal line at `value` (the rut figure)
+/// or, without a value, only the per-case vertical markers ([`HistoryLine::stop_x`]) and a
+/// legend note (the fatigue figure, whose plateau the rut stop causes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StopMark {
+    /// Legend label.
+    pub label: String,
+    /// Value on the y axis, if the stop is in this figure's quantity.
+    pub value: Option<f64>,
 }
 
 /// One bar of a PLRF/SE panel.
@@ -442,7 +472,7 @@ where
                 }
             },
             Swatch::Band(c) => {
-                area.draw(&Rectangle::new([(x0, cy - 8), (x0 + sw, cy + 8)], c.mix(0.16).filled()))?;
+                area.draw(&Rectangle::new([(x0, cy - 8), (x0 + sw, cy + 8)], c.mix(BAND_ALPHA).filled()))?;
                 for dy in [-8, 8] {
                     area.draw(&PathElement::new(vec![(x0, cy + dy), (x0 + sw, cy + dy)], c.mix(0.55).stroke_width(1)))?;
                 }
@@ -517,7 +547,7 @@ where
     let (plot, legend) = frame(root, &f.title)?;
     let half = f.sub_m / 2.0;
     let (xlo, xhi) = range_of(f.x_m.iter()).unwrap_or((0.0, 1.0));
-    let (ylo, yhi) = range_of(f.mean_mm.iter().chain(&f.level_mm)).unwrap_or((0.0, 1.0));
+    let (ylo, yhi) = range_of(f.mean_mm.iter().chain(&f.level_mm).chain(&f.design_mm)).unwrap_or((0.0, 1.0));
     let (ylo, yhi) = padded(ylo, yhi, 0.12);
     let mut chart = ChartBuilder::on(&plot)
         .margin(14)
@@ -535,6 +565,7 @@ where
         .y_label_formatter(&|v| fmt_tick(*v))
         .bold_line_style(GRID_BOLD)
         .light_line_style(GRID_LIGHT)
+            .max_light_lines(GRID_LIGHT_LINES)
         .draw()?;
     let level_grey = RGBColor(150, 150, 150);
     for &l in &f.levels_mm {
@@ -548,7 +579,10 @@ where
     let mean_colour = RGBColor(120, 120, 120);
     chart.draw_series(LineSeries::new(step_points(&f.x_m, &f.mean_mm, half), mean_colour.stroke_width(1)))?;
     chart.draw_series(LineSeries::new(step_points(&f.x_m, &f.level_mm, half), f.colour.stroke_width(3)))?;
-    let items = vec![
+    if let Some(d) = f.design_mm {
+        chart.draw_series(LineSeries::new(vec![(xlo - half, d), (xhi + half, d)], DESIGN.stroke_width(2)))?;
+    }
+    let mut items = vec![
         LegendItem::line(format!("sub-section mean\n({} m sub-sections)", fmt_tick(f.sub_m)), mean_colour, 1, None),
         LegendItem::line(
             format!("quantised level\n({} levels, used by the model)", f.levels_mm.len()),
@@ -558,7 +592,36 @@ where
         ),
         LegendItem::line("level values", level_grey, 1, Some((4, 5))),
     ];
+    if let Some(d) = f.design_mm {
+        items.push(LegendItem::line(format!("design thickness: {} mm", fmt_tick(d)), DESIGN, 2, None));
+    }
     draw_legend(&legend, 20, &items)
+}
+
+/// The axis end at or just above `hi`: a multiple of half the span's decade (99.9 → 100,
+/// 29.9 → 30), unless that would add more than 5 % of the span.
+fn nice_end(lo: f64, hi: f64) -> f64 {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return hi;
+    }
+    let step = 10f64.powf(span.log10().floor()) / 2.0;
+    let end = (hi / step - 1e-9).ceil() * step;
+    if end - hi <= 0.05 * span {
+        end
+    } else {
+        hi
+    }
+}
+
+fn same_line(a: &ProfileLine, b: &ProfileLine) -> bool {
+    a.elevation_mm == b.elevation_mm && a.x_m == b.x_m
+}
+
+/// The model-validity depth to draw in a displacement panel: only where some line goes below it.
+fn stop_line_of(p: &ProfilePanel) -> Option<f64> {
+    let depth = p.stop_depth_mm?;
+    p.lines.iter().flat_map(|l| l.elevation_mm.iter()).any(|&v| v < -depth).then_some(depth)
 }
 
 fn draw_profiles<DB: DrawingBackend>(f: &ProfilesFigure, root: &DrawingArea<DB, Shift>) -> DrawResult
@@ -581,6 +644,9 @@ where
     };
     let xs = f.panels.iter().flat_map(|p| p.lines.iter()).flat_map(|l| l.x_m.iter());
     let (xlo, xhi) = range_of(xs).unwrap_or((0.0, 1.0));
+    // The last point of a 100 m section is at 99.9 m: end the axis at the round length so its
+    // last tick (100) is drawn.
+    let xhi = nice_end(xlo, xhi);
     let areas = plot.split_evenly((f.panels.len().max(1), 1));
     let n = f.panels.len();
     for (k, (panel, area)) in f.panels.iter().zip(&areas).enumerate() {
@@ -601,16 +667,27 @@ where
             .y_label_formatter(&|v| fmt_tick(*v))
             .y_labels(6)
             .bold_line_style(GRID_BOLD)
-            .light_line_style(GRID_LIGHT);
+            .light_line_style(GRID_LIGHT)
+            .max_light_lines(GRID_LIGHT_LINES);
         if last {
             mesh.x_desc("Distance along the section (m)");
         }
         mesh.draw()?;
-        for line in &panel.lines {
-            chart.draw_series(LineSeries::new(
-                line.x_m.iter().copied().zip(line.elevation_mm.iter().copied()),
-                line.colour.stroke_width(2),
-            ))?;
+        if let Some(depth) = stop_line_of(panel) {
+            chart.draw_series(DashedLineSeries::new(vec![(xlo, -depth), (xhi, -depth)], 3, 4, STOP.stroke_width(2)))?;
+        }
+        // Lines with the same values (the cases sharing one road before any traffic) would hide
+        // one another: a later copy is drawn dashed over the first, so both colours show.
+        for (i, line) in panel.lines.iter().enumerate() {
+            let pts: Vec<(f64, f64)> = line.x_m.iter().copied().zip(line.elevation_mm.iter().copied()).collect();
+            match panel.lines[..i].iter().filter(|o| same_line(o, line)).count() {
+                0 => {
+                    chart.draw_series(LineSeries::new(pts, line.colour.stroke_width(2)))?;
+                }
+                k => {
+                    chart.draw_series(DashedLineSeries::new(pts, 10, 10 * k as i32, line.colour.stroke_width(2)))?;
+                }
+            }
         }
     }
     let mut items: Vec<LegendItem> = Vec::new();
@@ -622,6 +699,17 @@ where
     items.push(LegendItem::note(
         "displacement = elevation change\nsince the initial profile (−rut);\nsame vertical scale in every\ndisplacement panel",
     ));
+    if f.panels.iter().any(|p| p.lines.iter().enumerate().any(|(i, l)| p.lines[..i].iter().any(|o| same_line(o, l)))) {
+        items.push(LegendItem::note("identical lines (cases on the\nsame road) alternate colours"));
+    }
+    if let Some(depth) = f.panels.iter().find_map(stop_line_of) {
+        items.push(LegendItem::line(
+            format!("{} mm (model-validity stop\ndepth): points below it are\nbeyond the model's validity", fmt_tick(depth)),
+            STOP,
+            2,
+            Some((3, 4)),
+        ));
+    }
     draw_legend(&legend, 40, &items)
 }
 
@@ -644,6 +732,13 @@ where
     let data_max = lines_max.max(paper_max);
     let shown_thr = |t: &Threshold| f.log_y || data_max <= 0.0 || t.value <= 2.5 * data_max;
     let thr_max = f.thresholds.iter().filter(|t| shown_thr(t)).map(|t| t.value).fold(0.0f64, f64::max);
+    // The stop line is drawn when the curves come near it (where they plateau), like a threshold.
+    let stop_value = f
+        .stop
+        .as_ref()
+        .and_then(|s| s.value)
+        .filter(|&v| !f.log_y && data_max > 0.0 && v <= 1.25 * data_max);
+    let thr_max = thr_max.max(stop_value.unwrap_or(0.0));
     let band_max = f.lines.iter().filter_map(|l| l.band.as_ref()).flat_map(|b| b.1.iter()).fold(0.0f64, |a, &b| {
         if b.is_finite() {
             a.max(b)
@@ -695,12 +790,13 @@ where
                 .y_label_formatter(&|v| fmt_tick(*v))
                 .bold_line_style(GRID_BOLD)
                 .light_line_style(GRID_LIGHT)
+            .max_light_lines(GRID_LIGHT_LINES)
                 .draw()?;
             for l in &f.lines {
                 if let Some((lo, hi)) = &l.band {
                     let mut pts: Vec<(f64, f64)> = l.x.iter().zip(hi).map(|(&x, &y)| (x, clamp(y))).collect();
                     pts.extend(l.x.iter().zip(lo).rev().map(|(&x, &y)| (x, clamp(y))));
-                    chart.draw_series(std::iter::once(Polygon::new(pts, l.colour.mix(0.16).filled())))?;
+                    chart.draw_series(std::iter::once(Polygon::new(pts, l.colour.mix(BAND_ALPHA).filled())))?;
                 }
             }
             // Thin edges in the case colour keep overlapping bands apart.
@@ -712,6 +808,19 @@ where
                             l.colour.mix(0.55).stroke_width(1),
                         ))?;
                     }
+                }
+            }
+            if let Some(v) = stop_value {
+                chart.draw_series(DashedLineSeries::new(vec![(0.0, v), (xmax, v)], 3, 4, STOP.stroke_width(2)))?;
+            }
+            for l in &f.lines {
+                if let Some(x) = l.stop_x.filter(|&x| x <= xmax) {
+                    chart.draw_series(DashedLineSeries::new(
+                        vec![(x, ylo), (x, ymax)],
+                        3,
+                        4,
+                        l.colour.stroke_width(2),
+                    ))?;
                 }
             }
             for t in f.thresholds.iter().filter(|t| shown_thr(t)) {
@@ -774,6 +883,16 @@ where
         let label = if shown { p.label.clone() } else { format!("{}\n(outside the axes, not drawn)", p.label) };
         items.push(LegendItem { label, swatch: Swatch::Paper });
     }
+    if let Some(stop) = &f.stop {
+        let marks = f.lines.iter().any(|l| l.stop_x.is_some());
+        if stop_value.is_some() || marks {
+            let mut label = stop.label.clone();
+            if marks {
+                label.push_str("\ndotted vertical: half of the\ncase's replicates stopped;\nlater values are frozen,\nthe plateau is not physics");
+            }
+            items.push(LegendItem::line(label, STOP, 2, Some((3, 4))));
+        }
+    }
     if f.banded {
         items.push(LegendItem::note(
             "line: median over replicates;\nshading: 5–95 % of replicates\n(thin lines: its edges)",
@@ -828,6 +947,7 @@ where
             .y_label_formatter(&|v| fmt_tick(*v))
             .bold_line_style(GRID_BOLD)
             .light_line_style(GRID_LIGHT)
+            .max_light_lines(GRID_LIGHT_LINES)
             .draw()?;
         if ylo < 0.0 {
             chart.draw_series(LineSeries::new(

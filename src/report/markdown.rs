@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use super::data::{DirKind, ReportData};
 use super::paper::{self, PaperStudy};
 use super::{case_label, fmt_l2, fmt_m, fmt_median_iqr, fmt_pct, fmt_spread, fmt_stats, FigureEntry, FIGURES_DIR};
-use crate::aggregate::{GroupSummary, SummaryStats};
+use crate::aggregate::SummaryStats;
 use crate::study::spec::{ProfileKind, ThicknessKind};
 use crate::vehicle::LoadMode;
 
@@ -38,44 +38,6 @@ fn stat_cells(st: &SummaryStats, f: &dyn Fn(f64) -> String, why: &str) -> [Strin
         return [format!("– ({why})"), "–".to_owned(), "–".to_owned(), "0".to_owned()];
     }
     [fmt_stats(st, f, ""), fmt_median_iqr(st, f, ""), fmt_spread(st, f, ""), st.n.to_string()]
-}
-
-/// Why a group's PLRF (Eq 18) or SE (Eq 19) is undefined in every replicate.
-fn undefined_because(data: &ReportData, g: &GroupSummary, plrf: bool) -> String {
-    let c = &data.study.criteria;
-    let same_panel = |o: &&GroupSummary| {
-        o.l2.to_bits() == g.l2.to_bits() && o.l1_mm.to_bits() == g.l1_mm.to_bits() && o.fleet == g.fleet
-    };
-    let other = |name: &str| data.groups.iter().filter(same_panel).find(|o| o.case == name);
-    if g.replicates == 0 {
-        return "no replicate finished".to_owned();
-    }
-    if plrf {
-        let base = &c.baseline_case;
-        if &g.case == base {
-            return "the baseline case itself: Eq 18 compares the others with it".to_owned();
-        }
-        match other(base) {
-            None => format!("baseline {} is not in this study", case_label(base)),
-            Some(b) if b.critical_passes.n == 0 => {
-                format!("{} never reaches critical within the horizon", case_label(base))
-            }
-            _ if g.critical_passes.n == 0 => "never reaches critical within the horizon".to_owned(),
-            _ => "no replicate reaches critical in both cases".to_owned(),
-        }
-    } else {
-        let reference = &c.reference_case;
-        if &g.case == reference {
-            return "the reference case itself: Eq 19 compares the others with it".to_owned();
-        }
-        match other(reference) {
-            None => format!("reference {} is not in this study", case_label(reference)),
-            Some(r) if r.failure_passes.n == 0 => {
-                format!("{} never fails within the horizon", case_label(reference))
-            }
-            _ => "undefined in every replicate".to_owned(),
-        }
-    }
 }
 
 /// The whole report.md text.
@@ -291,8 +253,8 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                 g.l2.to_bits() == p.l2.to_bits() && g.l1_mm.to_bits() == p.l1_mm.to_bits() && g.fleet == p.fleet
             }) {
                 let mut cells = vec![case_label(&g.case)];
-                cells.extend(stat_cells(&g.plrf_percent, &fmt_pct, &undefined_because(data, g, true)));
-                cells.extend(stat_cells(&g.se_percent, &fmt_pct, &undefined_because(data, g, false)));
+                cells.extend(stat_cells(&g.plrf_percent, &fmt_pct, &paper::undefined_because(data, g, true)));
+                cells.extend(stat_cells(&g.se_percent, &fmt_pct, &paper::undefined_because(data, g, false)));
                 row(&mut o, &cells);
             }
         }
@@ -311,9 +273,11 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
             "**this study** gives the mean [95 % CI], the median [interquartile range] and the 5–95 % spread \
              over replicates. The paper ran one realization, one draw of the distribution the replicates \
              sample: its value **matches** when it lies inside the interquartile range (where half the \
-             replicates fall); **inside the 5–95 % spread only** means a replicate like the paper's is \
-             possible but untypical; **outside** means the model gives such a value in fewer than 1 replicate \
-             in 10. The ratio is to the median, which a heavy tail does not drag."
+             replicates fall) and the median is within 25 % of it; **inside a wide IQR only** when the IQR \
+             holds it but the median is far off (a heavy tail widens the IQR); **inside the 5–95 % spread \
+             only** means a replicate like the paper's is \
+             possible but untypical; **outside** means fewer than 5 % of the replicates lie that far on the \
+             paper's side. The ratio is to the median, which a heavy tail does not drag."
         } else {
             "**this study** has one realization per case, as the paper did, so the verdict is the ratio of the \
              two values (no spread to compare against)."

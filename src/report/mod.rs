@@ -37,7 +37,7 @@ use crate::Result;
 use data::{DirKind, ReportData};
 use figures::{
     case_colour, Figure, HistoryFigure, HistoryLine, MetricBar, MetricPanel, MetricsFigure, PaperPoint, ProfileLine,
-    ProfilePanel, ProfilesFigure, ThicknessFigure, Threshold,
+    ProfilePanel, ProfilesFigure, StopMark, ThicknessFigure, Threshold,
 };
 use paper::PaperStudy;
 
@@ -242,10 +242,19 @@ fn thickness_figure(data: &ReportData, notes: &mut Vec<String>) -> Option<Figure
         how_to_read: format!(
             "{}: the thin grey steps are each {} m sub-section's mean of the random thickness profile (Eq 17), \
              the thick steps the level it is quantised to and that the model uses{}. Thin spots are where \
-             the subgrade strain, hence rutting and fatigue, is largest.",
+             the subgrade strain, hence rutting and fatigue, is largest.{}",
             capitalise(&pick.which),
             fmt_tick_m(sub_m),
-            if uniform { " (this case has a uniform thickness: one level)" } else { "" }
+            if uniform { " (this case has a uniform thickness: one level)" } else { "" },
+            match data.study.file.as_ref().map(|f| f.pavement.asphalt.thickness_mm) {
+                Some(d) => format!(
+                    " The black line is the design thickness ({} mm, `pavement.asphalt.thickness_mm`): the field \
+                     varies about it from replicate to replicate, so one replicate's section may lie above or \
+                     below it throughout.",
+                    fmt_tick_m(d)
+                ),
+                None => String::new(),
+            }
         ),
         figure: Figure::Thickness(ThicknessFigure {
             title: format!("Asphalt thickness — {}", pick.which),
@@ -255,6 +264,7 @@ fn thickness_figure(data: &ReportData, notes: &mut Vec<String>) -> Option<Figure
             levels_mm: levels,
             sub_m,
             colour: case_colour_of(data, &case),
+            design_mm: data.study.file.as_ref().map(|f| f.pavement.asphalt.thickness_mm),
         }),
     })
 }
@@ -320,14 +330,35 @@ fn profile_figures(data: &ReportData, panels: &[PanelKey], notes: &mut Vec<Strin
                 y_desc: "Elevation (mm)".to_owned(),
                 scale_group: 0,
                 lines: cases.iter().filter_map(|c| line(c, 0.0, true)).collect(),
+                stop_depth_mm: None,
             });
         }
         for &n in passes.iter().filter(|&&n| n > 0.0) {
+            // A realization that reached the model-validity stop keeps its state: say so, since
+            // its later profiles are the frozen state, not the road after n passes.
+            let frozen: Vec<String> = cases
+                .iter()
+                .filter_map(|c| {
+                    data.stopped_at
+                        .iter()
+                        .find(|s| {
+                            same(s.0, p.l2) && same(s.1, p.l1_mm) && s.2 == p.fleet && &s.3 == c && s.4 == replicate
+                        })
+                        .filter(|s| s.5 <= n)
+                        .map(|s| format!("{} since {}", case_label(c), fmt_passes(s.5)))
+                })
+                .collect();
+            let caption = if frozen.is_empty() {
+                format!("after {} passes", fmt_passes(n))
+            } else {
+                format!("after {} passes — stopped (model validity): {}", fmt_passes(n), frozen.join(", "))
+            };
             panels_out.push(ProfilePanel {
-                caption: format!("after {} passes", fmt_passes(n)),
+                caption,
                 y_desc: "Displacement (mm)".to_owned(),
                 scale_group: 1,
                 lines: cases.iter().filter_map(|c| line(c, n, false)).collect(),
+                stop_depth_mm: Some(data.study.criteria.stop_rut_mm),
             });
         }
         if panels_out.is_empty() {
@@ -343,7 +374,11 @@ fn profile_figures(data: &ReportData, panels: &[PanelKey], notes: &mut Vec<Strin
                  for a flat initial profile this is the elevation itself, as in the paper) along the section of \
                  replicate {replicate} after {} million passes: one panel per pass count, one colour per case, \
                  the same vertical scale in every displacement panel. The surface sinks as the rut grows; local \
-                 depressions show where dynamic loads or thin asphalt concentrate the damage.",
+                 depressions show where dynamic loads or thin asphalt concentrate the damage. A case that \
+                 reached the model-validity stop (`criteria.stop_rut_mm`) keeps its state from then on (the \
+                 panel caption says since when); the red dotted line at minus that depth marks where a local \
+                 rut exceeds it — such points are past what the model describes (a rut deeper than the \
+                 asphalt layer is not physical), shown as computed rather than cut off.",
                 if rough_start { "Top panel: the initial surface elevation of the random road. " } else { "" },
                 snaps.join(", ")
             ),
@@ -434,6 +469,7 @@ fn history_figures(data: &ReportData, panels: &[PanelKey], paper: Option<PaperSt
                         y: b.median.clone(),
                         band: (k.replicates > 1).then(|| (b.p05.clone(), b.p95.clone())),
                         extras,
+                        stop_x: k.stop_half_passes.map(|x| x / 1e6),
                     }
                 })
                 .collect();
@@ -468,7 +504,13 @@ fn history_figures(data: &ReportData, panels: &[PanelKey], paper: Option<PaperSt
                 format!(
                     "Per case, the line is the median over replicates of the {what} over the section's points and \
                      the shading the 5–95 % range of replicates; where a line crosses the dashed thresholds is the \
-                     typical critical / failure life. Diamonds mark the paper's single-realization values."
+                     typical critical / failure life. Diamonds mark the paper's single-realization values. \
+                     Red dotted: the model-validity stop (`criteria.stop_rut_mm` = {} mm rut95, or a local rut \
+                     of {} mm): a realization stops there, well past failure, and keeps its state, so a plateau at that rut — and the \
+                     fatigue plateau it causes, from the case's dotted vertical on (half its replicates \
+                     stopped) — is where the model ends, not physics.",
+                    figures::fmt_tick(c.stop_rut_mm),
+                    figures::fmt_tick(crate::aggregate::STOP_RUT_MAX_MM)
                 )
             };
             let (stem, heading) = if rut {
@@ -495,6 +537,14 @@ fn history_figures(data: &ReportData, panels: &[PanelKey], paper: Option<PaperSt
                     paper: paper_points(data, paper, p, rut),
                     banded,
                     log_y: !rut,
+                    stop: Some(StopMark {
+                        label: format!(
+                            "model-validity stop: rut95 ≥ {} mm\n(criteria.stop_rut_mm) or a\nlocal rut ≥ {} mm",
+                            figures::fmt_tick(c.stop_rut_mm),
+                            figures::fmt_tick(crate::aggregate::STOP_RUT_MAX_MM)
+                        ),
+                        value: rut.then_some(c.stop_rut_mm),
+                    }),
                 }),
             });
         }

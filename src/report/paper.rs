@@ -154,18 +154,28 @@ pub fn caveats(data: &ReportData, which: PaperStudy) -> Vec<String> {
     out
 }
 
+/// How far the median may be from the paper's value for a "matches" verdict (a fraction of the
+/// paper's value). A reading tolerance for the report's wording, not a model parameter: a
+/// heavy-tailed statistic (SE) can have an interquartile range hundreds of points wide, which
+/// holds the paper's value while a typical replicate is twice it.
+pub const MEDIAN_MATCH_TOLERANCE: f64 = 0.25;
+
 /// The verdict on one statistic against the paper's single value. The paper ran one
 /// realization, so its value is one draw of the distribution the replicates sample: it
-/// "matches" when it lies inside the interquartile range (where half the replicates fall), is
-/// "inside the 5–95 % spread only" when it is a plausible but untypical draw, and "outside"
-/// otherwise. The ratio is taken to the median, which a heavy tail (one replicate whose
-/// reference case barely fails gives SE −900 %) does not drag the way it drags the mean.
+/// "matches" when it lies inside the interquartile range (where half the replicates fall) and
+/// the median is within [`MEDIAN_MATCH_TOLERANCE`] of it; "inside a wide IQR only" when the
+/// IQR holds it but the median is far off; "inside the 5–95 % spread only" when it is a
+/// plausible but untypical draw; "outside" otherwise. The ratio is taken to the median, which a
+/// heavy tail (one replicate whose reference case barely fails gives SE −900 %) does not drag
+/// the way it drags the mean.
 fn verdict_stats(s: &SummaryStats, paper: f64) -> String {
     let inside = |lo: f64, hi: f64| paper >= lo && paper <= hi;
     match (s.p05, s.p95, s.median) {
         (Some(lo), Some(hi), Some(m)) if s.n >= 2 => {
+            let near = (m / paper - 1.0).abs() <= MEDIAN_MATCH_TOLERANCE;
             let side = match (s.q25, s.q75) {
-                (Some(a), Some(b)) if inside(a, b) => "matches (inside the IQR)",
+                (Some(a), Some(b)) if inside(a, b) && near => "matches (inside the IQR, median within 25 %)",
+                (Some(a), Some(b)) if inside(a, b) => "inside a wide IQR only, the median is far off",
                 (Some(_), Some(_)) if inside(lo, hi) => "inside the 5–95 % spread only",
                 // A summary written before the quartiles existed.
                 _ if inside(lo, hi) => "inside the 5–95 % spread",
@@ -175,6 +185,44 @@ fn verdict_stats(s: &SummaryStats, paper: f64) -> String {
         }
         (_, _, Some(m)) => format!("ours / paper = {:.2}", m / paper),
         _ => "not reached".to_owned(),
+    }
+}
+
+/// Why a group's PLRF (Eq 18) or SE (Eq 19) is undefined in every replicate.
+pub fn undefined_because(data: &ReportData, g: &crate::aggregate::GroupSummary, plrf: bool) -> String {
+    let c = &data.study.criteria;
+    let same_panel = |o: &&crate::aggregate::GroupSummary| {
+        o.l2.to_bits() == g.l2.to_bits() && o.l1_mm.to_bits() == g.l1_mm.to_bits() && o.fleet == g.fleet
+    };
+    let other = |name: &str| data.groups.iter().filter(same_panel).find(|o| o.case == name);
+    if g.replicates == 0 {
+        return "no replicate finished".to_owned();
+    }
+    if plrf {
+        let base = &c.baseline_case;
+        if &g.case == base {
+            return "the baseline case itself: Eq 18 compares the others with it".to_owned();
+        }
+        match other(base) {
+            None => format!("baseline {} is not in this study", super::case_label(base)),
+            Some(b) if b.critical_passes.n == 0 => {
+                format!("{} never reaches critical within the horizon", super::case_label(base))
+            }
+            _ if g.critical_passes.n == 0 => "never reaches critical within the horizon".to_owned(),
+            _ => "no replicate reaches critical in both cases".to_owned(),
+        }
+    } else {
+        let reference = &c.reference_case;
+        if &g.case == reference {
+            return "the reference case itself: Eq 19 compares the others with it".to_owned();
+        }
+        match other(reference) {
+            None => format!("reference {} is not in this study", super::case_label(reference)),
+            Some(r) if r.failure_passes.n == 0 => {
+                format!("{} never fails within the horizon", super::case_label(reference))
+            }
+            _ => "undefined in every replicate".to_owned(),
+        }
     }
 }
 
@@ -250,8 +298,11 @@ fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
                         .unwrap_or_else(|| "–".to_owned()),
                     verdict: match value {
                         Some((med, lo, hi)) if curve.is_some_and(|c| c.replicates >= 2) => {
-                            let side =
-                                if paper >= lo && paper <= hi { "inside the spread" } else { "outside the spread" };
+                            let side = if paper >= lo && paper <= hi {
+                                "inside the 5–95 % band"
+                            } else {
+                                "outside the 5–95 % band"
+                            };
                             format!("{side}; median / paper = {:.2}", med / paper)
                         }
                         Some((med, _, _)) => format!("ours / paper = {:.2}", med / paper),
@@ -263,21 +314,23 @@ fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
         if brown {
             for (case, paper) in m::BROWN_PLRF {
                 if let Some((_, g)) = group(data, l2, l1, case) {
-                    rows.push(metric_row(&setting, &format!("case {case}: PLRF (Eq 18)"), &g.plrf_percent, paper));
+                    let why = undefined_because(data, g, true);
+                    rows.push(metric_row(&setting, &format!("case {case}: PLRF (Eq 18)"), &g.plrf_percent, paper, &why));
                 }
             }
         }
         let se = if brown { m::BROWN_SE } else { m::LINEAR_SE };
         for (case, paper) in se {
             if let Some((_, g)) = group(data, l2, l1, case) {
-                rows.push(metric_row(&setting, &format!("case {case}: SE (Eq 19)"), &g.se_percent, paper));
+                let why = undefined_because(data, g, false);
+                rows.push(metric_row(&setting, &format!("case {case}: SE (Eq 19)"), &g.se_percent, paper, &why));
             }
         }
     }
     rows
 }
 
-fn metric_row(setting: &str, quantity: &str, s: &SummaryStats, paper: f64) -> Comparison {
+fn metric_row(setting: &str, quantity: &str, s: &SummaryStats, paper: f64, why: &str) -> Comparison {
     Comparison {
         setting: setting.to_owned(),
         quantity: quantity.to_owned(),
@@ -285,7 +338,7 @@ fn metric_row(setting: &str, quantity: &str, s: &SummaryStats, paper: f64) -> Co
         ours: fmt_stats(s, &fmt_pct, " %"),
         middle: fmt_median_iqr(s, &fmt_pct, " %"),
         spread: fmt_spread(s, &fmt_pct, " %"),
-        verdict: verdict_stats(s, paper),
+        verdict: if s.n == 0 { format!("not reached ({why})") } else { verdict_stats(s, paper) },
     }
 }
 
@@ -569,7 +622,12 @@ mod tests {
     fn verdicts_report_the_spread_and_the_ratio() {
         let s = SummaryStats::from_values(&[40.0, 50.0, 60.0, 70.0]).unwrap();
         // Type 7 on 40, 50, 60, 70: p05 41.5, q25 47.5, median 55, q75 62.5, p95 68.5.
-        assert_eq!(verdict_stats(&s, 50.0), "matches (inside the IQR); median / paper = 1.10");
+        assert_eq!(verdict_stats(&s, 50.0), "matches (inside the IQR, median within 25 %); median / paper = 1.10");
+        // Inside the IQR of a heavy-tailed statistic, with the median 2.3× the paper's value
+        // (SE case 1 of the minor road: IQR −107 … 78 %, median 65 %, paper 28.2 %): not a match.
+        let wide = SummaryStats::from_values(&[-900.0, -107.0, 64.7, 64.7, 77.8, 85.0]).unwrap();
+        assert!(wide.q25.unwrap() < 28.2 && 28.2 < wide.q75.unwrap(), "{wide:?}");
+        assert_eq!(verdict_stats(&wide, 28.2), "inside a wide IQR only, the median is far off; median / paper = 2.29");
         assert_eq!(verdict_stats(&s, 45.0), "inside the 5–95 % spread only; median / paper = 1.22");
         assert_eq!(verdict_stats(&s, 90.0), "outside the 5–95 % spread; median / paper = 0.61");
         // A heavy tail: the paper's 28.2 % sits inside the 5–95 % spread of these SEs but far
@@ -633,6 +691,7 @@ pub(crate) mod tests_support {
             thickness: None,
             failed: Vec::new(),
             stopped: 0,
+            stopped_at: Vec::new(),
             warnings: Vec::new(),
             sources: Vec::new(),
         }

@@ -575,14 +575,22 @@ const fn req(name: &'static str, ty: Ty, ph: Ph) -> Field {
     Field { name, ty, required: Some(ph) }
 }
 const AUTO: Ph = Ph::Int(0);
-const U32: Ty = Ty::Int { min: 0, max: u32::MAX as i64 };
 const USIZE: Ty = Ty::Int { min: 0, max: i64::MAX };
 const U64: Ty = Ty::Int { min: 0, max: i64::MAX };
+// Integer fields with their real accepted range (the semantic checks in `validate_with` use the
+// same bounds), so a value outside it is reported once with the range that is really accepted.
+const REPLICATES: Ty = Ty::Int { min: 1, max: MAX_REALIZATIONS as i64 };
+const COUNT: Ty = Ty::Int { min: 1, max: u32::MAX as i64 };
+const MONTH: Ty = Ty::Int { min: 1, max: 12 };
+const LEVELS: Ty = Ty::Int { min: 1, max: 100 };
+const SUBSTEPS: Ty = Ty::Int { min: 1, max: 4096 };
+const H_NODES: Ty = Ty::Int { min: 4, max: 64 };
+const E_NODES: Ty = Ty::Int { min: 4, max: 128 };
 
 const STUDY: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),
     req("seed", U64, Ph::Int(0)),
-    req("replicates", U32, Ph::Int(1)),
+    req("replicates", REPLICATES, Ph::Int(1)),
     opt("description", Ty::Str),
 ];
 const SECTION: &[Field] = &[
@@ -610,21 +618,21 @@ const PAVEMENT: &[Field] = &[
 ];
 const SURFACE: &[Field] =
     &[opt("initial_iri_mm_per_m", Ty::Num), opt("profile_file", Ty::Str), opt("profile_channel", USIZE)];
-const THICKNESS: &[Field] = &[opt("cov", Ty::Num), opt("levels", USIZE), opt("thickness_file", Ty::Str)];
+const THICKNESS: &[Field] = &[opt("cov", Ty::Num), opt("levels", LEVELS), opt("thickness_file", Ty::Str)];
 const CLIMATE: &[Field] =
-    &[req("air_max_c", Ty::Num, Ph::Num(18.0)), req("air_min_c", Ty::Num, Ph::Num(4.0)), opt("warmest_month", U32)];
+    &[req("air_max_c", Ty::Num, Ph::Num(18.0)), req("air_min_c", Ty::Num, Ph::Num(4.0)), opt("warmest_month", MONTH)];
 const TRAFFIC: &[Field] = &[
     opt("passes_per_year", Ty::Num),
     req("horizon_passes", Ty::Num, Ph::Num(1e6)),
-    opt("increment_months", U32),
-    opt("increments", U32),
+    opt("increment_months", COUNT),
+    opt("increments", COUNT),
 ];
 const DAMAGE: &[Field] = &[
     opt("fatigue_constant", Ty::Num),
     opt("cycle_counting", Ty::Enum(&["peak", "rainflow"])),
     opt("modulus_feedback", Ty::Bool),
     opt("modulus_residual_ratio", Ty::Num),
-    opt("modulus_levels", USIZE),
+    opt("modulus_levels", LEVELS),
     opt("viscous_method", Ty::Enum(&["elastic-viscous-analogy", "deviator-integral"])),
 ];
 const CRITERIA: &[Field] = &[
@@ -670,7 +678,7 @@ const CASE: &[Field] = &[
 const CASES: &[Field] = &[req("run", Ty::List(&Ty::Str), AUTO), opt("custom", Ty::Tables(CASE))];
 const OUTPUT: &[Field] = &[opt("dir", Ty::Str), opt("snapshot_passes", Ty::List(&Ty::Num))];
 const NUMERICS: &[Field] =
-    &[opt("vehicle_substeps", USIZE), opt("table_thickness_nodes", USIZE), opt("table_modulus_nodes", USIZE)];
+    &[opt("vehicle_substeps", SUBSTEPS), opt("table_thickness_nodes", H_NODES), opt("table_modulus_nodes", E_NODES)];
 
 /// The whole study file ([`StudyFile`]).
 const SCHEMA: &[Field] = &[
@@ -689,6 +697,26 @@ const SCHEMA: &[Field] = &[
     opt("output", Ty::Table(OUTPUT)),
     opt("numerics", Ty::Table(NUMERICS)),
 ];
+
+/// The fix for an integer field outside its range, by field name.
+fn int_fix(path: &str) -> String {
+    match path.rsplit('.').next().unwrap_or(path) {
+        "replicates" => format!(
+            "100 replicates give confidence intervals; the whole study (replicates × laws × fleets × cases) may \
+             expand to at most {MAX_REALIZATIONS} realizations"
+        ),
+        "levels" => "the paper uses 6 thickness levels".to_owned(),
+        "modulus_levels" => "the paper uses 9 (10 % steps)".to_owned(),
+        "warmest_month" => "7 (July) for the UK".to_owned(),
+        "increment_months" => "1 (one month per increment) follows the climate month by month".to_owned(),
+        "increments" => "e.g. 80, or give increment_months instead".to_owned(),
+        "vehicle_substeps" => "the default 1 is exact between contact switches".to_owned(),
+        "table_thickness_nodes" => "the default is 9".to_owned(),
+        "table_modulus_nodes" => "the default is 13".to_owned(),
+        "seed" => "any whole number ≥ 0, e.g. 20240611".to_owned(),
+        _ => "write a whole number in that range".to_owned(),
+    }
+}
 
 fn join(path: &str, name: &str) -> String {
     if path.is_empty() {
@@ -935,7 +963,7 @@ impl Structure<'_> {
             }
             (Ty::Int { min, max }, V::Integer(i)) => {
                 if *i < *min || *i > *max {
-                    self.problem(path, format!("must be a whole number in {min} … {max}, got {i}"), None);
+                    self.problem(path, format!("must be a whole number in {min} … {max}, got {i}"), Some(int_fix(path)));
                     false
                 } else {
                     true
@@ -1266,7 +1294,11 @@ fn validate_with(
 
     // [study]
     if f.study.name.trim().is_empty() || f.study.name.contains(['/', '\\']) {
-        p.bad("study.name", format!("must be a non-empty name without slashes, got {:?}", f.study.name), None);
+        p.bad(
+            "study.name",
+            format!("must be a non-empty name without slashes, got {:?}", f.study.name),
+            Some("e.g. name = \"minor_road\"; it names the results directory"),
+        );
     }
     if f.study.replicates == 0 {
         p.bad(
@@ -1281,8 +1313,27 @@ fn validate_with(
     if !finite_pos(s.dx_m) || s.dx_m > 1.0 {
         p.bad("section.dx_m", format!("must be in (0, 1] m, got {}", s.dx_m), Some("the paper uses 0.1"));
     }
-    if !finite_pos(s.length_m) || (s.dx_m > 0.0 && s.length_m < 20.0 * s.dx_m) {
-        p.bad("section.length_m", format!("must be ≥ 20·dx, got {}", s.length_m), None);
+    // The section's IRI (every increment) needs the golden car's 11 m initialisation plus one
+    // slope base inside the section; decided here so no realization fails for it at run time.
+    let iri_min_m = (finite_pos(s.dx_m) && s.dx_m <= 1.0)
+        .then(|| crate::profile::IriFilter::new(s.dx_m).ok())
+        .flatten()
+        .map(|f| (f.min_points() - 1) as f64 * s.dx_m);
+    let min_len = iri_min_m.unwrap_or(0.0).max(20.0 * s.dx_m.max(0.0));
+    if !finite_pos(s.length_m) || s.length_m < min_len - 1e-9 * min_len {
+        let why = match iri_min_m {
+            Some(m) if m >= 20.0 * s.dx_m => format!(
+                "the section IRI needs 11 m of initialisation plus a slope base: {} m at dx = {} m",
+                crate::error::show_num(m),
+                crate::error::show_num(s.dx_m)
+            ),
+            _ => "at least 20 points".to_owned(),
+        };
+        p.bad(
+            "section.length_m",
+            format!("must be ≥ {} m ({why}), got {}", crate::error::show_num(min_len), s.length_m),
+            Some("the paper's section is 100 m"),
+        );
     }
     if !finite_pos(s.subsection_m) || s.subsection_m < s.dx_m || s.subsection_m > s.length_m {
         p.bad(
@@ -1302,7 +1353,7 @@ fn validate_with(
         p.bad(
             "section.lead_out_m",
             format!("must be ≥ 5 m (the influence functions' reach), got {}", s.lead_out_m),
-            None,
+            Some("the default 10 m is ample"),
         );
     }
     for (field, v) in
@@ -1322,7 +1373,7 @@ fn validate_with(
             p.bad(
                 "section.subsection_m",
                 format!("must be a whole number of point spacings, got {} / {}", s.subsection_m, s.dx_m),
-                None,
+                Some("the paper uses subsection_m = 0.5 with dx_m = 0.1"),
             );
         }
     }
@@ -1330,7 +1381,11 @@ fn validate_with(
     // [pavement]
     let a = &f.pavement.asphalt;
     if !(finite_pos(a.thickness_mm) && a.thickness_mm <= 1000.0) {
-        p.bad("pavement.asphalt.thickness_mm", format!("must be in (0, 1000] mm, got {}", a.thickness_mm), None);
+        p.bad(
+            "pavement.asphalt.thickness_mm",
+            format!("must be in (0, 1000] mm, got {}", a.thickness_mm),
+            Some("a positive thickness in mm; the paper's minor road has 125 mm"),
+        );
     } else if a.thickness_mm < 10.0 {
         let fix = format!("the unit is mm: {} m is {} mm", a.thickness_mm, a.thickness_mm * 1e3);
         p.bad(
@@ -1340,7 +1395,11 @@ fn validate_with(
         );
     }
     if !(a.poisson > 0.0 && a.poisson <= 0.5) {
-        p.bad("pavement.asphalt.poisson", format!("must be in (0, 0.5], got {}", a.poisson), None);
+        p.bad(
+            "pavement.asphalt.poisson",
+            format!("must be in (0, 0.5], got {}", a.poisson),
+            Some("the default is 0.4"),
+        );
     }
     let mix = MixDesign {
         initial_penetration: a.initial_penetration,
@@ -1348,7 +1407,12 @@ fn validate_with(
         air_voids_percent: a.air_voids_percent,
     };
     for (field, problem) in mix.problems() {
-        p.bad(&format!("pavement.asphalt.{field}"), problem, None);
+        let fix = match field {
+            "initial_penetration" => "the paper's binder is a 50 pen (the default)",
+            "air_voids_percent" => "the default is 4 %",
+            _ => "the default is V_B = 12 % with V_V = 4 %",
+        };
+        p.bad(&format!("pavement.asphalt.{field}"), problem, Some(fix));
     }
     if a.ageing
         && !(a.ageing_lambda_c2_per_h.is_finite() && a.ageing_lambda_c2_per_h >= 0.0 && a.ageing_lambda_c2_per_h < 1.0)
@@ -1361,7 +1425,11 @@ fn validate_with(
     }
     let g = f.pavement.granular;
     if !(g.thickness_mm.is_finite() && g.thickness_mm >= 0.0 && g.thickness_mm <= 2000.0) {
-        p.bad("pavement.granular.thickness_mm", format!("must be in [0, 2000] mm, got {}", g.thickness_mm), None);
+        p.bad(
+            "pavement.granular.thickness_mm",
+            format!("must be in [0, 2000] mm, got {}", g.thickness_mm),
+            Some("a thickness in mm, 0 for no granular layer; the default is 200"),
+        );
     } else if g.thickness_mm > 0.0 && g.thickness_mm < 10.0 {
         let fix =
             format!("the unit is mm: {} m is {} mm; 0 means no granular layer", g.thickness_mm, g.thickness_mm * 1e3);
@@ -1372,17 +1440,33 @@ fn validate_with(
         );
     }
     if !finite_pos(g.modulus_mpa) {
-        p.bad("pavement.granular.modulus_mpa", format!("must be > 0, got {}", g.modulus_mpa), None);
+        p.bad(
+            "pavement.granular.modulus_mpa",
+            format!("must be > 0, got {}", g.modulus_mpa),
+            Some("the default is 100 MPa"),
+        );
     }
     if !(g.poisson > 0.0 && g.poisson <= 0.5) {
-        p.bad("pavement.granular.poisson", format!("must be in (0, 0.5], got {}", g.poisson), None);
+        p.bad(
+            "pavement.granular.poisson",
+            format!("must be in (0, 0.5], got {}", g.poisson),
+            Some("the default is 0.3"),
+        );
     }
     let sg = f.pavement.subgrade;
     if !(finite_pos(sg.cbr_percent) && sg.cbr_percent <= 100.0) {
-        p.bad("pavement.subgrade.cbr_percent", format!("must be in (0, 100] %, got {}", sg.cbr_percent), None);
+        p.bad(
+            "pavement.subgrade.cbr_percent",
+            format!("must be in (0, 100] %, got {}", sg.cbr_percent),
+            Some("CBR in percent; the default is 4"),
+        );
     }
     if !(sg.poisson > 0.0 && sg.poisson <= 0.5) {
-        p.bad("pavement.subgrade.poisson", format!("must be in (0, 0.5], got {}", sg.poisson), None);
+        p.bad(
+            "pavement.subgrade.poisson",
+            format!("must be in (0, 0.5], got {}", sg.poisson),
+            Some("the default is 0.4"),
+        );
     }
 
     // [surface] and [thickness]
@@ -1409,34 +1493,50 @@ fn validate_with(
 
     // [climate]
     for (field, problem) in f.climate.problems() {
-        p.bad(&format!("climate.{field}"), problem, None);
+        let fix = match field {
+            "warmest_month" => "7 (July) for the UK",
+            _ => "the paper's UK climate: air_max_c = 18, air_min_c = 4 (monthly means)",
+        };
+        p.bad(&format!("climate.{field}"), problem, Some(fix));
     }
 
     // [traffic]
     let t = f.traffic;
     if !(finite_pos(t.passes_per_year) && t.passes_per_year < 1e9) {
-        p.bad("traffic.passes_per_year", format!("must be in (0, 1e9), got {}", t.passes_per_year), None);
+        p.bad(
+            "traffic.passes_per_year",
+            format!("must be in (0, 1e9), got {}", t.passes_per_year),
+            Some("the default is 75 000 passes a year"),
+        );
     }
     if !(finite_pos(t.horizon_passes) && t.horizon_passes < 1e12) {
-        p.bad("traffic.horizon_passes", format!("must be in (0, 1e12), got {}", t.horizon_passes), None);
+        p.bad(
+            "traffic.horizon_passes",
+            format!("must be in (0, 1e12), got {}", t.horizon_passes),
+            Some("e.g. 1e6; the paper's case-3 lives are 0.48 M and 0.55 M passes"),
+        );
     }
     let increments = match (t.increment_months, t.increments) {
         (Some(m), None) if m >= 1 => Some(Increments::Months(m)),
         (None, Some(n)) if n >= 1 => Some(Increments::Count(n)),
         (Some(_), Some(_)) => {
-            p.bad("traffic.increment_months", "give either increment_months or increments, not both".into(), None);
+            p.bad(
+                "traffic.increment_months",
+                "give either increment_months or increments, not both".into(),
+                Some("remove one of the two"),
+            );
             None
         }
         (None, None) => {
             p.bad(
                 "traffic.increment_months",
                 "missing: give increment_months (e.g. 1) or increments (e.g. 80)".into(),
-                None,
+                Some("add increment_months = 1 under [traffic]"),
             );
             None
         }
         _ => {
-            p.bad("traffic.increments", "must be ≥ 1".into(), None);
+            p.bad("traffic.increments", "must be ≥ 1".into(), Some("e.g. 80, or give increment_months instead"));
             None
         }
     };
@@ -1496,10 +1596,18 @@ fn validate_with(
     }
     for (i, law) in f.subgrade_laws.iter().enumerate() {
         if !(finite_pos(law.l2) && law.l2 <= 20.0) {
-            p.bad(&format!("subgrade_laws[{i}].l2"), format!("must be in (0, 20], got {}", law.l2), None);
+            p.bad(
+                &format!("subgrade_laws[{i}].l2"),
+                format!("must be in (0, 20], got {}", law.l2),
+                Some("the paper's laws: l2 = 3.5 with l1_mm = 4.63e6, l2 = 1 with l1_mm = 2.47e-3"),
+            );
         }
         if !finite_pos(law.l1_mm) {
-            p.bad(&format!("subgrade_laws[{i}].l1_mm"), format!("must be > 0, got {}", law.l1_mm), None);
+            p.bad(
+                &format!("subgrade_laws[{i}].l1_mm"),
+                format!("must be > 0, got {}", law.l1_mm),
+                Some("the paper's laws: l1_mm = 4.63e6 with l2 = 3.5, 2.47e-3 with l2 = 1"),
+            );
         }
         if f.subgrade_laws[..i].iter().any(|o| o.l2 == law.l2) {
             p.bad(
@@ -1522,10 +1630,18 @@ fn validate_with(
     for (i, fs) in f.fleets.iter().enumerate() {
         let path = format!("fleets[{i}]");
         if fs.name.trim().is_empty() || fs.name.contains(['/', '\\', '=']) {
-            p.bad(&format!("{path}.name"), format!("must be a non-empty name without / \\ =, got {:?}", fs.name), None);
+            p.bad(
+                &format!("{path}.name"),
+                format!("must be a non-empty name without / \\ =, got {:?}", fs.name),
+                Some("e.g. name = \"minor-road\""),
+            );
         }
         if f.fleets[..i].iter().any(|o| o.name == fs.name) {
-            p.bad(&format!("{path}.name"), format!("duplicate fleet name {:?}", fs.name), None);
+            p.bad(
+                &format!("{path}.name"),
+                format!("duplicate fleet name {:?}", fs.name),
+                Some("give each fleet its own name"),
+            );
         }
         let fleet = match (&fs.preset, &fs.vehicles) {
             (Some(preset), None) => match preset.as_str() {
@@ -1547,7 +1663,11 @@ fn validate_with(
                 Some(Fleet { vehicles: v.clone() })
             }
             _ => {
-                p.bad(&path, "give exactly one of `preset` and `vehicles`".into(), None);
+                p.bad(
+                    &path,
+                    "give exactly one of `preset` and `vehicles`".into(),
+                    Some("preset = \"minor-road\", or [[fleets.vehicles]] tables"),
+                );
                 None
             }
         };
@@ -1569,7 +1689,7 @@ fn validate_with(
             p.bad(
                 &format!("cases.custom[{i}].name"),
                 format!("must be a non-empty name without / \\ =, got {:?}", c.name),
-                None,
+                Some("e.g. name = \"3-static\""),
             );
         }
         if CaseDef::paper(&c.name).is_some() {
@@ -1580,12 +1700,16 @@ fn validate_with(
             );
         }
         if f.cases.custom[..i].iter().any(|o| o.name == c.name) {
-            p.bad(&format!("cases.custom[{i}].name"), format!("duplicate case name {:?}", c.name), None);
+            p.bad(
+                &format!("cases.custom[{i}].name"),
+                format!("duplicate case name {:?}", c.name),
+                Some("give each case its own name"),
+            );
         }
     }
     for (i, name) in f.cases.run.iter().enumerate() {
         if f.cases.run[..i].contains(name) {
-            p.bad(&format!("cases.run[{i}]"), format!("case {name:?} listed twice"), None);
+            p.bad(&format!("cases.run[{i}]"), format!("case {name:?} listed twice"), Some("remove the repeat"));
             continue;
         }
         match f.cases.custom.iter().find(|c| &c.name == name).cloned().or_else(|| CaseDef::paper(name)) {
@@ -1660,7 +1784,11 @@ fn validate_with(
     // [output] and [numerics]
     for (i, v) in f.output.snapshot_passes.iter().enumerate() {
         if !(v.is_finite() && *v >= 0.0) {
-            p.bad(&format!("output.snapshot_passes[{i}]"), format!("must be a pass count ≥ 0, got {v}"), None);
+            p.bad(
+                &format!("output.snapshot_passes[{i}]"),
+                format!("must be a pass count ≥ 0, got {v}"),
+                Some("e.g. [0, 1e6] for the initial and the final profile"),
+            );
         } else if t.horizon_passes.is_finite() && *v > t.horizon_passes {
             p.bad(
                 &format!("output.snapshot_passes[{i}]"),
@@ -1668,18 +1796,30 @@ fn validate_with(
                 Some("snapshots are taken during the simulation; lower it or raise the horizon"),
             );
         } else if f.output.snapshot_passes[..i].contains(v) {
-            p.bad(&format!("output.snapshot_passes[{i}]"), format!("duplicate pass count {v}"), None);
+            p.bad(&format!("output.snapshot_passes[{i}]"), format!("duplicate pass count {v}"), Some("remove the repeat"));
         }
     }
     let nu = f.numerics;
     if !(1..=4096).contains(&nu.vehicle_substeps) {
-        p.bad("numerics.vehicle_substeps", format!("must be in 1 … 4096, got {}", nu.vehicle_substeps), None);
+        p.bad(
+            "numerics.vehicle_substeps",
+            format!("must be in 1 … 4096, got {}", nu.vehicle_substeps),
+            Some("the default 1 is exact between contact switches"),
+        );
     }
     if !(4..=64).contains(&nu.table_thickness_nodes) {
-        p.bad("numerics.table_thickness_nodes", format!("must be in 4 … 64, got {}", nu.table_thickness_nodes), None);
+        p.bad(
+            "numerics.table_thickness_nodes",
+            format!("must be in 4 … 64, got {}", nu.table_thickness_nodes),
+            Some("the default is 9"),
+        );
     }
     if !(4..=128).contains(&nu.table_modulus_nodes) {
-        p.bad("numerics.table_modulus_nodes", format!("must be in 4 … 128, got {}", nu.table_modulus_nodes), None);
+        p.bad(
+            "numerics.table_modulus_nodes",
+            format!("must be in 4 … 128, got {}", nu.table_modulus_nodes),
+            Some("the default is 13"),
+        );
     }
 
     // Size cap.
@@ -1688,8 +1828,15 @@ fn validate_with(
     if count > MAX_REALIZATIONS {
         p.bad(
             "study.replicates",
-            format!("the study expands to {count} realizations, more than {MAX_REALIZATIONS}"),
-            Some("lower the replicate count or split the study"),
+            format!(
+                "the study expands to {count} realizations (replicates × subgrade laws × fleets × cases), more \
+                 than the cap of {MAX_REALIZATIONS}"
+            ),
+            Some(
+                "use fewer replicates, or split the factors over several study files (e.g. one per subgrade law \
+                 or fleet, each with its own name and results directory); sharding (--shard) spreads one \
+                 study's realizations over machines but does not lift the cap",
+            ),
         );
     }
 
@@ -1811,7 +1958,12 @@ fn validate_with(
                                 Some(MeasuredThickness { levels, range_m: (lo, hi), path: resolved })
                             }
                             Err(e) => {
-                                p.errs.push(Error::input(&src, field, format!("{}: {e}", resolved.display()), None));
+                                p.errs.push(Error::input(
+                                    &src,
+                                    field,
+                                    format!("{}: {e}", resolved.display()),
+                                    Some("check the thickness values (mm) and thickness.levels"),
+                                ));
                                 None
                             }
                         }
@@ -2217,6 +2369,49 @@ run = ["0", "1", "2", "3"]
     }
 
     #[test]
+    fn range_messages_carry_a_fix_and_the_real_range() {
+        let one = |from: &str, to: &str, field: &str| {
+            assert!(GOOD.contains(from), "{from:?} not in GOOD");
+            let got = problems(&GOOD.replacen(from, to, 1), "t.toml");
+            got.into_iter().find(|p| p.0 == field).unwrap_or_else(|| panic!("no problem at {field}"))
+        };
+        // Range errors name the fix.
+        let (_, problem, fix) = one("thickness_mm = 125", "thickness_mm = -125", "pavement.asphalt.thickness_mm");
+        assert_eq!(problem, "must be in (0, 1000] mm, got -125");
+        assert!(fix.as_deref().is_some_and(|f| f.contains("125 mm")), "{fix:?}");
+        // An integer field states the range it really accepts, once: 0 replicates and 10¹² are
+        // refused by the same rule, and the message gives the realization cap.
+        for bad in ["0", "1000000000000"] {
+            let (_, problem, fix) = one("replicates = 2", &format!("replicates = {bad}"), "study.replicates");
+            assert_eq!(problem, format!("must be a whole number in 1 … 1000000, got {bad}"));
+            assert!(fix.as_deref().is_some_and(|f| f.contains("1000000 realizations")), "{fix:?}");
+        }
+        let (_, problem, _) = one("air_min_c = 4", "air_min_c = 4\nwarmest_month = 0", "climate.warmest_month");
+        assert_eq!(problem, "must be a whole number in 1 … 12, got 0");
+        // The realization cap: the message says how to get past it.
+        let (_, problem, fix) = one("replicates = 2", "replicates = 400000", "study.replicates");
+        assert!(problem.contains("1600000 realizations") && problem.contains("1000000"), "{problem}");
+        assert!(fix.as_deref().is_some_and(|f| f.contains("fewer replicates") && f.contains("--shard")), "{fix:?}");
+        // A section too short for the IRI is refused here, with the length it needs at this dx.
+        let (_, problem, fix) = one("[pavement.asphalt]", "[section]\nlength_m = 5\n[pavement.asphalt]", "section.length_m");
+        assert!(problem.starts_with("must be ≥ 11.3 m (the section IRI needs 11 m of initialisation"), "{problem}");
+        assert!(problem.ends_with("got 5"), "{problem}");
+        assert!(fix.is_some());
+        assert!(problems(&GOOD.replacen("[pavement.asphalt]", "[section]\nlength_m = 11.3\n[pavement.asphalt]", 1), "t.toml").is_empty());
+        // Every semantic problem of a file with many bad values has a fix.
+        let text = GOOD
+            .replacen("thickness_mm = 125", "thickness_mm = -1", 1)
+            .replacen("l2 = 3.5", "l2 = -1", 1)
+            .replacen("air_min_c = 4", "air_min_c = 99", 1)
+            .replacen("horizon_passes = 1e5", "horizon_passes = -1", 1);
+        let got = problems(&text, "t.toml");
+        assert!(got.len() >= 4, "{got:?}");
+        for (field, problem, fix) in got {
+            assert!(fix.is_some(), "{field}: {problem} has no fix");
+        }
+    }
+
+    #[test]
     fn syntax_errors_name_the_line() {
         let got = problems("[study]\nname = \"t\"\nseed = = 3\n", "t.toml");
         assert_eq!(got.len(), 1);
@@ -2234,12 +2429,12 @@ run = ["0", "1", "2", "3"]
         assert!((dx - 0.1).abs() < 1e-12);
         assert_eq!(t, vec![0.120, 0.130, 0.125]);
         for (bad, field) in [
-            ("distance_m,elevation_m\n0,0.1\n0.1,0.1\n", "line 1: header"),
+            ("distance_m,elevation_m\n0,0.1\n0.1,0.1\n", "header (line 1)"),
             ("", "header"),
-            ("distance_m,thickness_m\n0,0.1\n0.1,NaN\n", "line 3, field `thickness_m`"),
-            ("distance_m,thickness_m\n0,0.1\n0.1,125\n", "line 3, field `thickness_m`"),
-            ("distance_m,thickness_m\n0,0.1\n0.1,-0.1\n", "line 3, field `thickness_m`"),
-            ("distance_m,thickness_m\n0,0.1\n0.1,0.1\n0.35,0.1\n", "line 3, field `distance_m`"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,NaN\n", "thickness_m (line 3)"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,125\n", "thickness_m (line 3)"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,-0.1\n", "thickness_m (line 3)"),
+            ("distance_m,thickness_m\n0,0.1\n0.1,0.1\n0.35,0.1\n", "distance_m (line 4)"),
             ("distance_m,thickness_m\n0,0.1\n", "data"),
             ("distance_m,thickness_m\n0,0.1,3\n", "line 2"),
         ] {
