@@ -46,9 +46,9 @@ pub struct Climate {
 #[serde(rename_all = "kebab-case")]
 pub enum IncrementTemperature {
     /// Each month of an increment separately.
-    #[default]
     PerMonth,
-    /// One temperature per increment: the mean of its months (the paper's rule).
+    /// One temperature per increment: the mean of its months (the paper's rule; default).
+    #[default]
     Averaged,
 }
 
@@ -69,7 +69,7 @@ fn default_warmest_month() -> u32 {
 impl Climate {
     /// A constant climate (T_max = T_min), as in the paper's simplified case study.
     pub fn constant(air_c: f64) -> Self {
-        Climate { air_max_c: air_c, air_min_c: air_c, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth }
+        Climate { air_max_c: air_c, air_min_c: air_c, warmest_month: 7, increment_temperature: IncrementTemperature::Averaged }
     }
 
     /// Eq 1: monthly mean air temperature (°C) of calendar month `u` (1 = January).

@@ -1214,7 +1214,7 @@ mod tests {
     #[test]
     fn slices_average_months_and_merge_without_ageing() {
         let mut c = config(LoadMode::Static, 1, 1.0, false);
-        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: Default::default() };
+        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
         // 1.5 months from the start of January: 2/3 of the passes in January, 1/3 in February.
         let s = slices(&c, 0.0, 1.5, 300.0);
         assert_eq!(s.len(), 2);
@@ -1278,7 +1278,7 @@ mod tests {
         // A 3-month increment, March–May, with ageing on (so per-month slices never merge).
         let mut c = config(LoadMode::Static, 1, 1.0, false);
         c.asphalt.ageing_lambda = Some(1.65e-3);
-        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: Default::default() };
+        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
         // Eq 1 by hand: T(U) = 11 + 7 cos((U − 7)π/6) for U = 3, 4, 5: 7.5, 11, 14.5.
         let by_hand = [11.0 + 7.0 * (-4.0 * PI / 6.0).cos(), 11.0 + 7.0 * (-3.0 * PI / 6.0).cos(), 11.0 + 7.0 * (-2.0 * PI / 6.0).cos()];
         let per_month = slices(&c, 2.0, 5.0, 300.0);
