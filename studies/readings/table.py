@@ -126,16 +126,28 @@ def metrics(d):
                 out[(l2, label)] = f"{a[key] + w * (b[key] - a[key]):.{2 if l2 == 3.5 else 3}f}"
     return out
 
+# The paper's values (or what its numbers imply; RESULTS.md says how).
+PAPER = {
+    (3.5, "case 3 failure mode"): "rut", (3.5, "case 3 failure passes (M)"): "≈ 0.48",
+    (3.5, "case 3 passes critical → failure (M)"): "≈ 0.25", (3.5, "case 0 critical life (M)"): "≈ 0.68",
+    (3.5, "PLRF case 1 (%)"): "48", (3.5, "PLRF case 2 (%)"): "58.7", (3.5, "PLRF case 3 (%)"): "66.7",
+    (3.5, "SE case 0 (%)"): "63.1", (3.5, "SE case 1 (%)"): "28.2", (3.5, "SE case 2 (%)"): "16.5",
+    (3.5, "case 0 rut95 at 0.48 M (mm)"): "7.4",
+    (1.0, "case 3 failure mode"): "fatigue", (1.0, "case 3 failure passes (M)"): "≈ 0.55",
+    (1.0, "SE case 0 (%)"): "90.6", (1.0, "SE case 1 (%)"): "69.4", (1.0, "SE case 2 (%)"): "70.9",
+    (1.0, "case 0 fatigue95 at 0.55 M"): "≈ 0.094",
+}
+
 if sys.argv[1] == "--md":
     runs = [a.split("=", 1) for a in sys.argv[2:]]
     ms = [metrics(d.rstrip("/")) for _, d in runs]
     keys = list(ms[0].keys())
     for l2 in (3.5, 1.0):
-        print(f"\n| L2 = {l2:g} | " + " | ".join(lab for lab, _ in runs) + " |")
-        print("|---|" + "---|" * len(runs))
+        print(f"\n| L2 = {l2:g} | paper | " + " | ".join(lab for lab, _ in runs) + " |")
+        print("|---|---|" + "---|" * len(runs))
         for k in keys:
             if k[0] == l2:
-                print(f"| {k[1]} | " + " | ".join(m.get(k, "–") for m in ms) + " |")
+                print(f"| {k[1]} | {PAPER.get(k, '–')} | " + " | ".join(m.get(k, "–") for m in ms) + " |")
 else:
     for d in sys.argv[1:]:
         main(d.rstrip("/"))
