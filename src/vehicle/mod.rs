@@ -12,17 +12,27 @@
 //! - [`fleet`]: vehicles (suspension, speed, traffic share, tyre) and fleets, with the simplified
 //!   case and minor-road defaults.
 //! - [`tyre`]: contact geometry of the wheel (how its force is spread over contact circles).
+//! - [`pitch_plane`]: linear pitch-plane models of rigid and articulated multi-axle vehicles
+//!   (bodies with bounce and pitch, fifth-wheel pin, independent and load-sharing axle groups),
+//!   their static axle loads, modes and frequency response; [`pitch_plane_sim`] integrates them
+//!   exactly with lift-off per axle; [`articulated`] holds the documented 5-axle
+//!   tractor–semitrailer parameter sets (steel and air).
 //!
 //! Vehicle states and road elevations are positive **up** (the road profile's convention); the
 //! tyre force is a compression, positive, in N. The static wheel load uses
 //! g = [`GRAVITY_M_PER_S2`] = 9.81 m/s².
 
+pub mod articulated;
 pub mod fleet;
+pub mod pitch_plane;
+pub mod pitch_plane_sim;
 pub mod quarter_car;
 pub mod simulate;
 pub mod tyre;
 
 pub use fleet::{Fleet, Vehicle};
+pub use pitch_plane::{Arrangement, Assembly, AxleGroup, Body, Coupling, PitchPlaneVehicle};
+pub use pitch_plane_sim::{AxleForces, PitchPlaneSim};
 pub use quarter_car::{FrequencyResponse, NaturalMode, NaturalModes, QuarterCar, GRAVITY_M_PER_S2};
 pub use simulate::{LoadMode, QuarterCarSim, RunStats, Trace, VehicleState};
 pub use tyre::{ContactCircle, Tyre};

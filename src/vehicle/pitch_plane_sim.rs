@@ -1,0 +1,563 @@
+//! Time integration of a pitch-plane vehicle ([`super::pitch_plane`]) over one wheel path:
+//! exact discretisation per contact mode, wheel lift-off per axle.
+//!
+//! ## Inputs and time base
+//!
+//! The road `y(x)` is sampled at `x_j = j·dx` (m, up) and taken as piecewise linear between
+//! samples (first-order hold), as for the quarter-car ([`super::simulate`]). The vehicle moves
+//! toward increasing `x` at constant speed `V`; time step `Δt = dx/V`. Axle `i` runs
+//! `n_i = round((a_i − a_front)/dx)` samples behind the front axle: **axle positions are snapped
+//! to the profile grid** (≤ dx/2 = 5 cm at 0.1 m), so every axle's road input is linear within
+//! every step and the discretisation stays exact; [`PitchPlaneSim::offsets`] reports the snapped
+//! offsets. At step `m` the front axle is at sample `n_max + m` and axle `i` at
+//! `n_max − n_i + m`: a run starts with the rearmost axle on the first sample, in static
+//! equilibrium on the road under the axles (`K q = Σ k_t,i e_i y_i`, at rest); the lead-in that
+//! lets the start-up transient decay is the caller's business, as for the quarter-car.
+//!
+//! ## Discretisation
+//!
+//! State `x = [q, q̇]` relative to static equilibrium (n reduced coordinates, 2n states). In a
+//! contact mode (a set of airborne axles `A`) the equations are
+//!
+//! ```text
+//! M q̈ + C q̇ + K_A q = Σ_{i∉A} k_t,i e_i y_i − Σ_{i∈A} W_i e_i,    K_A = K − Σ_{i∈A} k_t,i e_i e_iᵀ
+//! ```
+//!
+//! (an airborne axle loses its tyre spring and its static load W_i). With the augmented state
+//! `ξ = [x, y_1..y_N, s_1..s_N, 1]` (`ẏ_i = s_i`, `ṡ_i = 0`) the map over a step is
+//! `ξ(t+τ) = exp(M_A τ) ξ(t)`, **exact** for the piecewise-linear road in that mode. The maps of
+//! the all-contact mode are built when the simulator is; those of other modes on first use
+//! (thread-safe, once), each with maps for every power-of-two number of units `Δt/2^30`.
+//!
+//! ## Lift-off per axle
+//!
+//! Axle `i` is in contact while its tyre deflection `δ_i = W_i/k_t,i + y_i − z_u,i > 0`, and its
+//! force is `F_i = k_t,i·max(0, δ_i)`; the force is continuous through a switch. A step is taken
+//! with the current mode's map and accepted if no axle's `σ_i δ_i` (σ = +1 in contact, −1 in the
+//! air) changes sign at its end and every axle passes the quarter-car's interior-dip bound
+//! `min(σδ₀, σδ₁) ≥ ¼·Δt·(|δ̇₀| + |δ̇₁|)`. Otherwise the step is re-walked on the exact
+//! trajectory at 64 check points; at the first check point where some axle violates its mode,
+//! bisection over the `2^30` units finds the last unit time at which every axle is valid, the
+//! violated axles switch one unit later, and the walk goes on in the new mode. An episode shorter
+//! than Δt/64 that starts and ends between two check points is missed (≈ 70 µs at 0.1 m and
+//! 22.5 m/s) — the quarter-car's Newton refinement of interior minima is not repeated here.
+
+use std::sync::OnceLock;
+
+use nalgebra::DMatrix;
+
+use super::pitch_plane::{Assembly, PitchPlaneVehicle};
+use super::{LoadMode, RunStats};
+use crate::{Error, Result};
+
+/// log₂ of the time units per step used to locate switches.
+const UNIT_BITS: usize = 30;
+const LEVELS: usize = UNIT_BITS + 1;
+/// log₂ of the check points per step on the slow path.
+const CHECK_BITS: usize = 6;
+/// Largest number of axles (contact modes are 2^axles, built lazily).
+pub const MAX_AXLES: usize = 12;
+/// Upper bound on mode switches inside one step (a guard against chattering contact).
+pub const MAX_SWITCHES_PER_STEP: usize = 64;
+
+/// Exact map of one mode over one duration, row-major `ns × (ns + 2·na + 1)` acting on
+/// `[x, y, s, 1]`.
+#[derive(Debug, Clone)]
+struct Map {
+    w: Vec<f64>,
+}
+
+#[derive(Debug)]
+struct ModeMaps {
+    /// `levels[j]`: the map over `2^j` units.
+    levels: Vec<Map>,
+}
+
+/// Tyre forces of one run: `forces_n[i][m]` is axle `i`'s force (N, ≥ 0) when it is at road
+/// sample `first_index[i] + m`; every axle has the same number of samples.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AxleForces {
+    /// Road sample of each axle at the start of the run.
+    pub first_index: Vec<usize>,
+    /// Force histories, one per axle, indexed by time step.
+    pub forces_n: Vec<Vec<f64>>,
+}
+
+impl AxleForces {
+    /// Samples per axle.
+    pub fn steps(&self) -> usize {
+        self.forces_n.first().map_or(0, Vec::len)
+    }
+}
+
+/// A pitch-plane vehicle prepared for one speed and profile spacing.
+#[derive(Debug)]
+pub struct PitchPlaneSim {
+    asm: Assembly,
+    speed: f64,
+    dx: f64,
+    dt: f64,
+    /// Reduced coordinates n; states 2n.
+    n: usize,
+    na: usize,
+    width: usize,
+    offsets: Vec<usize>,
+    n_max: usize,
+    dof: Vec<usize>,
+    kt: Vec<f64>,
+    static_load: Vec<f64>,
+    static_deflection: Vec<f64>,
+    minv: DMatrix<f64>,
+    /// Cholesky factor of K (all tyres in contact), for the static start on an uneven road.
+    kchol: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    modes: Vec<OnceLock<std::result::Result<Box<ModeMaps>, String>>>,
+}
+
+impl PitchPlaneSim {
+    /// Prepares `vehicle` at `speed_m_per_s` over a profile spaced `dx_m`.
+    pub fn new(vehicle: &PitchPlaneVehicle, speed_m_per_s: f64, dx_m: f64) -> Result<Self> {
+        let mut errors = Vec::new();
+        vehicle.collect_problems("pitch-plane simulation", "vehicle", &mut errors);
+        if !(speed_m_per_s.is_finite() && speed_m_per_s > 0.0) {
+            errors.push(Error::input(
+                "pitch-plane simulation",
+                "speed_m_per_s",
+                format!("must be a finite number > 0, got {speed_m_per_s}"),
+                Some("give the vehicle speed in m/s, e.g. 22.2"),
+            ));
+        }
+        if !(dx_m.is_finite() && dx_m > 0.0) {
+            errors.push(Error::input(
+                "pitch-plane simulation",
+                "dx_m",
+                format!("must be a finite number > 0, got {dx_m}"),
+                Some("give the profile spacing in m, e.g. 0.1"),
+            ));
+        }
+        let na = vehicle.axle_count();
+        if na > MAX_AXLES {
+            errors.push(Error::input(
+                "pitch-plane simulation",
+                "vehicle.axle_groups",
+                format!("at most {MAX_AXLES} axles are supported, got {na}"),
+                None,
+            ));
+        }
+        super::quarter_car::into_result(errors)?;
+        let asm = vehicle.assemble()?;
+        let n = asm.dofs();
+        let front = asm.axles.iter().map(|a| a.position_m).fold(f64::INFINITY, f64::min);
+        let offsets: Vec<usize> = asm.axles.iter().map(|a| ((a.position_m - front) / dx_m).round() as usize).collect();
+        let n_max = offsets.iter().copied().max().unwrap_or(0);
+        let minv = asm
+            .mass
+            .clone()
+            .cholesky()
+            .ok_or_else(|| Error::numerical("pitch-plane simulation", "mass matrix is not positive definite"))?
+            .inverse();
+        let kchol =
+            asm.stiffness.clone().cholesky().ok_or_else(|| {
+                Error::numerical("pitch-plane simulation", "stiffness matrix is not positive definite")
+            })?;
+        let sim = PitchPlaneSim {
+            kchol,
+            speed: speed_m_per_s,
+            dx: dx_m,
+            dt: dx_m / speed_m_per_s,
+            n,
+            na,
+            width: 2 * n + 2 * na + 1,
+            offsets,
+            n_max,
+            dof: asm.axles.iter().map(|a| a.dof).collect(),
+            kt: asm.axles.iter().map(|a| a.tyre_stiffness_n_per_m).collect(),
+            static_load: asm.axles.iter().map(|a| a.static_load_n).collect(),
+            static_deflection: asm.axles.iter().map(|a| a.static_load_n / a.tyre_stiffness_n_per_m).collect(),
+            minv,
+            modes: (0..1usize << na).map(|_| OnceLock::new()).collect(),
+            asm,
+        };
+        sim.maps(0)?;
+        Ok(sim)
+    }
+
+    /// The assembled linear model.
+    pub fn assembly(&self) -> &Assembly {
+        &self.asm
+    }
+    /// Speed (m/s).
+    pub fn speed_m_per_s(&self) -> f64 {
+        self.speed
+    }
+    /// Profile spacing (m).
+    pub fn dx_m(&self) -> f64 {
+        self.dx
+    }
+    /// Time step dx/V (s).
+    pub fn dt_s(&self) -> f64 {
+        self.dt
+    }
+    /// Each axle's snapped distance behind the front axle, in samples.
+    pub fn offsets(&self) -> &[usize] {
+        &self.offsets
+    }
+    /// Static tyre loads (N), in axle order.
+    pub fn static_loads_n(&self) -> &[f64] {
+        &self.static_load
+    }
+
+    /// The augmented continuous-time matrix of contact mode `mask` (bit i set: axle i airborne).
+    fn augmented(&self, mask: usize) -> DMatrix<f64> {
+        let (n, na) = (self.n, self.na);
+        let mut k = self.asm.stiffness.clone();
+        for i in 0..na {
+            if mask & (1 << i) != 0 {
+                k[(self.dof[i], self.dof[i])] -= self.kt[i];
+            }
+        }
+        let mk = &self.minv * k;
+        let mc = &self.minv * &self.asm.damping;
+        let mut m = DMatrix::zeros(self.width, self.width);
+        for i in 0..n {
+            m[(i, n + i)] = 1.0;
+            for j in 0..n {
+                m[(n + i, j)] = -mk[(i, j)];
+                m[(n + i, n + j)] = -mc[(i, j)];
+            }
+        }
+        let konst = 2 * n + 2 * na;
+        for a in 0..na {
+            let d = self.dof[a];
+            let airborne = mask & (1 << a) != 0;
+            for i in 0..n {
+                if airborne {
+                    m[(n + i, konst)] -= self.minv[(i, d)] * self.static_load[a];
+                } else {
+                    m[(n + i, 2 * n + a)] = self.minv[(i, d)] * self.kt[a];
+                }
+            }
+            m[(2 * n + a, 2 * n + na + a)] = 1.0;
+        }
+        m
+    }
+
+    fn build_mode(&self, mask: usize) -> std::result::Result<ModeMaps, String> {
+        let a = self.augmented(mask);
+        let ns = 2 * self.n;
+        let unit = self.dt / (1u64 << UNIT_BITS) as f64;
+        let mut levels = Vec::with_capacity(LEVELS);
+        for j in 0..LEVELS {
+            let tau = unit * (1u64 << j) as f64;
+            let e = (&a * tau).exp();
+            if e.iter().any(|v| !v.is_finite()) {
+                return Err(format!("exp(M·{tau:e}) is not finite (mode {mask:#b})"));
+            }
+            let mut w = vec![0.0; ns * self.width];
+            for i in 0..ns {
+                for c in 0..self.width {
+                    w[i * self.width + c] = e[(i, c)];
+                }
+            }
+            levels.push(Map { w });
+        }
+        Ok(ModeMaps { levels })
+    }
+
+    fn maps(&self, mask: usize) -> Result<&ModeMaps> {
+        match self.modes[mask].get_or_init(|| self.build_mode(mask).map(Box::new)) {
+            Ok(m) => Ok(m),
+            Err(e) => Err(Error::numerical("pitch-plane discretisation", e.clone())),
+        }
+    }
+
+    /// `out = W·[x, y, s, 1]`.
+    #[inline(always)]
+    fn apply(&self, map: &Map, x: &[f64], y: &[f64], s: &[f64], out: &mut [f64]) {
+        let ns = 2 * self.n;
+        let na = self.na;
+        for (i, o) in out.iter_mut().enumerate().take(ns) {
+            let row = &map.w[i * self.width..(i + 1) * self.width];
+            let (rx, rest) = row.split_at(ns);
+            let (ry, rest) = rest.split_at(na);
+            let (rs, r1) = rest.split_at(na);
+            *o = dot(rx, x) + (dot(ry, y) + dot(rs, s)) + r1[0];
+        }
+    }
+
+    /// Exact state after `units` units from unit time `t` in the mode of `maps`.
+    #[allow(clippy::too_many_arguments)]
+    fn advance(&self, maps: &ModeMaps, x: &[f64], mut t: u64, units: u64, y: &[f64], s: &[f64], unit: f64) -> Vec<f64> {
+        let mut cur = x.to_vec();
+        let mut next = vec![0.0; cur.len()];
+        let mut yt = vec![0.0; self.na];
+        for j in (0..LEVELS).rev() {
+            if units & (1u64 << j) != 0 {
+                road_at(y, s, t as f64 * unit, &mut yt);
+                self.apply(&maps.levels[j], &cur, &yt, s, &mut next);
+                std::mem::swap(&mut cur, &mut next);
+                t += 1u64 << j;
+            }
+        }
+        cur
+    }
+
+    /// Bit set of axles that violate mode `mask` in state `x` with road `yt` under them.
+    fn violations(&self, x: &[f64], yt: &[f64], mask: usize) -> usize {
+        let mut bits = 0;
+        for i in 0..self.na {
+            let delta = self.static_deflection[i] + yt[i] - x[self.dof[i]];
+            let air = mask & (1 << i) != 0;
+            if (air && delta > 0.0) || (!air && delta < 0.0) || !delta.is_finite() {
+                bits |= 1 << i;
+            }
+        }
+        bits
+    }
+
+    /// Tyre forces of a dynamic run over `road_m` (elevations at spacing dx), written into `out`
+    /// (buffers reused). Errors if the road is shorter than the vehicle or not finite.
+    pub fn tyre_forces(&self, road_m: &[f64], out: &mut AxleForces) -> Result<RunStats> {
+        self.prepare_out(road_m, out)?;
+        let (kt, d) = (&self.kt, &self.static_deflection);
+        let dof = &self.dof;
+        self.run(road_m, None, |m, x, mask, yt| {
+            for i in 0..kt.len() {
+                out.forces_n[i][m] =
+                    if mask & (1 << i) != 0 { 0.0 } else { kt[i] * (d[i] + yt[i] - x[dof[i]]).max(0.0) };
+            }
+        })
+    }
+
+    /// Tyre forces in the given [`LoadMode`] (static: every axle's W at every sample).
+    pub fn forces(&self, mode: LoadMode, road_m: &[f64], out: &mut AxleForces) -> Result<RunStats> {
+        match mode {
+            LoadMode::Dynamic => self.tyre_forces(road_m, out),
+            LoadMode::Static => {
+                self.prepare_out(road_m, out)?;
+                for (f, &w) in out.forces_n.iter_mut().zip(&self.static_load) {
+                    f.iter_mut().for_each(|v| *v = w);
+                }
+                Ok(RunStats { points: out.steps(), ..RunStats::default() })
+            }
+        }
+    }
+
+    /// The state history `[q, q̇]` (relative to static equilibrium, positions relative to the
+    /// first road sample) of a run from `start` (None: equilibrium), for diagnostics and tests.
+    pub fn states(&self, road_m: &[f64], start: Option<&[f64]>) -> Result<(Vec<Vec<f64>>, RunStats)> {
+        let steps = self.steps(road_m)?;
+        let mut states = vec![Vec::new(); steps];
+        let stats = self.run(road_m, start, |m, x, _, _| states[m] = x.to_vec())?;
+        Ok((states, stats))
+    }
+
+    fn steps(&self, road_m: &[f64]) -> Result<usize> {
+        if road_m.len() <= self.n_max {
+            return Err(Error::input(
+                "pitch-plane run",
+                "road",
+                format!(
+                    "{} samples cannot hold the vehicle ({} samples from first to last axle)",
+                    road_m.len(),
+                    self.n_max + 1
+                ),
+                Some("pass a longer profile"),
+            ));
+        }
+        Ok(road_m.len() - self.n_max)
+    }
+
+    fn prepare_out(&self, road_m: &[f64], out: &mut AxleForces) -> Result<()> {
+        let steps = self.steps(road_m)?;
+        out.first_index.clear();
+        out.first_index.extend(self.offsets.iter().map(|&o| self.n_max - o));
+        out.forces_n.resize(self.na, Vec::new());
+        for f in &mut out.forces_n {
+            f.clear();
+            f.resize(steps, 0.0);
+        }
+        Ok(())
+    }
+
+    /// The integration loop; `sink(m, x, mask, y_under_axles)` at every step (m = 0 initial).
+    fn run<F: FnMut(usize, &[f64], usize, &[f64])>(
+        &self,
+        road_m: &[f64],
+        start: Option<&[f64]>,
+        mut sink: F,
+    ) -> Result<RunStats> {
+        let steps = self.steps(road_m)?;
+        let mut stats = RunStats { points: steps, ..RunStats::default() };
+        if let Some(i) = road_m.iter().position(|v| !v.is_finite()) {
+            return Err(Error::numerical(
+                "pitch-plane run",
+                format!("road elevation at index {i} is {} (every elevation must be finite)", road_m[i]),
+            ));
+        }
+        let ns = 2 * self.n;
+        let na = self.na;
+        let y_ref = road_m[0];
+        let mut y0 = vec![0.0; na];
+        for i in 0..na {
+            y0[i] = road_m[self.n_max - self.offsets[i]] - y_ref;
+        }
+        let mut x = match start {
+            Some(s) if s.len() == ns => s.to_vec(),
+            Some(s) => {
+                return Err(Error::numerical(
+                    "pitch-plane run",
+                    format!("start state has {} components, expected {ns}", s.len()),
+                ))
+            }
+            None => {
+                // Static equilibrium on the road under the axles: K q = Σ k_t,i e_i y_i.
+                let mut f = nalgebra::DVector::zeros(self.n);
+                for i in 0..na {
+                    f[self.dof[i]] += self.kt[i] * y0[i];
+                }
+                let q = self.kchol.solve(&f);
+                let mut x = vec![0.0; ns];
+                x[..self.n].copy_from_slice(q.as_slice());
+                x
+            }
+        };
+        let mut mask = self.violations(&x, &y0, 0);
+        let mut y = vec![0.0; na];
+        let mut y1 = vec![0.0; na];
+        let mut s = vec![0.0; na];
+        let mut x1 = vec![0.0; ns];
+        for i in 0..na {
+            y1[i] = road_m[self.n_max - self.offsets[i]] - y_ref;
+        }
+        sink(0, &x, mask, &y1);
+        let inv_dt = 1.0 / self.dt;
+        let h = self.dt;
+        for m in 0..steps - 1 {
+            let k = self.n_max + m;
+            for i in 0..na {
+                let j = k - self.offsets[i];
+                y[i] = road_m[j] - y_ref;
+                y1[i] = road_m[j + 1] - y_ref;
+                s[i] = (road_m[j + 1] - road_m[j]) * inv_dt;
+            }
+            let maps = self.maps(mask)?;
+            self.apply(&maps.levels[UNIT_BITS], &x, &y, &s, &mut x1);
+            let mut ok = true;
+            for i in 0..na {
+                let sig = if mask & (1 << i) != 0 { -1.0 } else { 1.0 };
+                let (di, vi) = (self.dof[i], self.n + self.dof[i]);
+                let g0 = sig * (self.static_deflection[i] + y[i] - x[di]);
+                let g1 = sig * (self.static_deflection[i] + y1[i] - x1[di]);
+                let bound = 0.25 * h * ((s[i] - x[vi]).abs() + (s[i] - x1[vi]).abs());
+                if !(g1 >= 0.0 && g0.min(g1) >= bound) {
+                    ok = false;
+                    break;
+                }
+            }
+            if ok {
+                std::mem::swap(&mut x, &mut x1);
+                stats.airborne_time_s += h * mask.count_ones() as f64;
+            } else {
+                self.switching_step(&mut x, &mut mask, &y, &s, &mut stats)?;
+            }
+            stats.airborne_samples += mask.count_ones() as usize;
+            sink(m + 1, &x, mask, &y1);
+        }
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(Error::numerical("pitch-plane run", "the vehicle state became non-finite"));
+        }
+        Ok(stats)
+    }
+
+    /// The slow path of one step: walk it at check points and cross every switch exactly.
+    #[cold]
+    #[inline(never)]
+    fn switching_step(
+        &self,
+        x: &mut Vec<f64>,
+        mask: &mut usize,
+        y: &[f64],
+        s: &[f64],
+        stats: &mut RunStats,
+    ) -> Result<()> {
+        stats.switch_searches += 1;
+        let end: u64 = 1 << UNIT_BITS;
+        let check: u64 = 1 << (UNIT_BITS - CHECK_BITS);
+        let unit = self.dt / end as f64;
+        let na = self.na;
+        let mut yt = vec![0.0; na];
+        let mut xn = vec![0.0; x.len()];
+        let mut t = 0u64;
+        let mut switches = 0;
+        while t < end {
+            let maps = self.maps(*mask)?;
+            let airborne = mask.count_ones() as f64;
+            if switches >= MAX_SWITCHES_PER_STEP {
+                *x = self.advance(maps, x, t, end - t, y, s, unit);
+                stats.airborne_time_s += (end - t) as f64 * unit * airborne;
+                break;
+            }
+            let t1 = ((t / check + 1) * check).min(end);
+            let x1 = self.advance(maps, x, t, t1 - t, y, s, unit);
+            road_at(y, s, t1 as f64 * unit, &mut yt);
+            if self.violations(&x1, &yt, *mask) == 0 {
+                stats.airborne_time_s += (t1 - t) as f64 * unit * airborne;
+                *x = x1;
+                t = t1;
+                continue;
+            }
+            // Bisection: the last unit time in [t, t1) at which every axle is valid.
+            let mut tt = t;
+            let mut xw = x.clone();
+            for j in (0..LEVELS).rev() {
+                let step = 1u64 << j;
+                if tt + step < t1 {
+                    road_at(y, s, tt as f64 * unit, &mut yt);
+                    self.apply(&maps.levels[j], &xw, &yt, s, &mut xn);
+                    road_at(y, s, (tt + step) as f64 * unit, &mut yt);
+                    if self.violations(&xn, &yt, *mask) == 0 {
+                        tt += step;
+                        std::mem::swap(&mut xw, &mut xn);
+                    }
+                }
+            }
+            road_at(y, s, tt as f64 * unit, &mut yt);
+            self.apply(&maps.levels[0], &xw, &yt, s, &mut xn);
+            tt += 1;
+            road_at(y, s, tt as f64 * unit, &mut yt);
+            let flips = self.violations(&xn, &yt, *mask);
+            stats.airborne_time_s += (tt - t) as f64 * unit * airborne;
+            stats.liftoff_events += (flips & !*mask).count_ones() as usize;
+            *mask ^= flips;
+            *x = xn.clone();
+            t = tt;
+            switches += 1;
+        }
+        Ok(())
+    }
+}
+
+/// Road elevations under every axle at time `tau` into the step.
+#[inline(always)]
+fn road_at(y: &[f64], s: &[f64], tau: f64, out: &mut [f64]) {
+    for ((o, &a), &b) in out.iter_mut().zip(y).zip(s) {
+        *o = a + b * tau;
+    }
+}
+
+/// Dot product with four partial sums (a short dependency chain; deterministic order).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let chunks = a.len() / 4;
+    for c in 0..chunks {
+        for l in 0..4 {
+            acc[l] += a[4 * c + l] * b[4 * c + l];
+        }
+    }
+    let mut tail = 0.0;
+    for k in 4 * chunks..a.len() {
+        tail += a[k] * b[k];
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
