@@ -38,6 +38,7 @@
 #![deny(missing_docs)]
 
 pub mod aggregate;
+pub mod axle_loading;
 pub mod climate;
 pub mod damage;
 pub mod error;

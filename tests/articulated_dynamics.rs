@@ -14,11 +14,15 @@
 //! Run with `cargo test --release --test articulated_dynamics -- --nocapture` to see the numbers.
 
 use nalgebra::{Complex, DMatrix, DVector};
+use wlppm::axle_loading::{history_range, peaks_per_axle, response_history};
 use wlppm::profile::{self, SpectralSynthesizer, SurfaceSpectrum};
+use wlppm::response::solver::{FieldPoint, PlacedLoad};
+use wlppm::response::InfluenceSetup;
 use wlppm::rng::stream_rng;
 use wlppm::vehicle::articulated::{tractor_semitrailer_air, tractor_semitrailer_steel};
 use wlppm::vehicle::{
-    Arrangement, AxleForces, AxleGroup, Body, PitchPlaneSim, PitchPlaneVehicle, QuarterCar, QuarterCarSim,
+    Arrangement, AxleForces, AxleGroup, Body, LoadMode, PitchPlaneSim, PitchPlaneVehicle, QuarterCar, QuarterCarSim,
+    Tyre,
 };
 
 const TAU: f64 = std::f64::consts::TAU;
@@ -392,4 +396,50 @@ fn lift_off_per_axle_matches_rk4() {
     }
     println!("lift-off bump: {st:?}; max |exact − RK4|/W over axles = {worst:e}");
     assert!(worst < 1e-4, "max |exact − RK4|/W = {worst:e}");
+}
+
+#[test]
+fn a_point_under_a_tandem_at_rest_sees_the_superposed_strain_of_both_axles() {
+    // Oracle: the layered-elastic solver with every tyre circle of the vehicle placed where its
+    // axle stands (linear elasticity superposes), against the superposed history built from the
+    // one-wheel influence function.
+    let v = walking_beam_truck();
+    let sim = PitchPlaneSim::new(&v, V80, DX).unwrap();
+    let mut out = AxleForces::default();
+    sim.forces(LoadMode::Static, &vec![0.0; 400], &mut out).unwrap();
+    let setup = InfluenceSetup::paper(50.0, Tyre::dual());
+    let (h, e) = (0.15, 3000.0);
+    let inf = setup.compute(h, e).unwrap();
+    let half = &inf.asphalt_strain;
+    // The point under the front tandem axle (axle 1) at step m0.
+    let m0 = 150;
+    let j = out.first_index[1] + m0;
+    let mut hist = Vec::new();
+    let range = history_range(&out, half.len(), j);
+    response_history(&out, half, j, &mut hist);
+    let superposed = hist[m0 - range.start];
+    let w = sim.static_loads_n();
+    let loads: Vec<PlacedLoad> = (0..w.len())
+        .flat_map(|i| {
+            let x = (out.first_index[i] + m0) as f64 * DX - j as f64 * DX;
+            setup.unit_loads().into_iter().map(move |l| PlacedLoad { x_m: x, pressure_mpa: l.pressure_mpa * w[i], ..l })
+        })
+        .collect();
+    let s = setup.elastic_structure(h, e).unwrap();
+    let pt = FieldPoint { x_m: 0.0, y_m: 0.0, z_m: h, layer: 0 };
+    let direct = s.solve_loads(&loads, &[pt], &setup.quadrature).unwrap().responses[0].eps_xx;
+    // The two tandem axles alone, from the influence function: W1·I(0) + W2·I(13).
+    let spacing = sim.offsets()[2] - sim.offsets()[1];
+    let two = w[1] * half[0] + w[2] * half.get(spacing).copied().unwrap_or(0.0);
+    let single = w[1] * half[0];
+    println!(
+        "tandem at rest: superposed {superposed:e}, layered-elastic direct {direct:e}, two-axle sum {two:e}, front axle alone {single:e}"
+    );
+    assert!((superposed - direct).abs() < 2e-3 * direct.abs(), "{superposed:e} vs {direct:e}");
+    assert!((superposed - two).abs() < 1e-3 * two.abs(), "{superposed:e} vs {two:e}");
+    assert!((superposed - single).abs() > 1e-3 * single.abs(), "the second axle must show");
+    // Peaks per axle: one per axle, the tandem's from the superposed history.
+    let p = peaks_per_axle(&out, half, j, &mut hist);
+    assert_eq!(p.len(), 3);
+    assert!(p[1] >= superposed - 1e-18);
 }

@@ -16,7 +16,8 @@
 //!   (bodies with bounce and pitch, fifth-wheel pin, independent and load-sharing axle groups),
 //!   their static axle loads, modes and frequency response; [`pitch_plane_sim`] integrates them
 //!   exactly with lift-off per axle; [`articulated`] holds the documented 5-axle
-//!   tractor–semitrailer parameter sets (steel and air).
+//!   tractor–semitrailer parameter sets (steel and air); [`repeatability`] measures how alike a
+//!   fleet's axles load the same spots (force correlations, weighted aggregate force).
 //!
 //! Vehicle states and road elevations are positive **up** (the road profile's convention); the
 //! tyre force is a compression, positive, in N. The static wheel load uses
@@ -27,6 +28,7 @@ pub mod fleet;
 pub mod pitch_plane;
 pub mod pitch_plane_sim;
 pub mod quarter_car;
+pub mod repeatability;
 pub mod simulate;
 pub mod tyre;
 

@@ -1,0 +1,176 @@
+//! Per-axle loading of the pavement by a multi-axle vehicle: the response history at a point is
+//! the superposition of every axle's force times the influence function at that axle's distance,
+//! and it is reduced to cycles per pass by peaks per axle or by rainflow (issue 15; paper,
+//! "Pavement primary response model" and "Pavement deterioration models").
+//!
+//! ## Superposition
+//!
+//! All axles run along the same wheel path. At time step `m` axle `i` is at road sample
+//! `p_i(m) = first_index[i] + m` and carries `F_i(m)` ([`crate::vehicle::AxleForces`]); the
+//! response at sample `j` is
+//!
+//! ```text
+//! R_j(m) = Σ_i F_i(m) · I(j − p_i(m)),      I(±k) = half[k] for k < half.len(), 0 beyond
+//! ```
+//!
+//! (linear elasticity: responses of simultaneous loads add). Between closely spaced axles the
+//! history need not return to zero: a tandem's second peak starts from the first one's tail.
+//!
+//! ## Cycle counting per pass
+//!
+//! - [`AxleCounting::PeakPerAxle`] (the paper's one-cycle-per-load method, per axle): axle `i`
+//!   owns the time steps at which it is the axle nearest to the point (ties to the front-most);
+//!   it contributes one cycle at the largest value of the superposed history within them. With
+//!   one axle this is the paper's peak `max_ξ F(ξ)·I(x − ξ)` ([`crate::damage::peak_response`]).
+//! - [`AxleCounting::Rainflow`]: the whole superposed history by rainflow
+//!   ([`crate::damage::rainflow`], ASTM E1049-85), each cycle at its range.
+
+use serde::{Deserialize, Serialize};
+
+use crate::damage::{rainflow, RainflowCycle};
+use crate::vehicle::AxleForces;
+
+/// How one pass's superposed history becomes cycles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AxleCounting {
+    /// One cycle per axle at the peak of the superposed history while that axle is nearest.
+    #[default]
+    PeakPerAxle,
+    /// Rainflow counting of the whole superposed history.
+    Rainflow,
+}
+
+/// The influence function at offset `k` samples (symmetric, zero beyond its length).
+#[inline]
+fn influence(half: &[f64], k: i64) -> f64 {
+    half.get(k.unsigned_abs() as usize).copied().unwrap_or(0.0)
+}
+
+/// The time steps during which some axle is within the influence function's reach of sample `j`
+/// (half-open, clipped to the run).
+pub fn history_range(forces: &AxleForces, half_len: usize, j: usize) -> std::ops::Range<usize> {
+    let steps = forces.steps() as i64;
+    let reach = half_len as i64 - 1;
+    let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+    for &f in &forces.first_index {
+        let c = j as i64 - f as i64; // step at which this axle is over the point
+        lo = lo.min(c - reach);
+        hi = hi.max(c + reach + 1);
+    }
+    let lo = lo.clamp(0, steps) as usize;
+    let hi = hi.clamp(0, steps) as usize;
+    lo..hi.max(lo)
+}
+
+/// The superposed response history `R_j(m)` over [`history_range`], written into `out`.
+pub fn response_history(forces: &AxleForces, half: &[f64], j: usize, out: &mut Vec<f64>) {
+    out.clear();
+    for m in history_range(forces, half.len(), j) {
+        let mut r = 0.0;
+        for (f, &first) in forces.forces_n.iter().zip(&forces.first_index) {
+            r += f[m] * influence(half, j as i64 - (first + m) as i64);
+        }
+        out.push(r);
+    }
+}
+
+/// The axle nearest to sample `j` at step `m` (ties to the lower index, the front-most when
+/// axles are listed front to back).
+fn nearest_axle(forces: &AxleForces, j: usize, m: usize) -> usize {
+    let mut best = (i64::MAX, 0);
+    for (i, &f) in forces.first_index.iter().enumerate() {
+        let d = (j as i64 - (f + m) as i64).abs();
+        if d < best.0 {
+            best = (d, i);
+        }
+    }
+    best.1
+}
+
+/// Per-axle peaks of the superposed history at sample `j` (one value per axle, in axle order;
+/// −∞ for an axle that never comes within reach of the point during the run).
+pub fn peaks_per_axle(forces: &AxleForces, half: &[f64], j: usize, history: &mut Vec<f64>) -> Vec<f64> {
+    response_history(forces, half, j, history);
+    let range = history_range(forces, half.len(), j);
+    let mut peaks = vec![f64::NEG_INFINITY; forces.first_index.len()];
+    for (r, m) in history.iter().zip(range) {
+        let i = nearest_axle(forces, j, m);
+        if *r > peaks[i] {
+            peaks[i] = *r;
+        }
+    }
+    peaks
+}
+
+/// Miner damage of one pass at sample `j`: Σ over the cycles of `damage_per_cycle(level)`,
+/// counted as `counting` says (levels ≤ 0 do no damage).
+pub fn pass_damage(
+    forces: &AxleForces,
+    half: &[f64],
+    j: usize,
+    counting: AxleCounting,
+    damage_per_cycle: impl Fn(f64) -> f64,
+    history: &mut Vec<f64>,
+    cycles: &mut Vec<RainflowCycle>,
+) -> f64 {
+    match counting {
+        AxleCounting::PeakPerAxle => {
+            peaks_per_axle(forces, half, j, history).into_iter().filter(|&p| p > 0.0).map(&damage_per_cycle).sum()
+        }
+        AxleCounting::Rainflow => {
+            response_history(forces, half, j, history);
+            rainflow(history, cycles);
+            cycles.iter().filter(|c| c.range > 0.0).map(|c| c.count * damage_per_cycle(c.range)).sum()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::damage::peak_response;
+
+    fn one_axle(force: Vec<f64>) -> AxleForces {
+        AxleForces { first_index: vec![0], forces_n: vec![force] }
+    }
+
+    #[test]
+    fn one_axle_peak_is_the_papers_peak() {
+        // Oracle: damage::peak_response (the single-wheel peak of F·I used by the whole-life loop).
+        let force: Vec<f64> = (0..300).map(|i| 4e4 + 5e3 * (i as f64 * 0.37).sin()).collect();
+        let half: Vec<f64> = (0..25).map(|k| (-(k as f64) * 0.2).exp() * (1.0 - 0.05 * k as f64)).collect();
+        let f = one_axle(force.clone());
+        let mut h = Vec::new();
+        for j in [30, 100, 250] {
+            let p = peaks_per_axle(&f, &half, j, &mut h);
+            assert_eq!(p[0], peak_response(&force, &half, j), "j = {j}");
+        }
+    }
+
+    #[test]
+    fn tandem_superposes_and_counts_two_peaks() {
+        // Two equal static axles 8 samples apart over a triangular influence function of reach
+        // 6: the history between them dips to 0 only where neither reaches; peaks = W·I(0).
+        let steps = 60;
+        let w = 1e4;
+        let f = AxleForces { first_index: vec![20, 12], forces_n: vec![vec![w; steps], vec![w; steps]] };
+        let half: Vec<f64> = (0..7).map(|k| 1.0 - k as f64 / 7.0).collect();
+        let mut h = Vec::new();
+        let p = peaks_per_axle(&f, &half, 40, &mut h);
+        assert_eq!(p, vec![w, w]);
+        // At the step where axle 0 is over j = 40 (m = 20), axle 1 is 8 samples behind: beyond reach.
+        // Closer axles (4 apart): the history at the instant axle 0 is over the point is
+        // W·I(0) + W·I(4).
+        let g = AxleForces { first_index: vec![20, 16], forces_n: vec![vec![w; steps], vec![w; steps]] };
+        let range = history_range(&g, half.len(), 40);
+        response_history(&g, &half, 40, &mut h);
+        let at = h[20 - range.start];
+        assert!((at - w * (half[0] + half[4])).abs() < 1e-9, "{at}");
+        // Rainflow of the superposed history sees the dip between the axles as an extra cycle.
+        let mut cyc = Vec::new();
+        let d_peak = pass_damage(&g, &half, 40, AxleCounting::PeakPerAxle, |e| e, &mut h, &mut cyc);
+        let d_rain = pass_damage(&g, &half, 40, AxleCounting::Rainflow, |e| e, &mut h, &mut cyc);
+        assert!(d_peak > 0.0 && d_rain > 0.0);
+    }
+}
