@@ -1,5 +1,7 @@
 //! Aggregation of WLPPM histories: percentiles, criterion crossings, the Pavement Life Reduction
 //! Factor (Eq 18), the Simulation Error (Eq 19) and summaries over Monte-Carlo replicates.
+//! (Percentiles, crossings and [`Criteria`] are defined in [`crate::history`], below both the
+//! simulation and this module, and re-exported here.)
 //!
 //! ## Definitions
 //!
@@ -27,8 +29,8 @@
 //!   the road and thickness realizations), then summarised over replicates. The PLRF of the
 //!   baseline case itself and the SE of the reference case itself are undefined (`None`; Eq 18
 //!   is defined for i = 1, 2, 3 and Eq 19 for i = 0, 1, 2), not 0.
-//! * **Summary over replicates** ([`SummaryStats`]): mean, median, 5th and 95th percentiles
-//!   (type 7) and the 95 % confidence interval of the mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n with s the
+//! * **Summary over replicates** ([`SummaryStats`]): mean, median, quartiles (25th, 75th), 5th
+//!   and 95th percentiles (type 7) and the 95 % confidence interval of the mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n with s the
 //!   sample standard deviation (n − 1 denominator) and the Student t quantile computed here
 //!   ([`student_t_quantile`]) from the regularized incomplete beta function. Undefined values are
 //!   excluded; `n` counts the defined ones; n = 0 → every statistic null, n = 1 → ci95 null.
@@ -53,347 +55,15 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
+use crate::history::{check_no_nan, percentile_of_sorted};
+pub use crate::history::{first_crossing, percentile, percentile_select, value_at, Criteria, Lives, STOP_RUT_MAX_MM};
 use crate::simulation::{CriterionPasses, FailureMode, IncrementRecord};
 use crate::study::RealizationKey;
 use crate::{Error, Result};
 
 // ---------------------------------------------------------------------------------------------
-// Percentiles
+// PLRF, SE
 // ---------------------------------------------------------------------------------------------
-
-fn check_percent(percent: f64) -> Result<f64> {
-    if !(0.0..=100.0).contains(&percent) {
-        return Err(Error::input(
-            "percentile",
-            "percent",
-            format!("must be in [0, 100], got {percent}"),
-            Some("pass a percentage such as 95, not a fraction such as 0.95"),
-        ));
-    }
-    Ok(percent / 100.0)
-}
-
-fn check_no_nan(values: &[f64]) -> Result<()> {
-    if let Some(i) = values.iter().position(|v| v.is_nan()) {
-        return Err(Error::numerical("percentile", format!("value {i} of {} is NaN", values.len())));
-    }
-    Ok(())
-}
-
-/// numpy's `_lerp`: `a + (b − a)·t`, computed from the upper end when t ≥ 0.5.
-#[inline]
-fn lerp_numpy(a: f64, b: f64, t: f64) -> f64 {
-    let d = b - a;
-    if t >= 0.5 {
-        b - d * (1.0 - t)
-    } else {
-        a + d * t
-    }
-}
-
-/// Position of the type-7 percentile: (lower order-statistic index, weight γ), or the last
-/// index with weight 0 when h ≥ n − 1.
-#[inline]
-fn type7_position(n: usize, q: f64) -> (usize, f64) {
-    let h = (n - 1) as f64 * q;
-    let j = h.floor();
-    if h >= (n - 1) as f64 {
-        (n - 1, 0.0)
-    } else {
-        (j as usize, h - j)
-    }
-}
-
-/// The `percent`-th percentile (0–100) of `values`, type 7 (linear interpolation between order
-/// statistics; numpy's default). `Ok(None)` for empty input; an error for a NaN value or a
-/// percentage outside [0, 100]. Does not modify `values` (it sorts a copy); see
-/// [`percentile_select`] for the allocation-free variant used in the simulation loop.
-pub fn percentile(values: &[f64], percent: f64) -> Result<Option<f64>> {
-    let q = check_percent(percent)?;
-    check_no_nan(values)?;
-    if values.is_empty() {
-        return Ok(None);
-    }
-    let mut sorted = values.to_vec();
-    sorted.sort_unstable_by(f64::total_cmp);
-    Ok(Some(percentile_of_sorted(&sorted, q)))
-}
-
-/// Type-7 percentile of already sorted, NaN-free values with q a fraction.
-fn percentile_of_sorted(sorted: &[f64], q: f64) -> f64 {
-    let (j, g) = type7_position(sorted.len(), q);
-    if j + 1 >= sorted.len() {
-        return sorted[sorted.len() - 1];
-    }
-    lerp_numpy(sorted[j], sorted[j + 1], g)
-}
-
-/// Same result as [`percentile`] (bit for bit), computed by selection (`select_nth_unstable`,
-/// O(n) expected) instead of a full sort. **Reorders `values`.** Intended for the per-increment
-/// 95th percentile over the ~1000 points of a section.
-pub fn percentile_select(values: &mut [f64], percent: f64) -> Result<Option<f64>> {
-    let q = check_percent(percent)?;
-    check_no_nan(values)?;
-    let n = values.len();
-    if n == 0 {
-        return Ok(None);
-    }
-    let (j, g) = type7_position(n, q);
-    let (_, &mut lo, upper) = values.select_nth_unstable_by(j, f64::total_cmp);
-    if upper.is_empty() {
-        return Ok(Some(lo));
-    }
-    // The (j+1)-th order statistic is the smallest of the elements above position j.
-    // total_cmp, like the sort, so that even the sign of a zero agrees with `percentile`.
-    let hi = upper.iter().copied().min_by(f64::total_cmp).unwrap_or(lo);
-    Ok(Some(lerp_numpy(lo, hi, g)))
-}
-
-// ---------------------------------------------------------------------------------------------
-// Crossings and interpolation in histories
-// ---------------------------------------------------------------------------------------------
-
-/// The first pass count at which `values` reaches `threshold` (`values ≥ threshold`), by linear
-/// interpolation between the bracketing increments; `passes[0]` if the initial state already
-/// reaches it; `None` if it is never reached within the history.
-///
-/// `passes` must be non-decreasing (a history's cumulative pass counts, starting at 0) and
-/// `values` NaN-free ([`StudyAggregator`] and [`replicate_metrics`] reject NaN histories).
-///
-/// # Panics
-/// If `passes` and `values` differ in length (they are two columns of one history).
-pub fn first_crossing(passes: &[f64], values: &[f64], threshold: f64) -> Option<f64> {
-    assert_eq!(passes.len(), values.len(), "first_crossing: passes and values differ in length");
-    let i = values.iter().position(|&v| v >= threshold)?;
-    if i == 0 {
-        return Some(passes[0]);
-    }
-    let (p0, p1) = (passes[i - 1], passes[i]);
-    let (v0, v1) = (values[i - 1], values[i]);
-    // v0 < threshold ≤ v1, so v1 − v0 > 0.
-    let t = (threshold - v0) / (v1 - v0);
-    Some(p0 + t * (p1 - p0))
-}
-
-/// The value of the piecewise-linear history (`passes`, `values`) at pass count `at`; `None`
-/// outside `[passes[0], passes[last]]` or for an empty history. At a repeated pass count the
-/// first row with that count is used.
-///
-/// # Panics
-/// If `passes` and `values` differ in length.
-pub fn value_at(passes: &[f64], values: &[f64], at: f64) -> Option<f64> {
-    assert_eq!(passes.len(), values.len(), "value_at: passes and values differ in length");
-    let (&first, &last) = (passes.first()?, passes.last()?);
-    if !(at >= first && at <= last) {
-        return None;
-    }
-    let i = passes.partition_point(|&p| p < at);
-    if passes[i] == at || i == 0 {
-        return Some(values[i]);
-    }
-    let (p0, p1) = (passes[i - 1], passes[i]);
-    let t = (at - p0) / (p1 - p0);
-    Some(values[i - 1] + t * (values[i] - values[i - 1]))
-}
-
-// ---------------------------------------------------------------------------------------------
-// Criteria, PLRF, SE
-// ---------------------------------------------------------------------------------------------
-
-fn default_percentile() -> f64 {
-    95.0
-}
-fn default_critical_rut_mm() -> f64 {
-    10.0
-}
-fn default_critical_fatigue() -> f64 {
-    0.5
-}
-fn default_failure_rut_mm() -> f64 {
-    20.0
-}
-fn default_failure_fatigue() -> f64 {
-    1.0
-}
-fn default_baseline_case() -> String {
-    "0".to_owned()
-}
-fn default_reference_case() -> String {
-    "3".to_owned()
-}
-
-/// Critical and failure thresholds and the cases that Eq 18 and Eq 19 compare against.
-/// Defaults are the paper's ("Parameter study").
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Criteria {
-    /// The percentile over the section's points that the criteria apply to (paper: 95). The
-    /// simulation computes the history's `rut_p95_mm` / `fatigue_p95` columns at this percentile.
-    #[serde(default = "default_percentile")]
-    pub percentile: f64,
-    /// Critical rut depth (mm; paper: 10, "the point where overlaying is required").
-    #[serde(default = "default_critical_rut_mm")]
-    pub critical_rut_mm: f64,
-    /// Critical fatigue damage (Miner sum; paper: 0.5).
-    #[serde(default = "default_critical_fatigue")]
-    pub critical_fatigue: f64,
-    /// Failure rut depth (mm; paper: 20).
-    #[serde(default = "default_failure_rut_mm")]
-    pub failure_rut_mm: f64,
-    /// Failure fatigue damage (Miner sum; paper: 1.0).
-    #[serde(default = "default_failure_fatigue")]
-    pub failure_fatigue: f64,
-    /// The case N₀ of Eq 18 is taken from (paper: "0", smooth, uniform, static).
-    #[serde(default = "default_baseline_case")]
-    pub baseline_case: String,
-    /// The case F₃ and N₃f of Eq 19 are taken from (paper: "3", random, random, dynamic).
-    #[serde(default = "default_reference_case")]
-    pub reference_case: String,
-    /// Model-validity stop (mm; proposal: 40, twice the failure depth). Once the
-    /// 95th-percentile rut reaches it (or the largest rut reaches [`STOP_RUT_MAX_MM`]), a
-    /// realization stops accumulating damage: a linear quarter-car on a road rutted that deep is
-    /// outside its validity, and the profile–load feedback runs away (rut ∝ F^L2 with impact
-    /// forces after lift-off). Later history rows hold the state at the stop; the realizations
-    /// table records `stopped_passes`.
-    #[serde(default = "default_stop_rut_mm")]
-    pub stop_rut_mm: f64,
-}
-
-/// Largest rut at any point (mm) beyond which a realization always stops (numerical safeguard:
-/// deeper than any pavement layer the model describes).
-pub const STOP_RUT_MAX_MM: f64 = 500.0;
-
-fn default_stop_rut_mm() -> f64 {
-    40.0
-}
-
-impl Default for Criteria {
-    fn default() -> Self {
-        Criteria {
-            percentile: default_percentile(),
-            critical_rut_mm: default_critical_rut_mm(),
-            critical_fatigue: default_critical_fatigue(),
-            failure_rut_mm: default_failure_rut_mm(),
-            failure_fatigue: default_failure_fatigue(),
-            baseline_case: default_baseline_case(),
-            reference_case: default_reference_case(),
-            stop_rut_mm: default_stop_rut_mm(),
-        }
-    }
-}
-
-/// Critical and failure pass counts of one realization.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct Lives {
-    /// When each critical threshold was first reached.
-    pub critical: CriterionPasses,
-    /// When each failure threshold was first reached.
-    pub failure: CriterionPasses,
-}
-
-impl Criteria {
-    /// Checks every field; `source` names where the criteria came from (e.g. the study file) and
-    /// `prefix` the field path of this table (e.g. `criteria`). Reports all problems at once.
-    pub fn validate(&self, source: &str, prefix: &str) -> Result<()> {
-        let mut problems = Vec::new();
-        let field = |name: &str| {
-            if prefix.is_empty() {
-                name.to_owned()
-            } else {
-                format!("{prefix}.{name}")
-            }
-        };
-        if !(self.percentile > 0.0 && self.percentile <= 100.0) {
-            problems.push(Error::input(
-                source,
-                field("percentile"),
-                format!("must be in (0, 100], got {}", self.percentile),
-                Some("use 95 for the paper's 95th percentile"),
-            ));
-        }
-        for (name, v) in [
-            ("critical_rut_mm", self.critical_rut_mm),
-            ("critical_fatigue", self.critical_fatigue),
-            ("failure_rut_mm", self.failure_rut_mm),
-            ("failure_fatigue", self.failure_fatigue),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                problems.push(Error::input(source, field(name), format!("must be finite and > 0, got {v}"), None));
-            }
-        }
-        for (name, c, f) in [
-            ("failure_rut_mm", self.critical_rut_mm, self.failure_rut_mm),
-            ("failure_fatigue", self.critical_fatigue, self.failure_fatigue),
-        ] {
-            if c.is_finite() && f.is_finite() && f < c {
-                problems.push(Error::input(
-                    source,
-                    field(name),
-                    format!("failure threshold {f} is below the critical threshold {c}"),
-                    Some("failure must be at least as severe as critical (paper: 20 mm / 1.0 vs 10 mm / 0.5)"),
-                ));
-            }
-        }
-        if !(self.stop_rut_mm.is_finite() && self.stop_rut_mm >= self.failure_rut_mm) {
-            problems.push(Error::input(
-                source,
-                field("stop_rut_mm"),
-                format!("must be ≥ failure_rut_mm ({}), got {}", self.failure_rut_mm, self.stop_rut_mm),
-                Some("the stop only ends realizations well past failure; 40 mm is twice the paper's failure depth"),
-            ));
-        }
-        for (name, v) in [("baseline_case", &self.baseline_case), ("reference_case", &self.reference_case)] {
-            if v.is_empty() {
-                problems.push(Error::input(source, field(name), "must not be empty", None));
-            }
-        }
-        match problems.len() {
-            0 => Ok(()),
-            1 => Err(problems.pop().expect("one problem")),
-            _ => Err(Error::Inputs(problems)),
-        }
-    }
-
-    fn crossings(&self, passes: &[f64], rut: &[f64], fatigue: &[f64]) -> Lives {
-        Lives {
-            critical: CriterionPasses {
-                rut: first_crossing(passes, rut, self.critical_rut_mm),
-                fatigue: first_crossing(passes, fatigue, self.critical_fatigue),
-            },
-            failure: CriterionPasses {
-                rut: first_crossing(passes, rut, self.failure_rut_mm),
-                fatigue: first_crossing(passes, fatigue, self.failure_fatigue),
-            },
-        }
-    }
-
-    /// True when a history row reaches the model-validity stop (see [`Criteria::stop_rut_mm`]).
-    pub fn stops(&self, row: &IncrementRecord) -> bool {
-        row.rut_p95_mm >= self.stop_rut_mm || row.rut_max_mm >= STOP_RUT_MAX_MM || !row.rut_max_mm.is_finite()
-    }
-
-    /// The pass count of the first history row that reached the stop, if any.
-    pub fn stop_passes(&self, history: &[IncrementRecord]) -> Option<f64> {
-        history.iter().find(|r| self.stops(r)).map(|r| r.passes)
-    }
-
-    /// Critical and failure pass counts of a history (rows in increment order, row 0 the
-    /// initial state), from its `rut_p95_mm` and `fatigue_p95` columns.
-    pub fn lives(&self, history: &[IncrementRecord]) -> Lives {
-        let s = Series::from_history(history);
-        self.crossings(&s.passes, &s.rut_p95, &s.fatigue_p95)
-    }
-
-    /// When the critical thresholds were first reached in `history`.
-    pub fn critical_passes(&self, history: &[IncrementRecord]) -> CriterionPasses {
-        self.lives(history).critical
-    }
-
-    /// When the failure thresholds were first reached in `history`.
-    pub fn failure_passes(&self, history: &[IncrementRecord]) -> CriterionPasses {
-        self.lives(history).failure
-    }
-}
 
 /// Eq 18. PLRF_i = (N₀ − N_i)/N₀ × 100 % from the critical pass counts of the baseline case
 /// (`n0`) and of case i (`ni`); `None` if either is undefined or N₀ ≤ 0.
@@ -717,7 +387,10 @@ pub fn student_t_quantile(p: f64, dof: f64) -> Option<f64> {
 // ---------------------------------------------------------------------------------------------
 
 /// Statistics of one quantity over replicates. Serialises exactly as
-/// `{"mean","median","p05","p95","ci95":[lo,hi],"n"}` with `null` where undefined.
+/// `{"mean","median","p05","q25","q75","p95","ci95":[lo,hi],"n"}` with `null` where undefined.
+/// The quartiles sit beside the mean because lives and SE can have heavy tails (one replicate
+/// whose reference case barely fails gives SE −900 %): the median and the interquartile range
+/// then say what a typical replicate does, the mean and its CI do not.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SummaryStats {
@@ -727,6 +400,13 @@ pub struct SummaryStats {
     pub median: Option<f64>,
     /// 5th percentile (type 7).
     pub p05: Option<f64>,
+    /// 25th percentile, the lower quartile (type 7). Absent in summaries written before it
+    /// existed (read as `None`).
+    #[serde(default)]
+    pub q25: Option<f64>,
+    /// 75th percentile, the upper quartile (type 7).
+    #[serde(default)]
+    pub q75: Option<f64>,
     /// 95th percentile (type 7).
     pub p95: Option<f64>,
     /// 95 % confidence interval of the mean, mean ± t₀.₉₇₅,ₙ₋₁·s/√n; `None` for n < 2.
@@ -772,6 +452,8 @@ impl SummaryStats {
             mean: Some(mean),
             median: Some(percentile_of_sorted(&sorted, 0.5)),
             p05: Some(percentile_of_sorted(&sorted, 0.05)),
+            q25: Some(percentile_of_sorted(&sorted, 0.25)),
+            q75: Some(percentile_of_sorted(&sorted, 0.75)),
             p95: Some(percentile_of_sorted(&sorted, 0.95)),
             ci95,
             n: n as u32,
@@ -1351,6 +1033,10 @@ mod tests {
         assert_abs_diff_eq!(s.median.unwrap(), 2.5, epsilon = 1e-12);
         assert_abs_diff_eq!(s.p05.unwrap(), 1.15, epsilon = 1e-12);
         assert_abs_diff_eq!(s.p95.unwrap(), 3.85, epsilon = 1e-12);
+        // Type 7: h = 3q, so q25 = x₀ + 0.75·(x₁ − x₀) = 1.75 and q75 = x₂ + 0.25·(x₃ − x₂) = 3.25
+        // (numpy.percentile([1, 2, 3, 4], [25, 75]) = [1.75, 3.25]).
+        assert_abs_diff_eq!(s.q25.unwrap(), 1.75, epsilon = 1e-12);
+        assert_abs_diff_eq!(s.q75.unwrap(), 3.25, epsilon = 1e-12);
         // sd = √(5/3); t₀.₉₇₅,₃ = 3.182 (table; 3.18245 to 5 decimals).
         let half = 3.182446305 * (5.0f64 / 3.0).sqrt() / 2.0;
         let [lo, hi] = s.ci95.unwrap();
@@ -1363,17 +1049,17 @@ mod tests {
         let s = SummaryStats::from_options([None, Some(3.0), None]).unwrap();
         assert_eq!(
             serde_json::to_string(&s).unwrap(),
-            r#"{"mean":3.0,"median":3.0,"p05":3.0,"p95":3.0,"ci95":null,"n":1}"#
+            r#"{"mean":3.0,"median":3.0,"p05":3.0,"q25":3.0,"q75":3.0,"p95":3.0,"ci95":null,"n":1}"#
         );
         let s = SummaryStats::from_options([None, None]).unwrap();
         assert_eq!(
             serde_json::to_string(&s).unwrap(),
-            r#"{"mean":null,"median":null,"p05":null,"p95":null,"ci95":null,"n":0}"#
+            r#"{"mean":null,"median":null,"p05":null,"q25":null,"q75":null,"p95":null,"ci95":null,"n":0}"#
         );
         let s = SummaryStats::from_values(&[2.0, 2.0]).unwrap();
         assert_eq!(
             serde_json::to_string(&s).unwrap(),
-            r#"{"mean":2.0,"median":2.0,"p05":2.0,"p95":2.0,"ci95":[2.0,2.0],"n":2}"#
+            r#"{"mean":2.0,"median":2.0,"p05":2.0,"q25":2.0,"q75":2.0,"p95":2.0,"ci95":[2.0,2.0],"n":2}"#
         );
         let back: SummaryStats = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
         assert_eq!(back, s);
@@ -1598,7 +1284,7 @@ mod tests {
         assert_eq!(g["failure_mode"], "rut");
         assert_eq!(v["groups"][0]["failure_mode"], serde_json::Value::Null);
         let stats = g["plrf_percent"].as_object().unwrap();
-        assert_eq!(stats.keys().cloned().collect::<Vec<_>>(), ["ci95", "mean", "median", "n", "p05", "p95"]);
+        assert_eq!(stats.keys().cloned().collect::<Vec<_>>(), ["ci95", "mean", "median", "n", "p05", "p95", "q25", "q75"]);
         assert_eq!(g["plrf_percent"]["ci95"].as_array().unwrap().len(), 2);
         assert_eq!(g["se_percent"]["mean"], serde_json::Value::Null);
         // Reads back (serde_json's default float parser may differ in the last ulp, so compare
