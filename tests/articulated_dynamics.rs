@@ -30,30 +30,6 @@ const DX: f64 = 0.1;
 const N: usize = 4096;
 const V80: f64 = 80.0 / 3.6;
 
-fn quarter_car_vehicle(car: &QuarterCar) -> PitchPlaneVehicle {
-    PitchPlaneVehicle {
-        bodies: vec![Body {
-            name: "body".into(),
-            mass_kg: car.sprung_mass_kg,
-            pitch_inertia_kg_m2: 1.0,
-            cg_m: 0.0,
-            front_m: -1.0,
-            rear_m: 1.0,
-        }],
-        couplings: vec![],
-        axle_groups: vec![AxleGroup {
-            name: "axle".into(),
-            body: "body".into(),
-            arrangement: Arrangement::Independent,
-            positions_m: vec![0.0],
-            unsprung_mass_kg: car.unsprung_mass_kg,
-            suspension_stiffness_n_per_m: car.suspension_stiffness_n_per_m,
-            suspension_damping_ns_per_m: car.suspension_damping_ns_per_m,
-            tyre_stiffness_n_per_m: car.tyre_stiffness_n_per_m,
-        }],
-    }
-}
-
 /// A rigid truck on a walking-beam (load-sharing) tandem and an independent steer axle.
 fn walking_beam_truck() -> PitchPlaneVehicle {
     PitchPlaneVehicle {
@@ -113,7 +89,7 @@ fn one_axle_without_coupling_reproduces_the_quarter_car() {
     for car in [QuarterCar::steel(), QuarterCar::air()] {
         let w = car.static_load_n();
         let qc = QuarterCarSim::new(&car, 22.5, DX, 1).unwrap();
-        let pp = PitchPlaneSim::new(&quarter_car_vehicle(&car), 22.5, DX).unwrap();
+        let pp = PitchPlaneSim::new(&PitchPlaneVehicle::from_quarter_car(&car), 22.5, DX).unwrap();
         // IRI 2 (no lift-off) and a rough IRI 12 road (lift-off).
         for (iri, expect_liftoff) in [(2.0, false), (12.0, true)] {
             let (road, _) = eq3_road(iri, 7, "qc");

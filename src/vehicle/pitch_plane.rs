@@ -197,6 +197,34 @@ pub struct PitchPlaneMode {
 }
 
 impl PitchPlaneVehicle {
+    /// The quarter-car as a one-body, one-axle pitch-plane vehicle: the axle sits under the
+    /// body's centre of gravity, so the body moves in bounce only and the model is the
+    /// quarter-car exactly (the reduction the tests check to 1e-9). The quarter-car's tyre
+    /// damping has no counterpart here; the reduction holds for a quarter-car without it.
+    pub fn from_quarter_car(car: &crate::vehicle::QuarterCar) -> PitchPlaneVehicle {
+        PitchPlaneVehicle {
+            bodies: vec![Body {
+                name: "body".into(),
+                mass_kg: car.sprung_mass_kg,
+                pitch_inertia_kg_m2: 1.0,
+                cg_m: 0.0,
+                front_m: -1.0,
+                rear_m: 1.0,
+            }],
+            couplings: vec![],
+            axle_groups: vec![AxleGroup {
+                name: "axle".into(),
+                body: "body".into(),
+                arrangement: Arrangement::Independent,
+                positions_m: vec![0.0],
+                unsprung_mass_kg: car.unsprung_mass_kg,
+                suspension_stiffness_n_per_m: car.suspension_stiffness_n_per_m,
+                suspension_damping_ns_per_m: car.suspension_damping_ns_per_m,
+                tyre_stiffness_n_per_m: car.tyre_stiffness_n_per_m,
+            }],
+        }
+    }
+
     /// The number of axles.
     pub fn axle_count(&self) -> usize {
         self.axle_groups.iter().map(|g| g.positions_m.len()).sum()
@@ -583,35 +611,11 @@ mod tests {
     use super::*;
     use crate::vehicle::QuarterCar;
 
-    /// The quarter-car as a one-body, one-axle pitch-plane vehicle.
-    pub(crate) fn quarter_car_vehicle(car: &QuarterCar) -> PitchPlaneVehicle {
-        PitchPlaneVehicle {
-            bodies: vec![Body {
-                name: "body".into(),
-                mass_kg: car.sprung_mass_kg,
-                pitch_inertia_kg_m2: 1.0,
-                cg_m: 0.0,
-                front_m: -1.0,
-                rear_m: 1.0,
-            }],
-            couplings: vec![],
-            axle_groups: vec![AxleGroup {
-                name: "axle".into(),
-                body: "body".into(),
-                arrangement: Arrangement::Independent,
-                positions_m: vec![0.0],
-                unsprung_mass_kg: car.unsprung_mass_kg,
-                suspension_stiffness_n_per_m: car.suspension_stiffness_n_per_m,
-                suspension_damping_ns_per_m: car.suspension_damping_ns_per_m,
-                tyre_stiffness_n_per_m: car.tyre_stiffness_n_per_m,
-            }],
-        }
-    }
 
     #[test]
     fn one_axle_no_coupling_is_the_quarter_car() {
         let car = QuarterCar::steel();
-        let asm = quarter_car_vehicle(&car).assemble().unwrap();
+        let asm = PitchPlaneVehicle::from_quarter_car(&car).assemble().unwrap();
         assert_eq!(asm.dof_names, vec!["body.z", "axle[0].z"]);
         let (m, k) = car.mass_stiffness();
         for i in 0..2 {
@@ -666,7 +670,7 @@ mod tests {
     fn static_loads_match_hand_statics_of_a_determinate_vehicle() {
         // Oracle: a rigid body on two independent axles is statically determinate: lever rule
         // W_f = m g (a_r − c)/(a_r − a_f) + m_u g, W_r = m g (c − a_f)/(a_r − a_f) + m_u g.
-        let mut v = quarter_car_vehicle(&QuarterCar::steel());
+        let mut v = PitchPlaneVehicle::from_quarter_car(&QuarterCar::steel());
         v.bodies[0] = Body {
             name: "body".into(),
             mass_kg: 6000.0,
@@ -725,7 +729,7 @@ mod tests {
         let e = v.validate("s.toml", "v").unwrap_err().to_string();
         assert!(e.contains("v.couplings[0].trailing"), "{e}");
         // A single support off the centre of gravity cannot balance.
-        let mut q = quarter_car_vehicle(&QuarterCar::air());
+        let mut q = PitchPlaneVehicle::from_quarter_car(&QuarterCar::air());
         q.axle_groups[0].positions_m = vec![0.5];
         let e = q.validate("s.toml", "v").unwrap_err().to_string();
         assert!(e.contains("v.bodies[0].cg_m"), "{e}");
