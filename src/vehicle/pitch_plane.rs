@@ -611,7 +611,6 @@ mod tests {
     use super::*;
     use crate::vehicle::QuarterCar;
 
-
     #[test]
     fn one_axle_no_coupling_is_the_quarter_car() {
         let car = QuarterCar::steel();
