@@ -118,22 +118,7 @@ impl PitchPlaneSim {
     pub fn new(vehicle: &PitchPlaneVehicle, speed_m_per_s: f64, dx_m: f64) -> Result<Self> {
         let mut errors = Vec::new();
         vehicle.collect_problems("pitch-plane simulation", "vehicle", &mut errors);
-        if !(speed_m_per_s.is_finite() && speed_m_per_s > 0.0) {
-            errors.push(Error::input(
-                "pitch-plane simulation",
-                "speed_m_per_s",
-                format!("must be a finite number > 0, got {speed_m_per_s}"),
-                Some("give the vehicle speed in m/s, e.g. 22.2"),
-            ));
-        }
-        if !(dx_m.is_finite() && dx_m > 0.0) {
-            errors.push(Error::input(
-                "pitch-plane simulation",
-                "dx_m",
-                format!("must be a finite number > 0, got {dx_m}"),
-                Some("give the profile spacing in m, e.g. 0.1"),
-            ));
-        }
+        super::simulate::check_speed_and_spacing("pitch-plane simulation", speed_m_per_s, dx_m, &mut errors);
         let na = vehicle.axle_count();
         if na > MAX_AXLES {
             errors.push(Error::input(

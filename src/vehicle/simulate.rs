@@ -240,22 +240,7 @@ impl QuarterCarSim {
     pub fn new(car: &QuarterCar, speed_m_per_s: f64, dx_m: f64, substeps: usize) -> Result<Self> {
         let mut errors = Vec::new();
         car.collect_problems("quarter-car simulation", "suspension", &mut errors);
-        if !(speed_m_per_s.is_finite() && speed_m_per_s > 0.0) {
-            errors.push(Error::input(
-                "quarter-car simulation",
-                "speed_m_per_s",
-                format!("must be a finite number > 0, got {speed_m_per_s}"),
-                Some("give the vehicle speed in m/s, e.g. 22.5"),
-            ));
-        }
-        if !(dx_m.is_finite() && dx_m > 0.0) {
-            errors.push(Error::input(
-                "quarter-car simulation",
-                "dx_m",
-                format!("must be a finite number > 0, got {dx_m}"),
-                Some("give the profile spacing in m, e.g. 0.1"),
-            ));
-        }
+        check_speed_and_spacing("quarter-car simulation", speed_m_per_s, dx_m, &mut errors);
         if !(1..=MAX_SUBSTEPS).contains(&substeps) {
             errors.push(Error::input(
                 "quarter-car simulation",
@@ -665,6 +650,27 @@ impl QuarterCarSim {
 
 /// The interior local minimum θ ∈ (0, 1), if any, of the cubic Hermite interpolant with values
 /// `p0`, `p1` and θ-derivatives `d0`, `d1` at θ = 0, 1 (a cubic has at most one local minimum).
+/// The checks every vehicle simulation makes of its speed and profile spacing (finite, > 0),
+/// reported under `source_name`: the quarter-car's and the pitch-plane model's share them.
+pub(crate) fn check_speed_and_spacing(source_name: &str, speed_m_per_s: f64, dx_m: f64, errors: &mut Vec<Error>) {
+    if !(speed_m_per_s.is_finite() && speed_m_per_s > 0.0) {
+        errors.push(Error::input(
+            source_name,
+            "speed_m_per_s",
+            format!("must be a finite number > 0, got {speed_m_per_s}"),
+            Some("give the vehicle speed in m/s, e.g. 22.5"),
+        ));
+    }
+    if !(dx_m.is_finite() && dx_m > 0.0) {
+        errors.push(Error::input(
+            source_name,
+            "dx_m",
+            format!("must be a finite number > 0, got {dx_m}"),
+            Some("give the profile spacing in m, e.g. 0.1"),
+        ));
+    }
+}
+
 fn hermite_local_minimum(p0: f64, d0: f64, p1: f64, d1: f64) -> Option<f64> {
     // p(θ) = aθ³ + bθ² + d0·θ + p0; p'(θ) = 3aθ² + 2bθ + d0; minimum where p' = 0 and p'' > 0.
     let a = 2.0 * p0 - 2.0 * p1 + d0 + d1;
