@@ -549,7 +549,8 @@ pub struct Curve {
     pub fleet: String,
     /// Case name.
     pub case: String,
-    /// Number of replicates the band is computed from.
+    /// Number of replicates the band is computed from (all of the group's, up to
+    /// [`CURVE_REPLICATES`]).
     pub replicates: u32,
     /// One point per increment of the shared pass grid.
     pub points: Vec<CurvePoint>,
@@ -575,7 +576,19 @@ pub struct StudyAggregates {
     pub curves: Vec<Curve>,
 }
 
-/// What the aggregator keeps of one realization (a few kB: two columns of its history).
+/// Most replicates of one group whose series the replicate bands ([`Curve`]) are computed from.
+/// A group with at most this many replicates gets exact bands over all of them; beyond it, the
+/// bands are exact percentiles of replicates 0 … 4 095 only — an i.i.d. subsample, chosen by
+/// replicate number so the choice does not depend on arrival order, threads or shards — and
+/// [`Curve::replicates`] says 4 096. This bounds the aggregator's memory for the curves at
+/// 4 096 × increments × 16 B per group (63 MB for 240 monthly increments and four cases); the
+/// sampling error of a 95th percentile from 4 096 draws is ±0.7 percentile points (two standard
+/// errors of the empirical CDF, 2·√(0.05·0.95/4096)). Every scalar statistic (lives, PLRF, SE
+/// and their summaries) stays exact over all replicates.
+pub const CURVE_REPLICATES: u32 = 4096;
+
+/// The two columns of one realization's history the aggregator needs until its replicate is
+/// complete (and, for replicates below [`CURVE_REPLICATES`], until [`StudyAggregator::finish`]).
 #[derive(Debug, Clone)]
 struct Stored {
     lives: Lives,
@@ -583,13 +596,26 @@ struct Stored {
     fatigue_p95: Vec<f64>,
 }
 
+/// What stays of a realization once its replicate is complete: its scalars (≈ 100 B).
+#[derive(Debug, Clone, Copy)]
+struct Scalars {
+    lives: Lives,
+    plrf_percent: Option<f64>,
+    se_percent: Option<f64>,
+}
+
 /// Index of a realization: (law, fleet, replicate, case) — replicate before case so that one
 /// replicate's cases are adjacent.
 type Slot = (usize, usize, u32, usize);
+/// Index of a replicate: (law, fleet, replicate).
+type ReplicateSlot = (usize, usize, u32);
 
-/// Incremental study aggregation: feed it every realization's history (in any order), then
-/// [`finish`](Self::finish). Holds two columns per realization, never whole tables, so `merge`
-/// can stream part files through it.
+/// Streaming study aggregation: feed it every realization's series (in any order), then
+/// [`finish`](Self::finish). A replicate's series are held only until all its cases have
+/// arrived (finished or failed): then its PLRF/SE are computed and only its scalars are kept,
+/// plus the series of replicates below [`CURVE_REPLICATES`] for the curves. Memory is therefore
+/// ≈ 100 B per realization plus a bounded curve store, whatever the order parts arrive in, so
+/// `run` and `merge` stream part files through it.
 #[derive(Debug, Clone)]
 pub struct StudyAggregator {
     criteria: Criteria,
@@ -597,7 +623,14 @@ pub struct StudyAggregator {
     fleets: Vec<String>,
     cases: Vec<String>,
     grid: Option<(String, Series)>,
-    done: BTreeMap<Slot, Stored>,
+    /// Finished realizations of replicates not yet complete, by replicate, with case index.
+    pending: BTreeMap<ReplicateSlot, Vec<(usize, Stored)>>,
+    /// Cases of a pending replicate that arrived as failures.
+    pending_failed: BTreeMap<ReplicateSlot, usize>,
+    /// Scalars of finished realizations of complete replicates.
+    scalars: BTreeMap<Slot, Scalars>,
+    /// Series kept for the curves (replicates below [`CURVE_REPLICATES`]).
+    curve_series: BTreeMap<Slot, Stored>,
     failed: BTreeSet<Slot>,
 }
 
@@ -630,7 +663,10 @@ impl StudyAggregator {
             fleets,
             cases,
             grid: None,
-            done: BTreeMap::new(),
+            pending: BTreeMap::new(),
+            pending_failed: BTreeMap::new(),
+            scalars: BTreeMap::new(),
+            curve_series: BTreeMap::new(),
             failed: BTreeSet::new(),
         })
     }
@@ -674,7 +710,9 @@ impl StudyAggregator {
     }
 
     fn check_new(&self, key: &RealizationKey, slot: &Slot) -> Result<()> {
-        if self.done.contains_key(slot) || self.failed.contains(slot) {
+        let (l, f, r, c) = *slot;
+        let pending = self.pending.get(&(l, f, r)).is_some_and(|v| v.iter().any(|(pc, _)| *pc == c));
+        if pending || self.scalars.contains_key(slot) || self.failed.contains(slot) {
             return Err(Error::numerical(
                 "aggregate",
                 format!("realization {} was added twice (duplicate part file?)", key.id()),
@@ -687,16 +725,43 @@ impl StudyAggregator {
     /// state). Errors on an unknown key, a duplicate, an empty history or a pass grid that
     /// differs from the histories already added.
     pub fn add_history(&mut self, key: &RealizationKey, history: &[IncrementRecord]) -> Result<()> {
+        self.add_series(
+            key,
+            history.iter().map(|r| r.increment).collect(),
+            history.iter().map(|r| r.passes).collect(),
+            history.iter().map(|r| r.rut_p95_mm).collect(),
+            history.iter().map(|r| r.fatigue_p95).collect(),
+        )
+    }
+
+    /// [`add_history`](Self::add_history) from the four columns the aggregation uses (as the
+    /// `series` table stores them).
+    pub fn add_series(
+        &mut self,
+        key: &RealizationKey,
+        increments: Vec<u32>,
+        passes: Vec<f64>,
+        rut_p95: Vec<f64>,
+        fatigue_p95: Vec<f64>,
+    ) -> Result<()> {
         let slot = self.slot(key)?;
         self.check_new(key, &slot)?;
-        let s = Series::from_history(history);
+        let s = Series { increments, passes, rut_p95, fatigue_p95 };
         check_history(&key.id(), &s)?;
+        if s.rut_p95.len() != s.passes.len() || s.fatigue_p95.len() != s.passes.len() {
+            return Err(Error::numerical("aggregate", format!("{}: series of unequal lengths", key.id())));
+        }
         match &self.grid {
             None => self.grid = Some((key.id(), s.clone())),
             Some((first, g)) => check_same_grid(first, g, &key.id(), &s)?,
         }
         let lives = self.criteria.crossings(&s.passes, &s.rut_p95, &s.fatigue_p95);
-        self.done.insert(slot, Stored { lives, rut_p95: s.rut_p95, fatigue_p95: s.fatigue_p95 });
+        let rep = (slot.0, slot.1, slot.2);
+        self.pending
+            .entry(rep)
+            .or_default()
+            .push((slot.3, Stored { lives, rut_p95: s.rut_p95, fatigue_p95: s.fatigue_p95 }));
+        self.complete_if_done(rep);
         Ok(())
     }
 
@@ -706,12 +771,51 @@ impl StudyAggregator {
         let slot = self.slot(key)?;
         self.check_new(key, &slot)?;
         self.failed.insert(slot);
+        let rep = (slot.0, slot.1, slot.2);
+        *self.pending_failed.entry(rep).or_default() += 1;
+        self.complete_if_done(rep);
         Ok(())
+    }
+
+    /// Once every case of replicate `rep` has arrived, computes its PLRF/SE and keeps only what
+    /// the summaries and curves need.
+    fn complete_if_done(&mut self, rep: ReplicateSlot) {
+        let arrived = self.pending.get(&rep).map_or(0, Vec::len) + self.pending_failed.get(&rep).copied().unwrap_or(0);
+        if arrived == self.cases.len() {
+            self.complete(rep);
+        }
+    }
+
+    fn complete(&mut self, rep: ReplicateSlot) {
+        self.pending_failed.remove(&rep);
+        let Some(mut members) = self.pending.remove(&rep) else { return };
+        members.sort_by_key(|(c, _)| *c);
+        let empty = Vec::new();
+        let passes = self.grid.as_ref().map(|(_, g)| &g.passes).unwrap_or(&empty);
+        let views: Vec<CaseView<'_>> = members
+            .iter()
+            .map(|(c, st)| CaseView {
+                case: &self.cases[*c],
+                passes,
+                rut_p95: &st.rut_p95,
+                fatigue_p95: &st.fatigue_p95,
+                lives: st.lives,
+            })
+            .collect();
+        let metrics = metrics_of_views(&self.criteria, &views);
+        for ((c, st), m) in members.into_iter().zip(metrics) {
+            let slot = (rep.0, rep.1, rep.2, c);
+            self.scalars
+                .insert(slot, Scalars { lives: m.lives, plrf_percent: m.plrf_percent, se_percent: m.se_percent });
+            if rep.2 < CURVE_REPLICATES {
+                self.curve_series.insert(slot, st);
+            }
+        }
     }
 
     /// Number of realizations added so far (with or without history).
     pub fn len(&self) -> usize {
-        self.done.len() + self.failed.len()
+        self.pending.values().map(Vec::len).sum::<usize>() + self.scalars.len() + self.failed.len()
     }
 
     /// True if nothing was added yet.
@@ -721,39 +825,16 @@ impl StudyAggregator {
 
     /// Computes the per-replicate metrics, the group summaries and the replicate bands.
     /// `realizations` is the plan's realization count, written to summary.json as is.
-    pub fn finish(self, study: &str, seed: u64, realizations: u64) -> Result<StudyAggregates> {
+    /// Replicates with cases still missing (none, for a complete study) are completed with
+    /// the cases they have.
+    pub fn finish(mut self, study: &str, seed: u64, realizations: u64) -> Result<StudyAggregates> {
+        let open: Vec<ReplicateSlot> = self.pending.keys().copied().collect();
+        for rep in open {
+            self.complete(rep);
+        }
         let empty = Vec::new();
         let passes = self.grid.as_ref().map(|(_, g)| &g.passes).unwrap_or(&empty);
         let increments: Vec<u32> = self.grid.as_ref().map(|(_, g)| g.increments.clone()).unwrap_or_default();
-
-        // Per-replicate metrics: one replicate's cases are adjacent in `done`'s order.
-        let mut metrics: BTreeMap<Slot, CaseMetrics> = BTreeMap::new();
-        let slots: Vec<&Slot> = self.done.keys().collect();
-        let mut i = 0;
-        while i < slots.len() {
-            let (law, fleet, rep, _) = *slots[i];
-            let mut j = i;
-            while j < slots.len() && (slots[j].0, slots[j].1, slots[j].2) == (law, fleet, rep) {
-                j += 1;
-            }
-            let views: Vec<CaseView<'_>> = slots[i..j]
-                .iter()
-                .map(|slot| {
-                    let st = &self.done[*slot];
-                    CaseView {
-                        case: &self.cases[slot.3],
-                        passes,
-                        rut_p95: &st.rut_p95,
-                        fatigue_p95: &st.fatigue_p95,
-                        lives: st.lives,
-                    }
-                })
-                .collect();
-            for (slot, m) in slots[i..j].iter().zip(metrics_of_views(&self.criteria, &views)) {
-                metrics.insert(**slot, m);
-            }
-            i = j;
-        }
 
         let mut groups = Vec::new();
         let mut replicate_metrics = Vec::new();
@@ -762,7 +843,8 @@ impl StudyAggregator {
             for (fi, fleet) in self.fleets.iter().enumerate() {
                 for (ci, case) in self.cases.iter().enumerate() {
                     // Replicates of this group in increasing replicate number.
-                    let members: Vec<(&Slot, &CaseMetrics)> = metrics
+                    let members: Vec<(&Slot, &Scalars)> = self
+                        .scalars
                         .range((li, fi, 0, 0)..=(li, fi, u32::MAX, usize::MAX))
                         .filter(|(s, _)| s.3 == ci)
                         .collect();
@@ -813,11 +895,21 @@ impl StudyAggregator {
                                 fleet: fleet.clone(),
                                 replicate: slot.2,
                             },
-                            metrics: (*m).clone(),
+                            metrics: CaseMetrics {
+                                case: case.clone(),
+                                lives: m.lives,
+                                plrf_percent: m.plrf_percent,
+                                se_percent: m.se_percent,
+                            },
                         });
                     }
-                    if !members.is_empty() {
-                        let stored: Vec<&Stored> = members.iter().map(|(s, _)| &self.done[*s]).collect();
+                    let stored: Vec<&Stored> = self
+                        .curve_series
+                        .range((li, fi, 0, 0)..=(li, fi, u32::MAX, usize::MAX))
+                        .filter(|(s, _)| s.3 == ci)
+                        .map(|(_, st)| st)
+                        .collect();
+                    if !stored.is_empty() {
                         let mut points = Vec::with_capacity(passes.len());
                         let mut buf = Vec::with_capacity(stored.len());
                         for (k, (&inc, &p)) in increments.iter().zip(passes.iter()).enumerate() {
@@ -834,7 +926,7 @@ impl StudyAggregator {
                             l1_mm,
                             fleet: fleet.clone(),
                             case: case.clone(),
-                            replicates: members.len() as u32,
+                            replicates: stored.len() as u32,
                             points,
                         });
                     }
@@ -1268,6 +1360,46 @@ mod tests {
         assert!(ja.ends_with("}\n"));
     }
 
+    /// A complete replicate's series are released at once (only scalars stay), and the curves
+    /// of a group with more than CURVE_REPLICATES replicates are the exact bands of replicates
+    /// 0 … CURVE_REPLICATES − 1, computed here by hand from the same values.
+    #[test]
+    fn streaming_releases_complete_replicates_and_bounds_the_curve_store() {
+        let n = CURVE_REPLICATES + 50;
+        let mut agg = StudyAggregator::new(
+            Criteria::default(),
+            vec![(3.5, 4.63e6)],
+            vec!["minor-road".into()],
+            vec!["0".into(), "3".into()],
+        )
+        .unwrap();
+        // Replicate r's rut grows at rate 1 + (r·7919 mod 1000)/1000 per increment.
+        let rate = |r: u32| 1.0 + f64::from((r * 7919) % 1000) / 1000.0;
+        for r in (0..n).rev() {
+            let k = rate(r);
+            agg.add_history(&key("0", r), &history([0., k, 2. * k, 3. * k, 4. * k], Z)).unwrap();
+            assert_eq!(agg.pending.len(), 1, "replicate {r} waits for its second case");
+            agg.add_history(&key("3", r), &history([0., 2. * k, 4. * k, 6. * k, 8. * k], Z)).unwrap();
+            assert!(agg.pending.is_empty(), "replicate {r} is complete");
+        }
+        assert_eq!(agg.len(), 2 * n as usize);
+        assert_eq!(agg.curve_series.len(), 2 * CURVE_REPLICATES as usize);
+        let out = agg.finish("big", 1, 2 * u64::from(n)).unwrap();
+        // Scalars are over every replicate; curves over the first CURVE_REPLICATES.
+        assert_eq!(out.summary.groups[0].replicates, n);
+        assert_eq!(out.replicate_metrics.len(), 2 * n as usize);
+        assert_eq!(out.curves[0].replicates, CURVE_REPLICATES);
+        let mut last: Vec<f64> = (0..CURVE_REPLICATES).map(|r| 4. * rate(r)).collect();
+        last.sort_by(f64::total_cmp);
+        let p = |q: f64| {
+            let h = (last.len() - 1) as f64 * q;
+            let j = h.floor() as usize;
+            last[j] + (h - j as f64) * (last[j + 1] - last[j])
+        };
+        let band = out.curves[0].points[4].rut_p95_mm;
+        assert!((band.median - p(0.5)).abs() < 1e-12 && (band.p95 - p(0.95)).abs() < 1e-12, "{band:?}");
+    }
+
     #[test]
     fn summary_json_has_the_documented_shape() {
         let out = aggregate(&(0..12).collect::<Vec<_>>());
@@ -1284,7 +1416,10 @@ mod tests {
         assert_eq!(g["failure_mode"], "rut");
         assert_eq!(v["groups"][0]["failure_mode"], serde_json::Value::Null);
         let stats = g["plrf_percent"].as_object().unwrap();
-        assert_eq!(stats.keys().cloned().collect::<Vec<_>>(), ["ci95", "mean", "median", "n", "p05", "p95", "q25", "q75"]);
+        assert_eq!(
+            stats.keys().cloned().collect::<Vec<_>>(),
+            ["ci95", "mean", "median", "n", "p05", "p95", "q25", "q75"]
+        );
         assert_eq!(g["plrf_percent"]["ci95"].as_array().unwrap().len(), 2);
         assert_eq!(g["se_percent"]["mean"], serde_json::Value::Null);
         // Reads back (serde_json's default float parser may differ in the last ulp, so compare

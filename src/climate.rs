@@ -69,7 +69,12 @@ fn default_warmest_month() -> u32 {
 impl Climate {
     /// A constant climate (T_max = T_min), as in the paper's simplified case study.
     pub fn constant(air_c: f64) -> Self {
-        Climate { air_max_c: air_c, air_min_c: air_c, warmest_month: 7, increment_temperature: IncrementTemperature::Averaged }
+        Climate {
+            air_max_c: air_c,
+            air_min_c: air_c,
+            warmest_month: 7,
+            increment_temperature: IncrementTemperature::Averaged,
+        }
     }
 
     /// Eq 1: monthly mean air temperature (°C) of calendar month `u` (1 = January).
@@ -149,7 +154,12 @@ mod tests {
 
     #[test]
     fn eq1_extremes_at_warmest_and_coldest_month() {
-        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
+        let c = Climate {
+            air_max_c: 18.0,
+            air_min_c: 4.0,
+            warmest_month: 7,
+            increment_temperature: IncrementTemperature::PerMonth,
+        };
         assert_abs_diff_eq!(c.air_temperature_of_calendar_month(7), 18.0, epsilon = 1e-12);
         assert_abs_diff_eq!(c.air_temperature_of_calendar_month(1), 4.0, epsilon = 1e-12);
         // cos(±π/2) = 0 three months either side of the peak: the annual mean.
@@ -162,7 +172,12 @@ mod tests {
 
     #[test]
     fn eq1_annual_mean_is_midpoint() {
-        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
+        let c = Climate {
+            air_max_c: 18.0,
+            air_min_c: 4.0,
+            warmest_month: 7,
+            increment_temperature: IncrementTemperature::PerMonth,
+        };
         assert_abs_diff_eq!(c.mean_air_temperature(0, 12), 11.0, epsilon = 1e-12);
         assert_abs_diff_eq!(c.mean_air_temperature(5, 24), 11.0, epsilon = 1e-12);
         // A two-month increment averages June and July: (18 + 11 + 7·cos(π/6))/2.
@@ -172,7 +187,12 @@ mod tests {
 
     #[test]
     fn fractional_month_means_weight_by_time() {
-        let c = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
+        let c = Climate {
+            air_max_c: 18.0,
+            air_min_c: 4.0,
+            warmest_month: 7,
+            increment_temperature: IncrementTemperature::PerMonth,
+        };
         // Half of January (4 °C) and a whole February.
         let feb = c.air_temperature(1);
         assert_abs_diff_eq!(c.mean_air_temperature_between(0.5, 2.0), (0.5 * 4.0 + feb) / 1.5, epsilon = 1e-12);
@@ -200,7 +220,12 @@ mod tests {
 
     #[test]
     fn problems_are_reported() {
-        let bad = Climate { air_max_c: 3.0, air_min_c: f64::NAN, warmest_month: 13, increment_temperature: IncrementTemperature::PerMonth };
+        let bad = Climate {
+            air_max_c: 3.0,
+            air_min_c: f64::NAN,
+            warmest_month: 13,
+            increment_temperature: IncrementTemperature::PerMonth,
+        };
         let p = bad.problems();
         assert!(p.iter().any(|(f, _)| *f == "air_min_c"));
         assert!(p.iter().any(|(f, _)| *f == "warmest_month"));

@@ -151,7 +151,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aggregate::student_t_cdf;
 use crate::store::column::table;
-use crate::store::{self, FileRecord, HistoryRow, RealizationRow, ReplicateMetricsRow, TableMeta};
+use crate::store::{self, FileRecord, RealizationRow, ReplicateMetricsRow, SeriesRow, TableMeta};
 use crate::study::influences::StudyInfluences;
 use crate::study::run::{open_out_dir, run_study, RunOptions};
 use crate::study::spec::StudyPlan;
@@ -382,14 +382,11 @@ fn history_value(passes: &[f64], values: &[f64], at: f64) -> Option<f64> {
     crate::aggregate::value_at(passes, values, at)
 }
 
-/// The curve points of every realization in `histories` (rows as read from the histories
-/// parts) at each of `pass_points`, in history order then pass-point order.
-pub fn curve_points(histories: &[HistoryRow], pass_points: &[f64]) -> Vec<CurvePointRow> {
+/// The curve points of every realization in `series` (rows as read from the series parts) at
+/// each of `pass_points`, in row order then pass-point order.
+pub fn curve_points(series: &[SeriesRow], pass_points: &[f64]) -> Vec<CurvePointRow> {
     let mut out = Vec::new();
-    for (key, h) in HistoryRow::into_histories(histories) {
-        let passes: Vec<f64> = h.iter().map(|r| r.passes).collect();
-        let rut: Vec<f64> = h.iter().map(|r| r.rut_p95_mm).collect();
-        let fat: Vec<f64> = h.iter().map(|r| r.fatigue_p95).collect();
+    SeriesRow::for_each_series(series, |key, _, passes, rut, fat| {
         for &p in pass_points {
             out.push(CurvePointRow {
                 case: key.case.clone(),
@@ -402,7 +399,9 @@ pub fn curve_points(histories: &[HistoryRow], pass_points: &[f64]) -> Vec<CurveP
                 fatigue_p95: history_value(&passes, &fat, p),
             });
         }
-    }
+        Ok(())
+    })
+    .expect("the closure never fails");
     out
 }
 
@@ -582,7 +581,7 @@ impl Sample {
         })
     }
 
-    /// Reads a complete results directory of `wlppm run` (realizations and histories parts,
+    /// Reads a complete results directory of `wlppm run` (realizations and series parts,
     /// replicate_metrics.parquet, summary.json) and derives the curve points at `pass_points`.
     pub fn from_run_dir(dir: &Path, study: &str, seed: u64, pass_points: Vec<f64>) -> Result<Sample> {
         let realizations: Vec<RealizationRow> = store::read_parts(dir)?;
@@ -596,8 +595,8 @@ impl Sample {
         }
         let metrics: Vec<ReplicateMetricsRow> = store::read_table(&store::whole_path(dir, "replicate_metrics"))?;
         let mut points = Vec::new();
-        for path in store::part_files(dir, "histories")? {
-            let rows: Vec<HistoryRow> = store::read_table(&path)?;
+        for path in store::part_files(dir, "series")? {
+            let rows: Vec<SeriesRow> = store::read_table(&path)?;
             points.extend(curve_points(&rows, &pass_points));
         }
         let summary_path = dir.join(store::SUMMARY_FILE);

@@ -47,9 +47,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::history::{percentile_select, Criteria};
 use crate::climate::{Climate, IncrementTemperature, HOURS_PER_MONTH};
-use crate::damage::{self, CycleCounting, LevelPosition, ModulusDegradation, ModulusStepping, RainflowCycle, SubgradeRutLaw};
+use crate::damage::{
+    self, CycleCounting, LevelPosition, ModulusDegradation, ModulusStepping, RainflowCycle, SubgradeRutLaw,
+};
+use crate::history::{percentile_select, Criteria};
 use crate::materials::{Asphalt, FatigueLaw, MixDesign};
 use crate::profile::{IriFilter, Levels};
 use crate::vehicle::{Fleet, LoadMode, QuarterCarSim, Tyre};
@@ -537,7 +539,8 @@ pub fn run_instance(
     let mut inc_rut_s = vec![0.0; n];
     let mut inc_fat = vec![0.0; n];
     // Continuous modulus stepping: per-sub-section interpolated functions (unused otherwise).
-    let continuous = config.damage.modulus_feedback && config.damage.degradation.stepping == ModulusStepping::Continuous;
+    let continuous =
+        config.damage.modulus_feedback && config.damage.degradation.stepping == ModulusStepping::Continuous;
     let mut sub_sets: Vec<InfluenceSet> = vec![InfluenceSet::default(); if continuous { n_sub } else { 0 }];
     let mut sub_positive: Vec<(usize, usize)> = vec![(1, 1); sub_sets.len()];
     let mut sub_caps: Vec<PeakCaps> = (0..sub_sets.len()).map(|_| PeakCaps::default()).collect();
@@ -654,7 +657,9 @@ pub fn run_instance(
                         } else {
                             let idx = levels.index[s] * n_m + p.lower;
                             SubFns {
-                                set: table[idx].as_ref().expect("influence functions of every present level pair are filled"),
+                                set: table[idx]
+                                    .as_ref()
+                                    .expect("influence functions of every present level pair are filled"),
                                 positive: positive[idx],
                                 caps: &caps[idx],
                             }
@@ -851,7 +856,11 @@ fn accumulate(
     // Each distinct (own pair, neighbour pair, weight) is computed once; a uniform section is
     // one point's work.
     let constant = forces.first().is_some_and(|&f0| forces.iter().all(|&f| f == f0));
-    let reach = fns.iter().map(|f| f.set.strain_bottom.len().max(f.set.strain_subgrade.len()).max(f.set.viscous_unit.len())).max().unwrap_or(0);
+    let reach = fns
+        .iter()
+        .map(|f| f.set.strain_bottom.len().max(f.set.strain_subgrade.len()).max(f.set.viscous_unit.len()))
+        .max()
+        .unwrap_or(0);
     let mut memo = std::mem::take(&mut scratch.memo);
     memo.clear();
     for (j, b) in blend.iter().enumerate() {
@@ -861,7 +870,11 @@ fn accumulate(
             // pair, or one per sub-section between two levels; either fixes the thickness level.
             let id = |s: usize| std::ptr::from_ref(fns[s].set) as usize;
             let (own, other) = (id(b.own), id(b.other));
-            let key = if own == other || b.w_own >= 1.0 { (own, own, 1f64.to_bits()) } else { (own, other, b.w_own.to_bits()) };
+            let key = if own == other || b.w_own >= 1.0 {
+                (own, own, 1f64.to_bits())
+            } else {
+                (own, other, b.w_own.to_bits())
+            };
             *memo.entry(key).or_insert_with(|| point(i, b, scratch))
         } else {
             point(i, b, scratch)
@@ -1191,8 +1204,21 @@ mod tests {
                     })
                     .collect();
                 accumulate(
-                    &forces, 100, &blend, &lv.index, &fns, 40_000.0, &lambda, 0.1 / 22.5, 1e3, &dm, &law, &mut f,
-                    &mut s, &mut a, &mut scratch,
+                    &forces,
+                    100,
+                    &blend,
+                    &lv.index,
+                    &fns,
+                    40_000.0,
+                    &lambda,
+                    0.1 / 22.5,
+                    1e3,
+                    &dm,
+                    &law,
+                    &mut f,
+                    &mut s,
+                    &mut a,
+                    &mut scratch,
                 );
                 (f, s, a, scratch.memo.len())
             };
@@ -1226,7 +1252,12 @@ mod tests {
     #[test]
     fn slices_average_months_and_merge_without_ageing() {
         let mut c = config(LoadMode::Static, 1, 1.0, false);
-        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
+        c.climate = Climate {
+            air_max_c: 18.0,
+            air_min_c: 4.0,
+            warmest_month: 7,
+            increment_temperature: IncrementTemperature::PerMonth,
+        };
         // 1.5 months from the start of January: 2/3 of the passes in January, 1/3 in February.
         let s = slices(&c, 0.0, 1.5, 300.0);
         assert_eq!(s.len(), 2);
@@ -1290,9 +1321,18 @@ mod tests {
         // A 3-month increment, March–May, with ageing on (so per-month slices never merge).
         let mut c = config(LoadMode::Static, 1, 1.0, false);
         c.asphalt.ageing_lambda = Some(1.65e-3);
-        c.climate = Climate { air_max_c: 18.0, air_min_c: 4.0, warmest_month: 7, increment_temperature: IncrementTemperature::PerMonth };
+        c.climate = Climate {
+            air_max_c: 18.0,
+            air_min_c: 4.0,
+            warmest_month: 7,
+            increment_temperature: IncrementTemperature::PerMonth,
+        };
         // Eq 1 by hand: T(U) = 11 + 7 cos((U − 7)π/6) for U = 3, 4, 5: 7.5, 11, 14.5.
-        let by_hand = [11.0 + 7.0 * (-4.0 * PI / 6.0).cos(), 11.0 + 7.0 * (-3.0 * PI / 6.0).cos(), 11.0 + 7.0 * (-2.0 * PI / 6.0).cos()];
+        let by_hand = [
+            11.0 + 7.0 * (-4.0 * PI / 6.0).cos(),
+            11.0 + 7.0 * (-3.0 * PI / 6.0).cos(),
+            11.0 + 7.0 * (-2.0 * PI / 6.0).cos(),
+        ];
         let per_month = slices(&c, 2.0, 5.0, 300.0);
         assert_eq!(per_month.len(), 3);
         for (sl, t) in per_month.iter().zip(by_hand) {

@@ -160,7 +160,10 @@ fn bad_input_exits_2_with_a_message_naming_the_problem() {
     assert_eq!(o.status.code(), Some(2));
     // The file is named once (no "cannot compute IRI: IRI: …"), the spacing rounded.
     let e = stderr(&o);
-    assert!(e.starts_with(&format!("error: {}: field `elevation_m`: profile has 50 points (4.9 m)", short.display())), "{e}");
+    assert!(
+        e.starts_with(&format!("error: {}: field `elevation_m`: profile has 50 points (4.9 m)", short.display())),
+        "{e}"
+    );
     assert!(e.contains("at least 114 points") && e.contains("dx = 0.1 m)") && !e.contains("IRI: field"), "{e}");
     // Unequal spacing: the line of the odd gap, the two spacings rounded, no nested quotes.
     let uneven = dir.path().join("uneven.csv");
@@ -179,7 +182,10 @@ fn bad_input_exits_2_with_a_message_naming_the_problem() {
     for (args, needle) in [
         (vec!["profile", "--iri", "2", "--length-m", "5", "--seed", "1"], "--length-m"),
         // A negative number reaches the range check (not clap's "unexpected argument '-1'").
-        (vec!["profile", "--iri", "-1", "--length-m", "100", "--seed", "1"], "field `--iri`: must be finite and ≥ 0, got -1"),
+        (
+            vec!["profile", "--iri", "-1", "--length-m", "100", "--seed", "1"],
+            "field `--iri`: must be finite and ≥ 0, got -1",
+        ),
         (vec!["profile", "--iri", "2", "--length-m", "100", "--seed", "1", "--dx-m", "0"], "--dx-m"),
     ] {
         let o = wlppm(&args);

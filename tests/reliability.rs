@@ -429,7 +429,7 @@ fn merge_refuses_missing_shards_and_names_them() {
     let o = wlppm(&["merge", s(&dir), "--no-report"]);
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
-    assert!(e.contains("2 of 6 groups are not finished") && e.contains("[0, 2] of 3"), "{e}");
+    assert!(e.contains("2 of 6 chunks are not finished") && e.contains("[0, 2] of 3"), "{e}");
     assert!(!dir.join("summary.json").exists());
 }
 
@@ -664,10 +664,7 @@ fn results_of_another_study_or_study_file_are_never_touched() {
     let e = run_ok(&smoke(), &dir, &[]);
     assert!(!e.contains("warning"), "{e}");
     let e = run_ok(&changed, &dir, &[]);
-    assert!(
-        e.lines().next().is_some_and(|l| l.starts_with("warning: ") && l.contains("different study file")),
-        "{e}"
-    );
+    assert!(e.lines().next().is_some_and(|l| l.starts_with("warning: ") && l.contains("different study file")), "{e}");
 }
 
 /// Measured inputs: a measured thickness far outside the random field's range (60 and 200 mm on

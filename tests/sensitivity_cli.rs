@@ -57,7 +57,10 @@ fn refused(sensitivity: &str, field: &str) {
 
 #[test]
 fn bad_sensitivity_tables_are_refused_with_the_field_named_and_nothing_written() {
-    refused("[sensitivity]\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n", "sensitivity.design");
+    refused(
+        "[sensitivity]\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+        "sensitivity.design",
+    );
     refused(
         "[sensitivity]\ndesign = \"morris\"\n[[sensitivity.factors]]\npath = \"pavement.asphalt.thicknes_mm\"\nmin = 1.0\nmax = 2.0\n",
         "sensitivity.factors[0].path",
@@ -87,7 +90,9 @@ fn plan_lists_factor_paths_with_unit_and_default() {
     let o = wlppm(&["plan", "--factors"]);
     assert_eq!(o.status.code(), Some(0));
     let text = String::from_utf8_lossy(&o.stdout);
-    let line = |p: &str| text.lines().find(|l| l.starts_with(&format!("{p} "))).unwrap_or_else(|| panic!("{p}: {text}")).to_owned();
+    let line = |p: &str| {
+        text.lines().find(|l| l.starts_with(&format!("{p} "))).unwrap_or_else(|| panic!("{p}: {text}")).to_owned()
+    };
     assert!(line("damage.fatigue_constant").contains("-40.7"));
     assert!(line("pavement.subgrade.cbr_percent").contains('%') && line("pavement.subgrade.cbr_percent").contains('4'));
     assert!(line("damage.cycle_counting").contains("peak | rainflow"));

@@ -65,7 +65,11 @@ fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
             for e in &problems {
                 eprintln!("error: {}", e.to_string().replace('\n', " "));
             }
-            Err(anyhow::anyhow!("{} problems in {} (listed above); nothing was written", problems.len(), path.display()))
+            Err(anyhow::anyhow!(
+                "{} problems in {} (listed above); nothing was written",
+                problems.len(),
+                path.display()
+            ))
         }
         Err(e) => Err(e.into()),
     }
@@ -113,7 +117,7 @@ pub fn run_if_sensitivity(args: &RunArgs, v: Verbosity) -> anyhow::Result<Option
     let out = args.out.clone().unwrap_or_else(|| s.output_dir.clone());
     let threads = threads_from(args.threads);
     sens::check_out(&s, &out, threads, shard, args.resume)?;
-    let total = s.plans.iter().map(|p| wlppm::study::run::shard_groups(p, shard).len() as u64 * p.cases.len() as u64).sum();
+    let total = s.plans.iter().map(|p| wlppm::study::run::shard_realizations(p, shard)).sum();
     let bar = progress_bar(total, v);
     let t0 = Instant::now();
     std::fs::create_dir_all(&out).map_err(|e| wlppm::Error::io(&out, e))?;
@@ -122,7 +126,7 @@ pub fn run_if_sensitivity(args: &RunArgs, v: Verbosity) -> anyhow::Result<Option
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     let failed: Vec<&(String, String)> = report.runs.iter().flat_map(|r| r.failed.iter()).collect();
-    let computed: u64 = report.runs.iter().zip(&s.plans).map(|(r, p)| r.groups_run * p.cases.len() as u64).sum();
+    let computed: u64 = report.runs.iter().map(|r| r.realizations_run).sum();
     if v != Verbosity::Quiet {
         eprintln!(
             "{}: {} design points, {} realizations ({computed} computed) in {wall:.1} s — {:.1} realizations/s; \
@@ -153,7 +157,11 @@ pub fn merge_if_sensitivity(args: &MergeArgs, v: Verbosity) -> anyhow::Result<Op
     }
     let path = match &args.study {
         Some(p) => p.clone(),
-        None => ["study.toml", "study.json"].iter().map(|n| args.dir.join(n)).find(|p| p.exists()).unwrap_or_else(|| args.dir.join("study.toml")),
+        None => ["study.toml", "study.json"]
+            .iter()
+            .map(|n| args.dir.join(n))
+            .find(|p| p.exists())
+            .unwrap_or_else(|| args.dir.join("study.toml")),
     };
     let Some((s, _)) = load(&path)? else { return Ok(None) };
     sens::merge(&s, &args.dir)?;

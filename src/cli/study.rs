@@ -261,7 +261,10 @@ fn warn_if_other_study_file(p: &spec::StudyPlan, bytes: &[u8], out: &Path, resum
     }
     let fresh = wlppm::store::Manifest::new(&p.name, p.seed, bytes, plan::realization_count(p), None).study_hash;
     let Ok(found) = wlppm::store::Manifest::find(out) else { return };
-    let other = found.iter().filter_map(|m| wlppm::store::Manifest::load(m).ok()).find(|m| m.study == p.name && m.study_hash != fresh);
+    let other = found
+        .iter()
+        .filter_map(|m| wlppm::store::Manifest::load(m).ok())
+        .find(|m| m.study == p.name && m.study_hash != fresh);
     if let Some(m) = other {
         let from = m.study_file.as_deref().map(|f| format!(" (from {f})")).unwrap_or_default();
         eprintln!(
@@ -304,20 +307,20 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     // whole run over shards, a merge); checks it again under the lock.
     let lock = runner::open_out_dir(&p, &bytes, &opts)?;
     wlppm::store::write_atomic(&out.join(study_copy_name(&args.study)), &bytes)?;
-    let total = runner::shard_groups(&p, shard).len() as u64 * p.cases.len() as u64;
+    let total = runner::shard_realizations(&p, shard);
     let bar = progress_bar(total, v);
     let t1 = Instant::now();
     let report = runner::run_study(&p, &bytes, &influences, &opts, &lock, &|n| bar.inc(n))?;
     bar.finish_and_clear();
     let secs = t1.elapsed().as_secs_f64();
-    let computed = report.groups_run * p.cases.len() as u64;
+    let computed = report.realizations_run;
     if v != Verbosity::Quiet {
         eprintln!(
             "{}: {} realizations ({} computed, {} reused) in {:.1} s — {:.1} realizations/s; results in {}",
             p.name,
             report.realizations,
             computed,
-            report.groups_skipped * p.cases.len() as u64,
+            report.realizations_skipped,
             secs,
             computed as f64 / secs.max(1e-9),
             out.display()

@@ -29,7 +29,9 @@ pub use sections::{quantize_levels, subsection_means, Levels};
 pub use spectrum::{
     surface_profile, surface_profile_with_iri, surface_with_section_iri, SpectralSynthesizer, SurfaceSpectrum,
 };
-pub use thickness::{apply_section_readings, thickness_field, CovBasis, SectionMean, ThicknessField, ThicknessSpectrum};
+pub use thickness::{
+    apply_section_readings, thickness_field, CovBasis, SectionMean, ThicknessField, ThicknessSpectrum,
+};
 
 /// Default profile sample spacing (m): the paper's 0.1 m (Nyquist wavelength 0.2 m).
 pub const DEFAULT_DX_M: f64 = 0.1;

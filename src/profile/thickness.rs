@@ -323,8 +323,9 @@ mod tests {
         let nominal = 0.125;
         let s = ThicknessSpectrum::from_cov(nominal, DEFAULT_COV).unwrap();
         for seed in 0..8u64 {
-            let f = thickness_field(&s, nominal, DEFAULT_THICKNESS_POINTS, 0.1, &mut stream_rng(seed, "thickness", &["0"]))
-                .unwrap();
+            let f =
+                thickness_field(&s, nominal, DEFAULT_THICKNESS_POINTS, 0.1, &mut stream_rng(seed, "thickness", &["0"]))
+                    .unwrap();
             let w = f.points(0.0, 100.0).unwrap();
             let stats = |v: &[f64]| {
                 let m = v.iter().sum::<f64>() / v.len() as f64;

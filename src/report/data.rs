@@ -464,7 +464,9 @@ fn load_run(dir: &Path) -> Result<ReportData> {
         stopped,
         stopped_at: real_rows
             .iter()
-            .filter_map(|r| r.stopped_passes.map(|at| (r.l2, r.l1_mm, r.fleet.clone(), r.case.clone(), r.replicate, at)))
+            .filter_map(|r| {
+                r.stopped_passes.map(|at| (r.l2, r.l1_mm, r.fleet.clone(), r.case.clone(), r.replicate, at))
+            })
             .collect(),
         warnings: Vec::new(),
         sources,

@@ -565,7 +565,7 @@ where
         .y_label_formatter(&|v| fmt_tick(*v))
         .bold_line_style(GRID_BOLD)
         .light_line_style(GRID_LIGHT)
-            .max_light_lines(GRID_LIGHT_LINES)
+        .max_light_lines(GRID_LIGHT_LINES)
         .draw()?;
     let level_grey = RGBColor(150, 150, 150);
     for &l in &f.levels_mm {
@@ -704,7 +704,10 @@ where
     }
     if let Some(depth) = f.panels.iter().find_map(stop_line_of) {
         items.push(LegendItem::line(
-            format!("{} mm (model-validity stop\ndepth): points below it are\nbeyond the model's validity", fmt_tick(depth)),
+            format!(
+                "{} mm (model-validity stop\ndepth): points below it are\nbeyond the model's validity",
+                fmt_tick(depth)
+            ),
             STOP,
             2,
             Some((3, 4)),
@@ -733,11 +736,8 @@ where
     let shown_thr = |t: &Threshold| f.log_y || data_max <= 0.0 || t.value <= 2.5 * data_max;
     let thr_max = f.thresholds.iter().filter(|t| shown_thr(t)).map(|t| t.value).fold(0.0f64, f64::max);
     // The stop line is drawn when the curves come near it (where they plateau), like a threshold.
-    let stop_value = f
-        .stop
-        .as_ref()
-        .and_then(|s| s.value)
-        .filter(|&v| !f.log_y && data_max > 0.0 && v <= 1.25 * data_max);
+    let stop_value =
+        f.stop.as_ref().and_then(|s| s.value).filter(|&v| !f.log_y && data_max > 0.0 && v <= 1.25 * data_max);
     let thr_max = thr_max.max(stop_value.unwrap_or(0.0));
     let band_max = f.lines.iter().filter_map(|l| l.band.as_ref()).flat_map(|b| b.1.iter()).fold(0.0f64, |a, &b| {
         if b.is_finite() {
@@ -790,7 +790,7 @@ where
                 .y_label_formatter(&|v| fmt_tick(*v))
                 .bold_line_style(GRID_BOLD)
                 .light_line_style(GRID_LIGHT)
-            .max_light_lines(GRID_LIGHT_LINES)
+                .max_light_lines(GRID_LIGHT_LINES)
                 .draw()?;
             for l in &f.lines {
                 if let Some((lo, hi)) = &l.band {

@@ -298,10 +298,7 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
             let _ = writeln!(o, "\nNo quantity of the paper's could be computed from this directory.");
         } else {
             let _ = writeln!(o);
-            header(
-                &mut o,
-                &["setting", "quantity", "paper", "this study", "median [IQR]", "5–95 % spread", "verdict"],
-            );
+            header(&mut o, &["setting", "quantity", "paper", "this study", "median [IQR]", "5–95 % spread", "verdict"]);
             for r in &rows {
                 row(
                     &mut o,

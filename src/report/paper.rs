@@ -315,7 +315,13 @@ fn minor_road_rows(data: &ReportData) -> Vec<Comparison> {
             for (case, paper) in m::BROWN_PLRF {
                 if let Some((_, g)) = group(data, l2, l1, case) {
                     let why = undefined_because(data, g, true);
-                    rows.push(metric_row(&setting, &format!("case {case}: PLRF (Eq 18)"), &g.plrf_percent, paper, &why));
+                    rows.push(metric_row(
+                        &setting,
+                        &format!("case {case}: PLRF (Eq 18)"),
+                        &g.plrf_percent,
+                        paper,
+                        &why,
+                    ));
                 }
             }
         }

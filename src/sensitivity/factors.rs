@@ -216,8 +216,7 @@ pub fn normal_quantile(p: f64) -> f64 {
             + 4.6303378461565452959)
             * r
             + 1.42343711074968357734)
-            / (((((((1.05075007164441684324e-9 * r + 5.475938084995344946e-4) * r + 0.0151986665636164571966)
-                * r
+            / (((((((1.05075007164441684324e-9 * r + 5.475938084995344946e-4) * r + 0.0151986665636164571966) * r
                 + 0.14810397642748007459)
                 * r
                 + 0.68976733498510000455)
@@ -239,8 +238,7 @@ pub fn normal_quantile(p: f64) -> f64 {
             + 5.4637849111641143699)
             * r
             + 6.6579046435011037772)
-            / (((((((2.04426310338993978564e-15 * r + 1.4215117583164458887e-7) * r + 1.8463183175100546818e-5)
-                * r
+            / (((((((2.04426310338993978564e-15 * r + 1.4215117583164458887e-7) * r + 1.8463183175100546818e-5) * r
                 + 7.868691311456132591e-4)
                 * r
                 + 0.0148753612908506148525)
@@ -356,7 +354,11 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
     let spec: SensitivitySpec = match SensitivitySpec::deserialize(toml::Value::Table(t)) {
         Ok(s) => s,
         Err(e) => {
-            c.bad("sensitivity", e.message().replace('\n', " "), Some("see the [sensitivity] reference in STUDY_FILE.md".into()));
+            c.bad(
+                "sensitivity",
+                e.message().replace('\n', " "),
+                Some("see the [sensitivity] reference in STUDY_FILE.md".into()),
+            );
             return Err(c.errs.pop().expect("one"));
         }
     };
@@ -400,11 +402,18 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
             Some("add [[sensitivity.factors]] entries with a path".into()),
         ),
         Some(DesignKind::Sobol) => match spec.samples {
-            None => c.bad("sensitivity.samples", "is required by the sobol design", Some("add samples = 256 (a power of two)".into())),
+            None => c.bad(
+                "sensitivity.samples",
+                "is required by the sobol design",
+                Some("add samples = 256 (a power of two)".into()),
+            ),
             Some(s) if !s.is_power_of_two() || s > super::design::SOBOL_MAX_N => c.bad(
                 "sensitivity.samples",
                 format!("must be a power of two ≤ {}, got {s}", super::design::SOBOL_MAX_N),
-                Some(format!("use {} (the Sobol' sequence is balanced only on powers of two)", s.max(1).next_power_of_two().min(super::design::SOBOL_MAX_N))),
+                Some(format!(
+                    "use {} (the Sobol' sequence is balanced only on powers of two)",
+                    s.max(1).next_power_of_two().min(super::design::SOBOL_MAX_N)
+                )),
             ),
             Some(_) if n > super::design::SOBOL_MAX_FACTORS => c.bad(
                 "sensitivity.factors",
@@ -418,7 +427,11 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
                 c.bad("sensitivity.trajectories", "must be ≥ 2 (σ needs two effects)", Some("use 10 or more".into()));
             }
             if spec.levels.is_some_and(|p| p < 2) {
-                c.bad("sensitivity.levels", "must be ≥ 2", Some("use 4 (an even number keeps the grid symmetric)".into()));
+                c.bad(
+                    "sensitivity.levels",
+                    "must be ≥ 2",
+                    Some("use 4 (an even number keeps the grid symmetric)".into()),
+                );
             }
         }
         Some(_) => {
@@ -434,14 +447,22 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
         for (i, o) in outs.iter().enumerate() {
             if !super::qoi::QOIS.iter().any(|q| q.0 == o) {
                 let names: Vec<&str> = super::qoi::QOIS.iter().map(|q| q.0).collect();
-                c.bad(format!("sensitivity.outputs[{i}]"), format!("unknown output {o:?}"), Some(format!("use some of {}", names.join(", "))));
+                c.bad(
+                    format!("sensitivity.outputs[{i}]"),
+                    format!("unknown output {o:?}"),
+                    Some(format!("use some of {}", names.join(", "))),
+                );
             }
         }
     }
     let mut names: Vec<&str> = Vec::new();
     for (i, f) in factors.iter().enumerate() {
         if names.contains(&f.name.as_str()) {
-            c.bad(format!("sensitivity.factors[{i}].name"), format!("{:?} names two factors", f.name), Some("give each factor its own name".into()));
+            c.bad(
+                format!("sensitivity.factors[{i}].name"),
+                format!("{:?} names two factors", f.name),
+                Some("give each factor its own name".into()),
+            );
         }
         names.push(&f.name);
     }
@@ -510,24 +531,37 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
         }
     }
     let name = f.name.clone().unwrap_or_else(|| f.path.clone());
-    let dist_name = f.distribution.clone().unwrap_or_else(|| if f.values.is_some() { "discrete".into() } else { "uniform".into() });
+    let dist_name =
+        f.distribution.clone().unwrap_or_else(|| if f.values.is_some() { "discrete".into() } else { "uniform".into() });
     let numeric = matches!(kind, FieldKind::Number | FieldKind::Integer { .. });
     let range = |c: &mut Checks<'_>| -> Option<(f64, f64)> {
         match (f.min, f.max) {
             (Some(a), Some(b)) if a.is_finite() && b.is_finite() && a < b => Some((a, b)),
             (Some(a), Some(b)) => {
-                c.bad(format!("{at}.max"), format!("must be a finite number above min, got min = {a}, max = {b}"), None);
+                c.bad(
+                    format!("{at}.max"),
+                    format!("must be a finite number above min, got min = {a}, max = {b}"),
+                    None,
+                );
                 None
             }
             _ => {
-                c.bad(format!("{at}.min"), format!("the {dist_name} distribution needs min and max"), Some("add min = … and max = … (in the field's unit)".into()));
+                c.bad(
+                    format!("{at}.min"),
+                    format!("the {dist_name} distribution needs min and max"),
+                    Some("add min = … and max = … (in the field's unit)".into()),
+                );
                 None
             }
         }
     };
     let dist = match dist_name.as_str() {
         "uniform" | "log-uniform" | "normal" if !numeric => {
-            c.bad(format!("{at}.distribution"), format!("{} is not a number; give its values instead", f.path), Some(format!("write values = [ … ] ({})", describe_kind(kind))));
+            c.bad(
+                format!("{at}.distribution"),
+                format!("{} is not a number; give its values instead", f.path),
+                Some(format!("write values = [ … ] ({})", describe_kind(kind))),
+            );
             None
         }
         "uniform" => range(c).map(|(a, b)| Dist::Uniform(a, b)),
@@ -540,16 +574,26 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
             None => None,
         },
         "normal" => match (range(c), f.mean, f.sd) {
-            (Some((a, b)), Some(m), Some(s)) if s > 0.0 && m.is_finite() => Some(Dist::Normal { mean: m, sd: s, min: a, max: b }),
+            (Some((a, b)), Some(m), Some(s)) if s > 0.0 && m.is_finite() => {
+                Some(Dist::Normal { mean: m, sd: s, min: a, max: b })
+            }
             (Some(_), _, _) => {
-                c.bad(format!("{at}.sd"), "normal needs a finite mean and sd > 0", Some("add mean = … and sd = …".into()));
+                c.bad(
+                    format!("{at}.sd"),
+                    "normal needs a finite mean and sd > 0",
+                    Some("add mean = … and sd = …".into()),
+                );
                 None
             }
             _ => None,
         },
         "discrete" => match &f.values {
             None => {
-                c.bad(format!("{at}.values"), "the discrete distribution needs values", Some("add values = [ … ]".into()));
+                c.bad(
+                    format!("{at}.values"),
+                    "the discrete distribution needs values",
+                    Some("add values = [ … ]".into()),
+                );
                 None
             }
             Some(v) if v.is_empty() => {
@@ -561,7 +605,9 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
                 for (j, x) in v.iter().enumerate() {
                     match check_value(kind, x) {
                         Ok(x) => vals.push(x),
-                        Err((problem, fix)) => c.bad(format!("{at}.values[{j}]"), format!("{problem} for {}", f.path), fix),
+                        Err((problem, fix)) => {
+                            c.bad(format!("{at}.values[{j}]"), format!("{problem} for {}", f.path), fix)
+                        }
                     }
                 }
                 let w = match &f.weights {
@@ -579,7 +625,11 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
             }
         },
         other => {
-            c.bad(format!("{at}.distribution"), format!("unknown distribution {other:?}"), Some("use \"uniform\", \"log-uniform\", \"normal\" or \"discrete\"".into()));
+            c.bad(
+                format!("{at}.distribution"),
+                format!("unknown distribution {other:?}"),
+                Some("use \"uniform\", \"log-uniform\", \"normal\" or \"discrete\"".into()),
+            );
             None
         }
     };
@@ -602,7 +652,9 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
 fn describe_kind(kind: FieldKind) -> String {
     match kind {
         FieldKind::Bool => "true and/or false".into(),
-        FieldKind::Choice(o) => format!("some of {}", o.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", ")),
+        FieldKind::Choice(o) => {
+            format!("some of {}", o.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", "))
+        }
         _ => "numbers".into(),
     }
 }
@@ -671,7 +723,9 @@ fn json_to_toml(v: serde_json::Value) -> Option<toml::Value> {
         },
         J::String(s) => toml::Value::String(s),
         J::Array(a) => toml::Value::Array(a.into_iter().filter_map(json_to_toml).collect()),
-        J::Object(m) => toml::Value::Table(m.into_iter().filter_map(|(k, v)| json_to_toml(v).map(|v| (k, v))).collect()),
+        J::Object(m) => {
+            toml::Value::Table(m.into_iter().filter_map(|(k, v)| json_to_toml(v).map(|v| (k, v))).collect())
+        }
     })
 }
 
@@ -700,7 +754,12 @@ fn resolve(tree: &Tree, path: &str, _dry: bool) -> std::result::Result<(), Strin
                     None if arr.is_empty() => return Err(format!("the study file has no {name} entries")),
                     None => node = arr.first(),
                     Some(i) if *i < arr.len() => node = arr.get(*i),
-                    Some(i) => return Err(format!("the study file has {} {name} entries, so {name}[{i}] does not exist", arr.len())),
+                    Some(i) => {
+                        return Err(format!(
+                            "the study file has {} {name} entries, so {name}[{i}] does not exist",
+                            arr.len()
+                        ))
+                    }
                 }
             }
         }
@@ -739,7 +798,8 @@ fn set_in(
     match idx {
         None if rest.is_empty() => {
             let new = if scale {
-                let old = t.get(name).and_then(as_f64).ok_or_else(|| format!("{path}: no value in the file to scale"))?;
+                let old =
+                    t.get(name).and_then(as_f64).ok_or_else(|| format!("{path}: no value in the file to scale"))?;
                 toml::Value::Float(old * as_f64(value).unwrap_or(f64::NAN))
             } else {
                 value.clone()

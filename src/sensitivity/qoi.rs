@@ -19,11 +19,7 @@ pub const QOIS: &[(&str, &str, &str)] = &[
         "passes",
         "passes to critical conditions; a replicate that does not reach them counts at the horizon (censored)",
     ),
-    (
-        "failure_passes",
-        "passes",
-        "passes to failure; a replicate that does not fail counts at the horizon (censored)",
-    ),
+    ("failure_passes", "passes", "passes to failure; a replicate that does not fail counts at the horizon (censored)"),
     ("fatigue_failure_share", "", "1 if the replicate fails by fatigue first, else 0 (its mean is the share)"),
     ("rut_p95_mm", "mm", "95th-percentile rut at the end of the run (horizon or model-validity stop)"),
     ("fatigue_p95", "", "95th-percentile Miner fatigue damage at the end of the run"),
@@ -42,8 +38,8 @@ pub fn point_values(plan: &StudyPlan, dir: &Path) -> Result<PointValues> {
     let mut slot = |case: &str, q: &str, r: u32, v: Option<f64>| {
         out.entry((case.to_owned(), q.to_owned())).or_insert_with(|| vec![None; reps])[r as usize] = v;
     };
-    for g in 0..plan::group_count(plan) {
-        let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", g))?;
+    for c in 0..plan::chunk_count(plan) {
+        let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", c))?;
         for row in rows {
             let ok = row.is_ok();
             let r = row.replicate;

@@ -75,10 +75,17 @@ fn bar_svg(title: &str, xlabel: &str, series: &[&str], groups: &Bars) -> String 
             g(x)
         );
     }
-    let _ = write!(s, r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#, (left + w - right) / 2.0, axis_y + 38.0, esc(xlabel));
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        (left + w - right) / 2.0,
+        axis_y + 38.0,
+        esc(xlabel)
+    );
     for (i, (label, vals)) in groups.iter().enumerate() {
         let y0 = top + row_h * i as f64 + 5.0;
-        let _ = write!(s, r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#, left - 6.0, y0 + row_h / 2.0, esc(label));
+        let _ =
+            write!(s, r#"<text x="{}" y="{}" text-anchor="end">{}</text>"#, left - 6.0, y0 + row_h / 2.0, esc(label));
         for (j, (v, a, b)) in vals.iter().enumerate() {
             if !v.is_finite() {
                 continue;
@@ -144,11 +151,23 @@ fn scatter_svg(title: &str, points: &[(String, f64, f64)]) -> String {
         let _ = write!(s, r#"<text x="{:.1}" y="{}" text-anchor="middle">{}</text>"#, sx(x), h - m + 16.0, g(x));
         let _ = write!(s, r#"<text x="{}" y="{:.1}" text-anchor="end">{}</text>"#, m - 4.0, sy(y) + 4.0, g(y));
     }
-    let _ = write!(s, r#"<text x="{}" y="{}" text-anchor="middle">μ* (mean |elementary effect|)</text>"#, w / 2.0, h - 18.0);
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">μ* (mean |elementary effect|)</text>"#,
+        w / 2.0,
+        h - 18.0
+    );
     let _ = write!(s, r#"<text x="16" y="{}" transform="rotate(-90 16 {0})" text-anchor="middle">σ</text>"#, h / 2.0);
     // The σ = μ* line: above it, effects are dominated by interactions or non-linearity.
     let d = xmax.min(ymax);
-    let _ = write!(s, r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#999" stroke-dasharray="4"/>"##, sx(0.0), sy(0.0), sx(d), sy(d));
+    let _ = write!(
+        s,
+        r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#999" stroke-dasharray="4"/>"##,
+        sx(0.0),
+        sy(0.0),
+        sx(d),
+        sy(d)
+    );
     for (label, x, y) in points.iter().filter(|p| p.1.is_finite() && p.2.is_finite()) {
         let _ = write!(
             s,
@@ -164,7 +183,13 @@ fn scatter_svg(title: &str, points: &[(String, f64, f64)]) -> String {
     s
 }
 
-fn find<'a>(rows: &'a [SensitivityRow], case: &str, output: &str, factor: &str, index: &str) -> Option<&'a SensitivityRow> {
+fn find<'a>(
+    rows: &'a [SensitivityRow],
+    case: &str,
+    output: &str,
+    factor: &str,
+    index: &str,
+) -> Option<&'a SensitivityRow> {
     rows.iter().find(|r| r.case == case && r.output == output && r.factor == factor && r.index == index)
 }
 
@@ -186,13 +211,18 @@ fn describe(d: &Dist) -> String {
     match d {
         Dist::Uniform(a, b) => format!("uniform [{}, {}]", g(*a), g(*b)),
         Dist::LogUniform(a, b) => format!("log-uniform [{}, {}]", g(*a), g(*b)),
-        Dist::Normal { mean, sd, min, max } => format!("normal({}, {}) in [{}, {}]", g(*mean), g(*sd), g(*min), g(*max)),
+        Dist::Normal { mean, sd, min, max } => {
+            format!("normal({}, {}) in [{}, {}]", g(*mean), g(*sd), g(*min), g(*max))
+        }
         Dist::Discrete(v, w) => {
             let vals: Vec<String> = v.iter().map(super::factors::text).collect();
             if w.windows(2).all(|p| (p[0] - p[1]).abs() < 1e-12) {
                 format!("levels {}", vals.join(", "))
             } else {
-                format!("discrete {}", vals.iter().zip(w).map(|(v, w)| format!("{v} ({:.2})", w)).collect::<Vec<_>>().join(", "))
+                format!(
+                    "discrete {}",
+                    vals.iter().zip(w).map(|(v, w)| format!("{v} ({:.2})", w)).collect::<Vec<_>>().join(", ")
+                )
             }
         }
     }
@@ -253,7 +283,8 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
             let share = triple(find(rows, case, output, "(replicate)", "replicate_share"));
             let any = rows.iter().any(|r| &r.case == case && &r.output == output && r.factor != "(replicate)");
             if !any {
-                let defined: u32 = summary.iter().filter(|r| &r.case == case && &r.output == output).map(|r| r.defined).sum();
+                let defined: u32 =
+                    summary.iter().filter(|r| &r.case == case && &r.output == output).map(|r| r.defined).sum();
                 if defined > 0 {
                     let _ = writeln!(md, "### case {case}, {output}\n\nNot estimated: the output is undefined at some design points (every replicate).\n");
                 }
@@ -285,14 +316,23 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
                     }
                     let pts: Vec<(String, f64, f64)> = t.iter().map(|(n, ms, _, sg)| (n.clone(), ms.0, sg.0)).collect();
                     let file = format!("{stem}.svg");
-                    store::write_atomic(&figs.join(&file), scatter_svg(&format!("case {case}, {output}: Morris μ*–σ"), &pts).as_bytes())?;
+                    store::write_atomic(
+                        &figs.join(&file),
+                        scatter_svg(&format!("case {case}, {output}: Morris μ*–σ"), &pts).as_bytes(),
+                    )?;
                     let _ = writeln!(md, "\n![](figures/{file})\n");
                 }
                 Layout::Sobol(_) => {
                     let mut t: Vec<(String, (f64, f64, f64), (f64, f64, f64))> = s
                         .factors
                         .iter()
-                        .map(|f| (f.name.clone(), triple(find(rows, case, output, &f.name, "S1")), triple(find(rows, case, output, &f.name, "ST"))))
+                        .map(|f| {
+                            (
+                                f.name.clone(),
+                                triple(find(rows, case, output, &f.name, "S1")),
+                                triple(find(rows, case, output, &f.name, "ST")),
+                            )
+                        })
                         .collect();
                     t.sort_by(|a, b| b.2 .0.total_cmp(&a.2 .0));
                     let _ = writeln!(md, "| rank | factor | S1 [95 % CI] | ST [95 % CI] |\n|---|---|---|---|");
@@ -301,29 +341,56 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
                     }
                     let groups: Bars = t.iter().map(|(n, a, b)| (n.clone(), vec![*a, *b])).collect();
                     let file = format!("{stem}.svg");
-                    store::write_atomic(&figs.join(&file), bar_svg(&format!("case {case}, {output}: Sobol' indices"), "index", &["S1", "ST"], &groups).as_bytes())?;
+                    store::write_atomic(
+                        &figs.join(&file),
+                        bar_svg(&format!("case {case}, {output}: Sobol' indices"), "index", &["S1", "ST"], &groups)
+                            .as_bytes(),
+                    )?;
                     let _ = writeln!(md, "\n![](figures/{file})\n");
                 }
                 Layout::OneAtATime { .. } => {
                     let mut t: Vec<(String, f64, f64)> = s
                         .factors
                         .iter()
-                        .map(|f| (f.name.clone(), triple(find(rows, case, output, &f.name, "oat_low")).0, triple(find(rows, case, output, &f.name, "oat_high")).0))
+                        .map(|f| {
+                            (
+                                f.name.clone(),
+                                triple(find(rows, case, output, &f.name, "oat_low")).0,
+                                triple(find(rows, case, output, &f.name, "oat_high")).0,
+                            )
+                        })
                         .collect();
                     t.sort_by(|a, b| (b.2 - b.1).total_cmp(&(a.2 - a.1)));
                     let _ = writeln!(md, "| factor | lowest change | highest change |\n|---|---|---|");
                     for (n, lo, hi) in &t {
                         let _ = writeln!(md, "| {n} | {} | {} |", g(*lo), g(*hi));
                     }
-                    let groups: Bars = t.iter().map(|(n, lo, hi)| (n.clone(), vec![(*lo, f64::NAN, f64::NAN), (*hi, f64::NAN, f64::NAN)])).collect();
+                    let groups: Bars = t
+                        .iter()
+                        .map(|(n, lo, hi)| (n.clone(), vec![(*lo, f64::NAN, f64::NAN), (*hi, f64::NAN, f64::NAN)]))
+                        .collect();
                     let file = format!("{stem}.svg");
-                    store::write_atomic(&figs.join(&file), bar_svg(&format!("case {case}, {output}: tornado (change from the base)"), unit, &["lowest", "highest"], &groups).as_bytes())?;
+                    store::write_atomic(
+                        &figs.join(&file),
+                        bar_svg(
+                            &format!("case {case}, {output}: tornado (change from the base)"),
+                            unit,
+                            &["lowest", "highest"],
+                            &groups,
+                        )
+                        .as_bytes(),
+                    )?;
                     let _ = writeln!(md, "\n![](figures/{file})\n");
                 }
                 Layout::Grid => {
                     let _ = writeln!(md, "| factor | main-effect range |\n|---|---|");
                     for f in &s.factors {
-                        let _ = writeln!(md, "| {} | {} |", f.name, g(triple(find(rows, case, output, &f.name, "main_effect_range")).0));
+                        let _ = writeln!(
+                            md,
+                            "| {} | {} |",
+                            f.name,
+                            g(triple(find(rows, case, output, &f.name, "main_effect_range")).0)
+                        );
                     }
                     let _ = writeln!(md);
                 }

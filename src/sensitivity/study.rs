@@ -30,9 +30,9 @@ use std::time::Instant;
 
 use crate::store::{self, TableMeta};
 use crate::study::influences::{self, StudyInfluences};
+use crate::study::plan;
 use crate::study::run::{self as runner, RunOptions, RunReport};
 use crate::study::spec::{self, StudyPlan, MAX_REALIZATIONS};
-use crate::study::plan;
 use crate::vehicle::Tyre;
 use crate::{Error, Result};
 
@@ -103,7 +103,12 @@ fn src(path: &Path) -> String {
 pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
     let mut tree = spec::parse_tree(text, path)?;
     let table = tree.remove("sensitivity").ok_or_else(|| {
-        Error::input(src(path), "sensitivity", "is missing", Some("add a [sensitivity] table with a design and factors"))
+        Error::input(
+            src(path),
+            "sensitivity",
+            "is missing",
+            Some("add a [sensitivity] table with a design and factors"),
+        )
     })?;
     let hash = spec::fnv1a64(text.as_bytes());
     // The base study first: its problems are reported as for any study file.
@@ -279,7 +284,11 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
                     problem: format!(
                         "{problem} — at design point {p} ({}){}",
                         shown.join(", "),
-                        if n_fail > 1 { format!("; {} of {} points fail", n_fail, values.len()) } else { String::new() }
+                        if n_fail > 1 {
+                            format!("; {} of {} points fail", n_fail, values.len())
+                        } else {
+                            String::new()
+                        }
                     ),
                     fix: Some(fix.unwrap_or_else(|| "narrow the factor's range or levels in [sensitivity]".into())),
                 },
@@ -424,7 +433,13 @@ pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<u
 pub const MARKER: &str = "sensitivity.json";
 
 /// Checks the output directory and every point directory without writing anything.
-pub fn check_out(s: &SensitivityStudy, out: &Path, threads: Option<usize>, shard: Option<store::Shard>, resume: bool) -> Result<()> {
+pub fn check_out(
+    s: &SensitivityStudy,
+    out: &Path,
+    threads: Option<usize>,
+    shard: Option<store::Shard>,
+    resume: bool,
+) -> Result<()> {
     if out.exists() {
         let foreign = std::fs::read_dir(out)
             .map_err(|e| Error::io(out, e))?
@@ -455,7 +470,13 @@ fn is_ours(name: &str) -> bool {
         || store::lock::is_lock_file(name)
 }
 
-fn point_options(out: &Path, p: usize, threads: Option<usize>, shard: Option<store::Shard>, resume: bool) -> RunOptions {
+fn point_options(
+    out: &Path,
+    p: usize,
+    threads: Option<usize>,
+    shard: Option<store::Shard>,
+    resume: bool,
+) -> RunOptions {
     RunOptions { out_dir: SensitivityStudy::point_dir(out, p), threads, shard, resume, profile_replicates: 0 }
 }
 
@@ -626,7 +647,8 @@ pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<()> {
             Layout::OneAtATime { moved } => {
                 let base = y[0];
                 for (i, f) in s.factors.iter().enumerate() {
-                    let ys: Vec<f64> = moved.iter().enumerate().filter(|(_, &m)| m == i).map(|(j, _)| y[j + 1]).collect();
+                    let ys: Vec<f64> =
+                        moved.iter().enumerate().filter(|(_, &m)| m == i).map(|(j, _)| y[j + 1]).collect();
                     let lo = ys.iter().copied().fold(f64::INFINITY, f64::min);
                     let hi = ys.iter().copied().fold(f64::NEG_INFINITY, f64::max);
                     let none = Estimate { value: f64::NAN, lo: f64::NAN, hi: f64::NAN };
@@ -659,7 +681,8 @@ pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<()> {
         "design_seed": s.design_seed, "points": s.points(), "realizations": s.realizations(),
         "factors": s.factors.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
     });
-    let text = serde_json::to_string_pretty(&doc).map_err(|e| Error::numerical("sensitivity.json", e.to_string()))? + "\n";
+    let text =
+        serde_json::to_string_pretty(&doc).map_err(|e| Error::numerical("sensitivity.json", e.to_string()))? + "\n";
     store::write_atomic(&out.join(MARKER), text.as_bytes())?;
     super::report::write(s, out, &rows, &summary_rows)?;
     Ok(())

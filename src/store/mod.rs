@@ -8,7 +8,8 @@
 //!   manifest.json                  run manifest (manifest-shard-IIII-of-NNNN.json per shard)
 //!   summary.json                   deterministic summary (docs/model.md §5), pretty JSON + newline
 //!   realizations/part-000000.parquet   per-realization tables, one part per finished chunk
-//!   histories/part-000000.parquet      (a chunk = one work unit, e.g. the cases of a replicate)
+//!   series/part-000000.parquet         (a chunk = a block of replicates of one law and fleet,
+//!   histories/part-000000.parquet      every case of them: see study::plan)
 //!   profiles/part-000000.parquet
 //!   thickness/part-000000.parquet
 //!   replicate_metrics.parquet      aggregated tables, written after a complete run or a merge
@@ -84,9 +85,25 @@
 //! | `liftoff_events` | UInt64 | yes | – | Wheel lift-off events summed over the history. |
 //! | `stopped_passes` | Float64 | yes | passes | Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon. |
 //!
+//! ### `series` — `DIR/series/part-NNNNNN.parquet`
+//!
+//! One row per finished realization and increment (the aggregation's input, always written).
+//!
+//! | column | type | nullable | unit | meaning |
+//! |---|---|---|---|---|
+//! | `case` | Utf8 | no | – | Case name. |
+//! | `l2` | Float64 | no | – | Subgrade rut exponent L2. |
+//! | `l1_mm` | Float64 | no | mm | Subgrade rut constant L1. |
+//! | `fleet` | Utf8 | no | – | Fleet name. |
+//! | `replicate` | UInt32 | no | – | Replicate number. |
+//! | `increment` | UInt32 | no | – | Increment number (0 = initial state). |
+//! | `passes` | Float64 | no | passes | Cumulative passes of the whole fleet at the end of the increment. |
+//! | `rut_p95_mm` | Float64 | no | mm | 95th-percentile rut depth over the points. |
+//! | `fatigue_p95` | Float64 | no | – | 95th-percentile Miner fatigue damage. |
+//!
 //! ### `histories` — `DIR/histories/part-NNNNNN.parquet`
 //!
-//! One row per realization and increment, in increment order; row 0 is the initial state.
+//! One row per realization and increment, in increment order; row 0 is the initial state (the realizations `output.histories` keeps).
 //!
 //! | column | type | nullable | unit | meaning |
 //! |---|---|---|---|---|
@@ -253,7 +270,8 @@ use parquet::file::properties::WriterProperties;
 pub use column::{ColumnSpec, ColumnValue, Table};
 pub use manifest::{ChunkRecord, FileRecord, Manifest, Shard, MANIFEST_FILE};
 pub use tables::{
-    CurveRow, GroupSummaryRow, HistoryRow, Keyed, ProfileRow, RealizationRow, ReplicateMetricsRow, ThicknessRow,
+    CurveRow, GroupSummaryRow, HistoryRow, Keyed, ProfileRow, RealizationRow, ReplicateMetricsRow, SeriesRow,
+    ThicknessRow,
 };
 
 use crate::aggregate::StudySummary;
@@ -261,7 +279,7 @@ use crate::{Error, Result};
 
 /// Version of the table schemas, `wlppm.schema_version` in every file. Bump on any change to
 /// a column (name, type, nullability, meaning).
-pub const SCHEMA_VERSION: &str = "2";
+pub const SCHEMA_VERSION: &str = "3";
 
 /// File name of the summary document.
 pub const SUMMARY_FILE: &str = "summary.json";
@@ -646,10 +664,16 @@ pub fn schema_markdown() -> String {
         parts,
         "One row per realization; `status` \"error\" rows have only the key, seeds and `error`.",
     );
+    markdown_of::<SeriesRow>(
+        &mut s,
+        parts,
+        "One row per finished realization and increment (the aggregation's input, always written).",
+    );
     markdown_of::<HistoryRow>(
         &mut s,
         parts,
-        "One row per realization and increment, in increment order; row 0 is the initial state.",
+        "One row per realization and increment, in increment order; row 0 is the initial state \
+         (the realizations `output.histories` keeps).",
     );
     markdown_of::<ProfileRow>(&mut s, parts, "Per point (0.1 m spacing) at chosen pass counts.");
     markdown_of::<ThicknessRow>(&mut s, parts, "Per 0.5 m sub-section.");

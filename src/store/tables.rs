@@ -1,4 +1,4 @@
-//! The seven tables (row types, schemas) and their conversions from the simulation's and the
+//! The eight tables (row types, schemas) and their conversions from the simulation's and the
 //! aggregator's types. The schema reference in the [`store`](super) module doc is generated
 //! from these declarations ([`schema_markdown`](super::schema_markdown)) and a test keeps the two
 //! in sync.
@@ -68,6 +68,31 @@ table! {
         liftoff_events: Option<u64> [""],
         /// Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon.
         stopped_passes: Option<f64> ["passes"],
+    }
+}
+
+table! {
+    /// `series`: per realization and increment, the columns the aggregation uses (written for
+    /// every finished realization, whatever `output.histories` says).
+    SeriesRow = "series" {
+        /// Case name.
+        case: String [""],
+        /// Subgrade rut exponent L2.
+        l2: f64 [""],
+        /// Subgrade rut constant L1.
+        l1_mm: f64 ["mm"],
+        /// Fleet name.
+        fleet: String [""],
+        /// Replicate number.
+        replicate: u32 [""],
+        /// Increment number (0 = initial state).
+        increment: u32 [""],
+        /// Cumulative passes of the whole fleet at the end of the increment.
+        passes: f64 ["passes"],
+        /// 95th-percentile rut depth over the points.
+        rut_p95_mm: f64 ["mm"],
+        /// 95th-percentile Miner fatigue damage.
+        fatigue_p95: f64 [""],
     }
 }
 
@@ -348,7 +373,7 @@ macro_rules! keyed {
         }
     )*};
 }
-keyed!(RealizationRow, HistoryRow, ReplicateMetricsRow, ProfileRow, ThicknessRow);
+keyed!(RealizationRow, SeriesRow, HistoryRow, ReplicateMetricsRow, ProfileRow, ThicknessRow);
 
 /// The key of `row` equals `key` (floats compared bit for bit: both come from the same plan).
 fn same_key(row: &HistoryRow, key: &RealizationKey) -> bool {
@@ -510,6 +535,60 @@ impl HistoryRow {
             }
         }
         out
+    }
+}
+
+impl SeriesRow {
+    /// The series rows of one realization's history.
+    pub fn from_history(key: &RealizationKey, history: &[IncrementRecord]) -> Vec<SeriesRow> {
+        history
+            .iter()
+            .map(|r| SeriesRow {
+                case: key.case.clone(),
+                l2: key.l2,
+                l1_mm: key.l1_mm,
+                fleet: key.fleet.clone(),
+                replicate: key.replicate,
+                increment: r.increment,
+                passes: r.passes,
+                rut_p95_mm: r.rut_p95_mm,
+                fatigue_p95: r.fatigue_p95,
+            })
+            .collect()
+    }
+
+    /// Feeds rows (as read from a series part: each realization's rows contiguous, in
+    /// increment order) to `add` as (key, increments, passes, rut_p95, fatigue_p95) per
+    /// realization. A realization whose rows are not contiguous comes out twice (the aggregator
+    /// rejects the duplicate).
+    pub fn for_each_series(
+        rows: &[SeriesRow],
+        mut add: impl FnMut(RealizationKey, Vec<u32>, Vec<f64>, Vec<f64>, Vec<f64>) -> Result<()>,
+    ) -> Result<()> {
+        let mut i = 0;
+        while i < rows.len() {
+            let first = &rows[i];
+            let mut j = i + 1;
+            while j < rows.len()
+                && rows[j].replicate == first.replicate
+                && rows[j].l2.to_bits() == first.l2.to_bits()
+                && rows[j].l1_mm.to_bits() == first.l1_mm.to_bits()
+                && rows[j].case == first.case
+                && rows[j].fleet == first.fleet
+            {
+                j += 1;
+            }
+            let run = &rows[i..j];
+            add(
+                first.key(),
+                run.iter().map(|r| r.increment).collect(),
+                run.iter().map(|r| r.passes).collect(),
+                run.iter().map(|r| r.rut_p95_mm).collect(),
+                run.iter().map(|r| r.fatigue_p95).collect(),
+            )?;
+            i = j;
+        }
+        Ok(())
     }
 }
 

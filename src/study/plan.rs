@@ -10,9 +10,19 @@
 //!       for case in cases.run (study order)      ← innermost
 //! ```
 //!
-//! The realizations of one (law, fleet, replicate) are contiguous: that **group** is the unit of
-//! work, storage (one part file each) and resume, because Eq 18 and Eq 19 compare the cases of
-//! one replicate with each other.
+//! The realizations of one (law, fleet, replicate) are contiguous: that **group** holds every
+//! case of one replicate, because Eq 18 and Eq 19 compare the cases of one replicate with each
+//! other.
+//!
+//! ## Chunks: the unit of storage, resume and sharding
+//!
+//! A **chunk** is a block of consecutive replicates of one (law, fleet): its groups share one part
+//! file per table and one manifest record. A block holds [`chunk_replicates`] replicates — one
+//! while a study has at most [`MAX_BLOCKS`] replicates (then chunk = group, as in wlppm 0.1),
+//! more beyond, so that a (law, fleet) never has more than [`MAX_BLOCKS`] chunks: the number of
+//! files, manifest records and manifest rewrites stays bounded however many replicates a study
+//! has. The block size depends only on the plan, never on threads or shards, so part files are
+//! the same for every run layout.
 //!
 //! ## Seeds and common random numbers
 //!
@@ -70,6 +80,55 @@ pub struct Group {
     pub replicate: u32,
     /// Its realizations, in case order.
     pub realizations: Vec<Realization>,
+}
+
+/// Most chunks of one (law, fleet): beyond this many replicates, chunks hold blocks of several.
+pub const MAX_BLOCKS: u32 = 1024;
+
+/// Replicates per chunk: ⌈replicates / [`MAX_BLOCKS`]⌉ (1 up to 1 024 replicates).
+pub fn chunk_replicates(plan: &StudyPlan) -> u32 {
+    plan.replicates.div_ceil(MAX_BLOCKS).max(1)
+}
+
+/// Replicate blocks of one (law, fleet).
+pub fn block_count(plan: &StudyPlan) -> u64 {
+    u64::from(plan.replicates.div_ceil(chunk_replicates(plan)))
+}
+
+/// Number of chunks of a plan: laws × fleets × blocks.
+pub fn chunk_count(plan: &StudyPlan) -> u64 {
+    plan.laws.len() as u64 * plan.fleets.len() as u64 * block_count(plan)
+}
+
+/// A block of consecutive replicates of one (law, fleet): the unit of storage (one part file per
+/// table), of the manifest and of sharding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chunk {
+    /// Position among chunks (0-based, in expansion order) — the part-file number.
+    pub index: u64,
+    /// Subgrade law index.
+    pub law: usize,
+    /// Fleet index.
+    pub fleet: usize,
+    /// Its replicate block (0-based block number, the same for every law and fleet).
+    pub block: u64,
+    /// Its groups' numbers, in replicate order.
+    pub groups: std::ops::Range<u64>,
+}
+
+/// Chunk number `c` (0-based, in expansion order: law, fleet, block).
+pub fn chunk(plan: &StudyPlan, c: u64) -> Chunk {
+    let blocks = block_count(plan);
+    let per_law = plan.fleets.len() as u64 * blocks;
+    let law = (c / per_law) as usize;
+    let fleet = ((c % per_law) / blocks) as usize;
+    let block = c % blocks;
+    let b = u64::from(chunk_replicates(plan));
+    let reps = u64::from(plan.replicates);
+    let first_rep = block * b;
+    let last_rep = (first_rep + b).min(reps);
+    let base = (law as u64 * plan.fleets.len() as u64 + fleet as u64) * reps;
+    Chunk { index: c, law, fleet, block, groups: base + first_rep..base + last_rep }
 }
 
 /// Seeds of replicate `r`: (surface, thickness).
@@ -198,7 +257,12 @@ impl InputSynthesis {
     }
 
     /// The random inputs of the replicate with these seeds (see [`replicate_inputs`]).
-    pub fn replicate_inputs(&self, plan: &StudyPlan, surface_seed: u64, thickness_seed: u64) -> Result<ReplicateInputs> {
+    pub fn replicate_inputs(
+        &self,
+        plan: &StudyPlan,
+        surface_seed: u64,
+        thickness_seed: u64,
+    ) -> Result<ReplicateInputs> {
         let sec = plan.base.section;
         let dx = sec.dx_m;
         let n_road = sec.road_points();
@@ -222,20 +286,20 @@ impl InputSynthesis {
         let mut rng = rng_from_seed(thickness_seed);
         let field = profile::thickness::thickness_field_from(synth, mean, &mut rng)?;
         let th = &plan.thickness;
-        let thickness = if th.section_mean == profile::SectionMean::Free && th.cov_basis == profile::CovBasis::AllWavelengths
-        {
-            field.levels(0.0, sec.length_m, sec.subsection_m, th.levels)?
-        } else {
-            let pts = profile::apply_section_readings(
-                field.points(0.0, sec.length_m)?,
-                mean,
-                th.cov,
-                th.section_mean,
-                th.cov_basis,
-            )?;
-            let means = profile::subsection_means(&pts, dx, sec.subsection_m)?;
-            profile::quantize_levels(&means, th.levels)?
-        };
+        let thickness =
+            if th.section_mean == profile::SectionMean::Free && th.cov_basis == profile::CovBasis::AllWavelengths {
+                field.levels(0.0, sec.length_m, sec.subsection_m, th.levels)?
+            } else {
+                let pts = profile::apply_section_readings(
+                    field.points(0.0, sec.length_m)?,
+                    mean,
+                    th.cov,
+                    th.section_mean,
+                    th.cov_basis,
+                )?;
+                let means = profile::subsection_means(&pts, dx, sec.subsection_m)?;
+                profile::quantize_levels(&means, th.levels)?
+            };
         Ok(ReplicateInputs { road_m, thickness })
     }
 }
@@ -310,6 +374,37 @@ run = ["0", "1", "2", "3"]
         for (i, r) in realizations(&p).enumerate() {
             assert_eq!(r.index, i as u64);
         }
+    }
+
+    #[test]
+    fn chunks_are_groups_up_to_max_blocks_and_blocks_beyond_covering_every_group_once() {
+        let mut p = plan();
+        // 2 replicates: one group per chunk, chunk number = group number.
+        assert_eq!(chunk_replicates(&p), 1);
+        assert_eq!(chunk_count(&p), group_count(&p));
+        for c in 0..chunk_count(&p) {
+            assert_eq!(chunk(&p, c).groups, c..c + 1);
+        }
+        // 2 500 replicates: ⌈2500 / 1024⌉ = 3 per block, ⌈2500 / 3⌉ = 834 blocks per law, the
+        // last holding 2500 − 833·3 = 1 replicate.
+        p.replicates = 2500;
+        assert_eq!(chunk_replicates(&p), 3);
+        assert_eq!(block_count(&p), 834);
+        assert_eq!(chunk_count(&p), 2 * 834);
+        let mut seen = Vec::new();
+        for c in 0..chunk_count(&p) {
+            let ch = chunk(&p, c);
+            assert!(ch.groups.end - ch.groups.start <= 3);
+            for g in ch.groups.clone() {
+                let grp = group(&p, g);
+                assert_eq!((grp.law, grp.fleet), (ch.law, ch.fleet), "chunk {c} group {g}");
+                assert_eq!(u64::from(grp.replicate) / 3, ch.block);
+                seen.push(g);
+            }
+        }
+        assert_eq!(seen, (0..group_count(&p)).collect::<Vec<_>>());
+        assert_eq!(chunk(&p, 833).groups, 2499..2500);
+        assert_eq!(chunk(&p, 834).law, 1);
     }
 
     #[test]

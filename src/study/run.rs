@@ -1,22 +1,27 @@
-//! The runner: executes a plan's groups on a rayon pool, streams each finished group to disk as
-//! one chunk of part files, keeps the manifest current for `--resume`, and aggregates.
+//! The runner: executes a plan's chunks on a rayon pool, streams each finished chunk to disk as
+//! part files, keeps the manifest current for `--resume`, and aggregates.
 //!
 //! ## Work, order and determinism
 //!
-//! A group (one law, fleet and replicate; every case of it) is the unit of work. Its result
-//! depends only on the plan and its index — never on the thread that runs it — and it is written
-//! to `DIR/<table>/part-<group:06>.parquet` as soon as it finishes, so memory does not grow with
-//! the study. The manifest lists finished chunks with their files' sizes and hashes; it is
-//! rewritten atomically after every chunk. The aggregated tables are computed afterwards from
-//! the part files in chunk order, so they are byte-identical for any thread count, any shard
-//! split (after `merge`) and after a resume.
+//! A chunk ([`plan::Chunk`]: a block of replicates of one law and fleet, every case of them; one
+//! replicate up to 1 024 replicates) is the unit of storage. The unit of parallel work is one
+//! replicate block across every law and fleet, so a replicate's random inputs are generated
+//! once. A chunk's result depends only on the plan and its index — never on the thread that
+//! runs it — and it is written to `DIR/<table>/part-<chunk:06>.parquet` as soon as it finishes,
+//! so memory does not grow with the study. The manifest lists finished chunks with their files'
+//! sizes and hashes; it is rewritten atomically after a chunk at most once per
+//! [`MANIFEST_INTERVAL`] (a crash loses at most that much bookkeeping: the chunks finished but not
+//! yet listed are recomputed by `--resume`), and at the end. The aggregated tables are computed
+//! afterwards by streaming the `series` and `realizations` parts in chunk order through the
+//! [`StudyAggregator`], so they are byte-identical for any thread count, any shard split (after
+//! `merge`) and after a resume.
 //!
 //! ## Shards
 //!
-//! Shard `i` of `n` runs the groups `g` with `g mod n = i` (round-robin, so every shard gets a
+//! Shard `i` of `n` runs the chunks `c` with `c mod n = i` (round-robin, so every shard gets a
 //! similar mix of cases and laws) and writes its own manifest `manifest-shard-IIII-of-NNNN.json`
 //! into the shared directory. `merge` checks that the shards belong to one study run, that every
-//! group is present and intact, and aggregates.
+//! chunk is present and intact, and aggregates.
 //!
 //! ## Crash safety and resume
 //!
@@ -59,9 +64,9 @@ use crate::simulation::{run_instance, InfluenceSource, Outcome};
 use crate::store::lock::{DirLock, LockRole};
 use crate::store::{
     self, ChunkRecord, CurveRow, FileRecord, GroupSummaryRow, HistoryRow, Manifest, ProfileRow, RealizationRow,
-    ReplicateMetricsRow, Shard, TableMeta, ThicknessRow,
+    ReplicateMetricsRow, SeriesRow, Shard, TableMeta, ThicknessRow,
 };
-use crate::study::plan::{self, Group, Realization};
+use crate::study::plan::{self, Chunk, Group, Realization};
 use crate::study::spec::StudyPlan;
 use crate::study::RealizationKey;
 use crate::{Error, Result};
@@ -90,24 +95,26 @@ pub struct RunOptions {
 pub struct RunReport {
     /// Realizations in this run's slice (shard or whole study).
     pub realizations: u64,
-    /// Groups computed now.
-    pub groups_run: u64,
-    /// Groups skipped because a resume found them finished and intact.
-    pub groups_skipped: u64,
+    /// Realizations computed now.
+    pub realizations_run: u64,
+    /// Realizations skipped because a resume found their chunks finished and intact.
+    pub realizations_skipped: u64,
     /// Realizations that failed: (id, message).
     pub failed: Vec<(String, String)>,
     /// True when the aggregated tables and summary.json were written.
     pub aggregated: bool,
 }
 
-/// The rows one group produces.
+/// The rows one group (or chunk) produces.
 #[derive(Debug, Clone, Default)]
 pub struct GroupOutput {
     /// One per realization.
     pub realizations: Vec<RealizationRow>,
-    /// Every increment of every finished realization.
+    /// The aggregation's columns, every increment of every finished realization.
+    pub series: Vec<SeriesRow>,
+    /// Every increment of every finished realization `output.histories` keeps.
     pub histories: Vec<HistoryRow>,
-    /// Sub-section thickness of every finished realization.
+    /// Sub-section thickness of every finished realization `output.histories` keeps.
     pub thickness: Vec<ThicknessRow>,
     /// Whole-profile snapshots (if requested).
     pub profiles: Vec<ProfileRow>,
@@ -134,8 +141,20 @@ fn guarded<T>(context: impl FnOnce() -> String, f: impl FnOnce() -> Result<T>) -
     }
 }
 
+impl GroupOutput {
+    /// Appends `other`'s rows (a chunk's output is its groups' in replicate order).
+    fn append(&mut self, mut other: GroupOutput) {
+        self.realizations.append(&mut other.realizations);
+        self.series.append(&mut other.series);
+        self.histories.append(&mut other.histories);
+        self.thickness.append(&mut other.thickness);
+        self.profiles.append(&mut other.profiles);
+        self.failed.append(&mut other.failed);
+    }
+}
+
 /// The rows of one finished realization.
-type RealizationRows = (RealizationRow, Vec<HistoryRow>, Vec<ThicknessRow>, Vec<ProfileRow>);
+type RealizationRows = (RealizationRow, Vec<SeriesRow>, Vec<HistoryRow>, Vec<ThicknessRow>, Vec<ProfileRow>);
 
 /// Runs one realization and builds its rows; a panic anywhere in it becomes its error.
 fn run_one(
@@ -165,10 +184,12 @@ fn run_one(
                 &plan.base.criteria,
                 &outcome.history,
             )?;
+            let keep = plan.histories.keeps(r.key.replicate);
             Ok((
                 row,
-                HistoryRow::from_history(&r.key, &outcome.history),
-                thickness_rows(plan, &r.key, &inputs)?,
+                SeriesRow::from_history(&r.key, &outcome.history),
+                if keep { HistoryRow::from_history(&r.key, &outcome.history) } else { Vec::new() },
+                if keep { thickness_rows(plan, &r.key, &inputs)? } else { Vec::new() },
                 profile_rows(plan, &r.key, &outcome)?,
             ))
         },
@@ -222,8 +243,9 @@ pub fn run_group_with(
             Err(msg) => Err(msg.clone()),
         };
         match result {
-            Ok((row, histories, thickness, profiles)) => {
+            Ok((row, series, histories, thickness, profiles)) => {
                 out.realizations.push(row);
+                out.series.extend(series);
                 out.histories.extend(histories);
                 out.thickness.extend(thickness);
                 out.profiles.extend(profiles);
@@ -258,34 +280,46 @@ pub fn profile_rows(plan: &StudyPlan, key: &RealizationKey, outcome: &Outcome) -
     Ok(rows)
 }
 
-/// Writes a group's parts (atomically) and returns its manifest record.
-pub fn write_group(dir: &Path, plan: &StudyPlan, group: &Group, out: &GroupOutput) -> Result<ChunkRecord> {
+/// Writes a chunk's parts (atomically) and returns its manifest record.
+pub fn write_chunk(dir: &Path, plan: &StudyPlan, chunk: &Chunk, out: &GroupOutput) -> Result<ChunkRecord> {
     let meta = table_meta(plan);
-    let chunk = group.index;
+    let c = chunk.index;
     let files: Vec<FileRecord> = vec![
-        store::write_part(dir, chunk, &out.realizations, &meta)?,
-        store::write_part(dir, chunk, &out.histories, &meta)?,
-        store::write_part(dir, chunk, &out.thickness, &meta)?,
-        store::write_part(dir, chunk, &out.profiles, &meta)?,
+        store::write_part(dir, c, &out.realizations, &meta)?,
+        store::write_part(dir, c, &out.series, &meta)?,
+        store::write_part(dir, c, &out.histories, &meta)?,
+        store::write_part(dir, c, &out.thickness, &meta)?,
+        store::write_part(dir, c, &out.profiles, &meta)?,
     ];
-    Ok(ChunkRecord { chunk, realizations: group.realizations.iter().map(|r| r.key.id()).collect(), files })
+    let realizations =
+        chunk.groups.clone().flat_map(|g| plan::group(plan, g).realizations.into_iter().map(|r| r.key.id())).collect();
+    Ok(ChunkRecord { chunk: c, realizations, files })
 }
 
-/// The groups of a shard (all groups when `shard` is `None`).
-pub fn shard_groups(plan: &StudyPlan, shard: Option<Shard>) -> Vec<u64> {
-    let n = plan::group_count(plan);
+/// The chunks of a shard (all chunks when `shard` is `None`).
+pub fn shard_chunks(plan: &StudyPlan, shard: Option<Shard>) -> Vec<u64> {
+    let n = plan::chunk_count(plan);
     match shard {
         None => (0..n).collect(),
-        Some(s) => (0..n).filter(|g| g % u64::from(s.count) == u64::from(s.index)).collect(),
+        Some(s) => (0..n).filter(|c| c % u64::from(s.count) == u64::from(s.index)).collect(),
     }
 }
+
+/// Realizations of a shard (of the whole study when `shard` is `None`).
+pub fn shard_realizations(plan: &StudyPlan, shard: Option<Shard>) -> u64 {
+    let per_group = plan.cases.len() as u64;
+    shard_chunks(plan, shard).into_iter().map(|c| plan::chunk(plan, c).groups.count() as u64 * per_group).sum()
+}
+
+/// Shortest time between two manifest rewrites during a run (the last one is always written).
+pub const MANIFEST_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
 
 fn now_unix_s() -> Option<u64> {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).ok().map(|d| d.as_secs())
 }
 
 /// Per-realization tables (one part file per chunk in `DIR/<table>/`).
-const PART_TABLES: [&str; 4] = ["realizations", "histories", "thickness", "profiles"];
+const PART_TABLES: [&str; 5] = ["realizations", "series", "histories", "thickness", "profiles"];
 /// Whole files written after the chunks.
 const WHOLE_FILES: [&str; 4] =
     ["replicate_metrics.parquet", "group_summary.parquet", "curves.parquet", store::SUMMARY_FILE];
@@ -458,8 +492,8 @@ pub fn check_out_dir(plan: &StudyPlan, study_bytes: &[u8], opts: &RunOptions) ->
 }
 
 /// Whether a verified chunk holds failed realizations (its `realizations` part says so).
-fn chunk_has_failures(dir: &Path, g: u64) -> Result<bool> {
-    let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", g))?;
+fn chunk_has_failures(dir: &Path, c: u64) -> Result<bool> {
+    let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", c))?;
     Ok(rows.iter().any(|r| !r.is_ok()))
 }
 
@@ -502,7 +536,7 @@ pub fn run_study(
     let manifest_path = dir.join(&manifest_name);
     let mut fresh = Manifest::new(&plan.name, plan.seed, study_bytes, plan::realization_count(plan), opts.shard);
     fresh.study_file = std::fs::canonicalize(&plan.source).ok().map(|p| p.display().to_string());
-    let mine = shard_groups(plan, opts.shard);
+    let mine = shard_chunks(plan, opts.shard);
 
     // Finished chunks a resume may keep: this run's manifest first, then those of the other
     // manifests of the same study run (shards of it, or a whole run); `check_out_dir` has
@@ -512,9 +546,10 @@ pub fn run_study(
     if opts.resume {
         let mut all = manifests_in(dir)?;
         all.sort_by_key(|(p, _)| *p != manifest_path);
+        let mut seen = std::collections::BTreeSet::new();
         for (_, m) in all {
             for c in m.chunks {
-                if !candidates.iter().any(|o| o.chunk == c.chunk) {
+                if seen.insert(c.chunk) {
                     candidates.push(c);
                 }
             }
@@ -526,88 +561,110 @@ pub fn run_study(
     }
     remove_stale_temporaries(dir, &mine, &manifest_name, opts.shard.is_none())?;
 
+    let per_group = plan.cases.len() as u64;
+    let chunk_realizations = |c: u64| plan::chunk(plan, c).groups.count() as u64 * per_group;
+    let by_chunk: std::collections::BTreeMap<u64, ChunkRecord> = candidates.into_iter().map(|c| (c.chunk, c)).collect();
     let mut todo = Vec::new();
     let mut skipped = 0u64;
-    for &g in &mine {
+    for &c in &mine {
         // A finished chunk is kept only if all its files are intact (size and hash) and all its
         // realizations finished; a truncated or corrupted part is recomputed, never aggregated.
-        let keep = match candidates.iter().find(|c| c.chunk == g) {
-            Some(c) => c.files.iter().all(|f| f.verify(dir).is_ok()) && !chunk_has_failures(dir, g).unwrap_or(true),
+        let keep = match by_chunk.get(&c) {
+            Some(r) => r.files.iter().all(|f| f.verify(dir).is_ok()) && !chunk_has_failures(dir, c).unwrap_or(true),
             None => false,
         };
         if keep {
-            manifest.add_chunk(candidates.iter().find(|c| c.chunk == g).cloned().expect("found above"));
-            skipped += 1;
+            manifest.add_chunk(by_chunk[&c].clone());
+            skipped += chunk_realizations(c);
         } else {
-            todo.push(g);
+            todo.push(c);
         }
     }
     manifest.complete = false;
     manifest.threads = Some(opts.threads.unwrap_or_else(rayon::current_num_threads) as u32);
     manifest.updated_unix_s = now_unix_s();
     manifest.save(&manifest_path)?;
-    let per_group = plan.cases.len() as u64;
-    for _ in 0..skipped {
-        on_group(per_group);
+    if skipped > 0 {
+        on_group(skipped);
     }
 
-    let manifest = Mutex::new(manifest);
+    // The manifest, whether it has chunks not yet saved, and when it was last saved.
+    let manifest = Mutex::new((manifest, false, std::time::Instant::now()));
     let failed = Mutex::new(Vec::new());
-    // The unit of parallel work is a replicate's groups (every law and fleet of it): its random
-    // inputs are generated once, from syntheses planned once per study. Each group is still its
-    // own chunk, written as soon as it finishes. If planning fails, every group generates its
-    // own inputs (and records the error as before).
+    // The unit of parallel work is a replicate block's chunks (every law and fleet of it): each
+    // replicate's random inputs are generated once, from syntheses planned once per study, and
+    // used by every law and fleet. Each chunk is still written on its own. If planning fails,
+    // every group generates its own inputs (and records the error as before).
     let synthesis = plan::InputSynthesis::new(plan).ok();
-    let reps = u64::from(plan.replicates);
-    let mut units: Vec<Vec<u64>> = Vec::new();
+    let mut units: Vec<Vec<Chunk>> = Vec::new();
     {
-        let mut by_rep: std::collections::BTreeMap<u64, usize> = std::collections::BTreeMap::new();
-        for &g in &todo {
-            let u = *by_rep.entry(g % reps).or_insert_with(|| {
+        let mut by_block: std::collections::BTreeMap<u64, usize> = std::collections::BTreeMap::new();
+        for &c in &todo {
+            let chunk = plan::chunk(plan, c);
+            let u = *by_block.entry(chunk.block).or_insert_with(|| {
                 units.push(Vec::new());
                 units.len() - 1
             });
-            units[u].push(g);
+            units[u].push(chunk);
         }
     }
     let work = || -> Result<()> {
         units.par_iter().try_for_each(|unit| -> Result<()> {
-            let mut rep = None;
-            for &g in unit {
-                let group = plan::group(plan, g);
-                let rep = rep.get_or_insert_with(|| group_inputs(plan, synthesis.as_ref(), &group));
-                let out = run_group_with(plan, &group, influences, opts.profile_replicates, rep);
+            let mut outputs: Vec<GroupOutput> = vec![GroupOutput::default(); unit.len()];
+            let groups_per_chunk = unit[0].groups.end - unit[0].groups.start;
+            for k in 0..groups_per_chunk {
+                let mut rep = None;
+                for (chunk, out) in unit.iter().zip(outputs.iter_mut()) {
+                    let group = plan::group(plan, chunk.groups.start + k);
+                    let rep = rep.get_or_insert_with(|| group_inputs(plan, synthesis.as_ref(), &group));
+                    out.append(run_group_with(plan, &group, influences, opts.profile_replicates, rep));
+                }
+            }
+            for (chunk, out) in unit.iter().zip(outputs) {
                 // All part files first, then the manifest: it never lists a chunk whose files are
                 // not all in place.
-                let record = write_group(dir, plan, &group, &out)?;
+                let record = write_chunk(dir, plan, chunk, &out)?;
                 {
-                    let mut m = manifest.lock().unwrap_or_else(|e| e.into_inner());
+                    let mut guard = manifest.lock().unwrap_or_else(|e| e.into_inner());
+                    let (m, dirty, saved) = &mut *guard;
                     m.add_chunk(record);
-                    m.updated_unix_s = now_unix_s();
-                    m.save(&manifest_path)?;
+                    *dirty = true;
+                    if saved.elapsed() >= MANIFEST_INTERVAL {
+                        m.updated_unix_s = now_unix_s();
+                        m.save(&manifest_path)?;
+                        *dirty = false;
+                        *saved = std::time::Instant::now();
+                    }
                 }
                 failed.lock().unwrap_or_else(|e| e.into_inner()).extend(out.failed);
-                on_group(per_group);
+                on_group(chunk_realizations(chunk.index));
             }
             Ok(())
         })
     };
-    match opts.threads {
+    let result = match opts.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
             .build()
             .map_err(|e| Error::numerical("thread pool", e.to_string()))?
-            .install(work)?,
-        None => work()?,
+            .install(work),
+        None => work(),
+    };
+    let (mut manifest, dirty, _) = manifest.into_inner().unwrap_or_else(|e| e.into_inner());
+    if dirty {
+        // Whatever happened, record the chunks that are in place (a resume then keeps them).
+        manifest.updated_unix_s = now_unix_s();
+        manifest.save(&manifest_path)?;
     }
-    let mut manifest = manifest.into_inner().unwrap_or_else(|e| e.into_inner());
+    result?;
     let mut failed = failed.into_inner().unwrap_or_else(|e| e.into_inner());
     failed.sort();
 
+    let total: u64 = mine.iter().map(|&c| chunk_realizations(c)).sum();
     let mut report = RunReport {
-        realizations: mine.len() as u64 * per_group,
-        groups_run: todo.len() as u64,
-        groups_skipped: skipped,
+        realizations: total,
+        realizations_run: total - skipped,
+        realizations_skipped: skipped,
         failed,
         aggregated: false,
     };
@@ -622,9 +679,10 @@ pub fn run_study(
     Ok(report)
 }
 
-/// Reads every finished chunk's `realizations` and `histories` parts in chunk order, computes
-/// PLRF/SE per replicate, the group summaries and the replicate bands, and writes
-/// `replicate_metrics.parquet`, `group_summary.parquet`, `curves.parquet` and `summary.json`.
+/// Streams every finished chunk's `series` and `realizations` parts, in chunk order, through
+/// the [`StudyAggregator`] (PLRF/SE per replicate, the group summaries and the replicate
+/// bands), and writes `replicate_metrics.parquet`, `group_summary.parquet`, `curves.parquet`
+/// and `summary.json`. One chunk's rows are in memory at a time.
 pub fn aggregate_dir(plan: &StudyPlan, dir: &Path) -> Result<Vec<FileRecord>> {
     let mut agg = StudyAggregator::new(
         plan.base.criteria.clone(),
@@ -632,14 +690,12 @@ pub fn aggregate_dir(plan: &StudyPlan, dir: &Path) -> Result<Vec<FileRecord>> {
         plan.fleets.iter().map(|f| f.0.clone()).collect(),
         plan.cases.iter().map(|c| c.name.clone()).collect(),
     )?;
-    for g in 0..plan::group_count(plan) {
-        let rpath = store::part_path(dir, "realizations", g);
-        let hpath = store::part_path(dir, "histories", g);
+    for c in 0..plan::chunk_count(plan) {
+        let rpath = store::part_path(dir, "realizations", c);
+        let spath = store::part_path(dir, "series", c);
         let reals: Vec<RealizationRow> = store::read_table(&rpath)?;
-        let hist: Vec<HistoryRow> = store::read_table(&hpath)?;
-        for (key, h) in HistoryRow::into_histories(&hist) {
-            agg.add_history(&key, &h)?;
-        }
+        let series: Vec<SeriesRow> = store::read_table(&spath)?;
+        SeriesRow::for_each_series(&series, |key, inc, passes, rut, fat| agg.add_series(&key, inc, passes, rut, fat))?;
         for r in reals.iter().filter(|r| !r.is_ok()) {
             agg.add_failed(&r.key())?;
         }
@@ -692,8 +748,8 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
             merged.add_chunk(c.clone());
         }
     }
-    let groups = plan::group_count(plan);
-    let missing: Vec<u64> = (0..groups).filter(|&g| merged.chunk(g).is_none()).collect();
+    let chunks = plan::chunk_count(plan);
+    let missing: Vec<u64> = (0..chunks).filter(|&c| merged.chunk(c).is_none()).collect();
     if !missing.is_empty() {
         let unfinished: Vec<String> = manifests
             .iter()
@@ -702,7 +758,7 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
             .collect();
         let counts: Vec<u32> = manifests.iter().filter_map(|(_, m)| m.shard.map(|s| s.count)).collect();
         let found: Vec<String> = manifests.iter().filter_map(|(_, m)| m.shard.map(|s| s.index.to_string())).collect();
-        let mut why = format!("{} of {groups} groups are not finished (first missing: {})", missing.len(), missing[0]);
+        let mut why = format!("{} of {chunks} chunks are not finished (first missing: {})", missing.len(), missing[0]);
         if let Some(&n) = counts.first() {
             why.push_str(&format!("; shard manifests found for indices [{}] of {n}", found.join(", ")));
         }
@@ -716,16 +772,16 @@ pub fn merge(plan: &StudyPlan, study_bytes: &[u8], dir: &Path) -> Result<StudySu
             Some("run the missing shards (or rerun unfinished ones with --resume) before merging"),
         ));
     }
-    for g in 0..groups {
+    for g in 0..chunks {
         let c = merged.chunk(g).expect("checked above");
         for f in &c.files {
             f.verify(dir).map_err(|e| {
                 let owner = manifests.iter().find(|(_, m)| m.chunk(g).is_some()).and_then(|(_, m)| m.shard);
                 let rerun = match owner {
                     Some(s) => {
-                        format!("rerun shard {}/{} with --resume (it recomputes the damaged group)", s.index, s.count)
+                        format!("rerun shard {}/{} with --resume (it recomputes the damaged chunk)", s.index, s.count)
                     }
-                    None => "rerun with --resume (it recomputes the damaged group)".to_owned(),
+                    None => "rerun with --resume (it recomputes the damaged chunk)".to_owned(),
                 };
                 Error::input(shown.clone(), format!("chunk {g}"), format!("{e}"), Some(&rerun))
             })?;

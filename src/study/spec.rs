@@ -398,6 +398,37 @@ pub struct OutputSpec {
     pub dir: Option<PathBuf>,
     /// Pass counts at which `simulate` keeps whole profiles (and the initial state).
     pub snapshot_passes: Vec<f64>,
+    /// Which realizations' per-increment histories and sub-section thickness rows a study run
+    /// writes (`histories` and `thickness` tables).
+    pub histories: HistoryOutput,
+}
+
+/// `output.histories`: which realizations keep their per-increment history (and sub-section
+/// thickness) in the results. The aggregates (summary.json, group summaries, PLRF/SE, curves)
+/// never need it — they are computed from the compact `series` table every realization writes —
+/// so a large study can keep a few KB per realization instead of ≈ 20 KB.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HistoryOutput {
+    /// Every realization (the default, and wlppm 0.1's behaviour).
+    #[default]
+    All,
+    /// Replicate 0 of every (case, law, fleet) only: enough for the report's history figures.
+    #[serde(rename = "replicate-0")]
+    Replicate0,
+    /// None.
+    None,
+}
+
+impl HistoryOutput {
+    /// Whether a realization of `replicate` keeps its history.
+    pub fn keeps(self, replicate: u32) -> bool {
+        match self {
+            HistoryOutput::All => true,
+            HistoryOutput::Replicate0 => replicate == 0,
+            HistoryOutput::None => false,
+        }
+    }
 }
 
 /// `[numerics]`.
@@ -501,6 +532,8 @@ pub struct StudyPlan {
     pub numerics: NumericsSpec,
     /// Default output directory.
     pub output_dir: PathBuf,
+    /// Which realizations write their histories (`output.histories`).
+    pub histories: HistoryOutput,
     /// FNV-1a hash of the study file's bytes (recorded in manifests).
     pub file_hash: u64,
     /// The study file it came from.
@@ -652,13 +685,12 @@ const THICKNESS: &[Field] = &[
     opt("cov_basis", Ty::Enum(&["all-wavelengths", "section"])),
     opt("thickness_file", Ty::Str),
 ];
-const CLIMATE: &[Field] =
-    &[
-        req("air_max_c", Ty::Num, Ph::Num(18.0)),
-        req("air_min_c", Ty::Num, Ph::Num(4.0)),
-        opt("warmest_month", MONTH),
-        opt("increment_temperature", Ty::Enum(&["per-month", "averaged"])),
-    ];
+const CLIMATE: &[Field] = &[
+    req("air_max_c", Ty::Num, Ph::Num(18.0)),
+    req("air_min_c", Ty::Num, Ph::Num(4.0)),
+    opt("warmest_month", MONTH),
+    opt("increment_temperature", Ty::Enum(&["per-month", "averaged"])),
+];
 const TRAFFIC: &[Field] = &[
     opt("passes_per_year", Ty::Num),
     req("horizon_passes", Ty::Num, Ph::Num(1e6)),
@@ -722,7 +754,11 @@ const CASE: &[Field] = &[
     opt("modulus_feedback", Ty::Bool),
 ];
 const CASES: &[Field] = &[req("run", Ty::List(&Ty::Str), AUTO), opt("custom", Ty::Tables(CASE))];
-const OUTPUT: &[Field] = &[opt("dir", Ty::Str), opt("snapshot_passes", Ty::List(&Ty::Num))];
+const OUTPUT: &[Field] = &[
+    opt("dir", Ty::Str),
+    opt("snapshot_passes", Ty::List(&Ty::Num)),
+    opt("histories", Ty::Enum(&["all", "replicate-0", "none"])),
+];
 const NUMERICS: &[Field] =
     &[opt("vehicle_substeps", SUBSTEPS), opt("table_thickness_nodes", H_NODES), opt("table_modulus_nodes", E_NODES)];
 
@@ -1010,7 +1046,11 @@ impl Structure<'_> {
             }
             (Ty::Int { min, max }, V::Integer(i)) => {
                 if *i < *min || *i > *max {
-                    self.problem(path, format!("must be a whole number in {min} … {max}, got {i}"), Some(int_fix(path)));
+                    self.problem(
+                        path,
+                        format!("must be a whole number in {min} … {max}, got {i}"),
+                        Some(int_fix(path)),
+                    );
                     false
                 } else {
                     true
@@ -2023,7 +2063,11 @@ fn validate_with(
                 Some("snapshots are taken during the simulation; lower it or raise the horizon"),
             );
         } else if f.output.snapshot_passes[..i].contains(v) {
-            p.bad(&format!("output.snapshot_passes[{i}]"), format!("duplicate pass count {v}"), Some("remove the repeat"));
+            p.bad(
+                &format!("output.snapshot_passes[{i}]"),
+                format!("duplicate pass count {v}"),
+                Some("remove the repeat"),
+            );
         }
     }
     let nu = f.numerics;
@@ -2256,6 +2300,7 @@ fn validate_with(
         measured_thickness,
         numerics: nu,
         output_dir: f.output.dir.clone().unwrap_or_else(|| PathBuf::from("results").join(&f.study.name)),
+        histories: f.output.histories,
         file_hash: 0,
         source: path.to_path_buf(),
     })
@@ -2525,16 +2570,30 @@ run = ["0", "1", "2", "3"]
                 ),
             )
         };
-        let ok = from_text(&veh(", suspension_damping_ratio = 0.25, tyre_damping_ns_per_m = 2e3"), Path::new("t.toml")).unwrap();
+        let ok = from_text(&veh(", suspension_damping_ratio = 0.25, tyre_damping_ns_per_m = 2e3"), Path::new("t.toml"))
+            .unwrap();
         let q = ok.fleets[0].1.vehicles[0].suspension;
         assert!((q.suspension_damping_ns_per_m - 0.5 * (1.6e6f64 * 4500.0).sqrt()).abs() < 1e-6);
         assert_eq!(q.tyre_damping_ns_per_m, 2e3);
-        for (susp, word) in [(", suspension_damping_ratio = 0.2, suspension_damping_ns_per_m = 1e4", "not both"), ("", "missing")] {
+        for (susp, word) in
+            [(", suspension_damping_ratio = 0.2, suspension_damping_ns_per_m = 1e4", "not both"), ("", "missing")]
+        {
             let p = problems(&veh(susp), "t.toml");
-            assert!(p.iter().any(|(f, m, _)| f.ends_with("suspension.suspension_damping_ns_per_m") && m.contains(word)), "{p:?}");
+            assert!(
+                p.iter().any(|(f, m, _)| f.ends_with("suspension.suspension_damping_ns_per_m") && m.contains(word)),
+                "{p:?}"
+            );
         }
-        let p = problems(&veh(", suspension_damping_ns_per_m = 1e4").replace("[cases]", "[cases]").replace("name = \"minor-road\"", "name = \"minor-road\"\nspeeds_per_band = 2"), "t.toml");
-        assert!(p.iter().any(|(f, m, _)| f == "fleets[0].speeds_per_band" && m.contains("speed_range_m_per_s")), "{p:?}");
+        let p = problems(
+            &veh(", suspension_damping_ns_per_m = 1e4")
+                .replace("[cases]", "[cases]")
+                .replace("name = \"minor-road\"", "name = \"minor-road\"\nspeeds_per_band = 2"),
+            "t.toml",
+        );
+        assert!(
+            p.iter().any(|(f, m, _)| f == "fleets[0].speeds_per_band" && m.contains("speed_range_m_per_s")),
+            "{p:?}"
+        );
     }
 
     #[test]
@@ -2669,11 +2728,16 @@ run = ["0", "1", "2", "3"]
         assert!(problem.contains("1600000 realizations") && problem.contains("1000000"), "{problem}");
         assert!(fix.as_deref().is_some_and(|f| f.contains("fewer replicates") && f.contains("--shard")), "{fix:?}");
         // A section too short for the IRI is refused here, with the length it needs at this dx.
-        let (_, problem, fix) = one("[pavement.asphalt]", "[section]\nlength_m = 5\n[pavement.asphalt]", "section.length_m");
+        let (_, problem, fix) =
+            one("[pavement.asphalt]", "[section]\nlength_m = 5\n[pavement.asphalt]", "section.length_m");
         assert!(problem.starts_with("must be ≥ 11.3 m (the section IRI needs 11 m of initialisation"), "{problem}");
         assert!(problem.ends_with("got 5"), "{problem}");
         assert!(fix.is_some());
-        assert!(problems(&GOOD.replacen("[pavement.asphalt]", "[section]\nlength_m = 11.3\n[pavement.asphalt]", 1), "t.toml").is_empty());
+        assert!(problems(
+            &GOOD.replacen("[pavement.asphalt]", "[section]\nlength_m = 11.3\n[pavement.asphalt]", 1),
+            "t.toml"
+        )
+        .is_empty());
         // Every semantic problem of a file with many bad values has a fix.
         let text = GOOD
             .replacen("thickness_mm = 125", "thickness_mm = -1", 1)

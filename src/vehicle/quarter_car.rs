@@ -164,7 +164,11 @@ impl QuarterCar {
     /// The car with a damping ratio (if given) resolved into the absolute c_s.
     pub fn resolved(&self) -> Self {
         match self.suspension_damping_ratio {
-            Some(z) => QuarterCar { suspension_damping_ns_per_m: self.damping_for_ratio(z), suspension_damping_ratio: None, ..*self },
+            Some(z) => QuarterCar {
+                suspension_damping_ns_per_m: self.damping_for_ratio(z),
+                suspension_damping_ratio: None,
+                ..*self
+            },
             None => *self,
         }
     }

@@ -262,7 +262,8 @@ impl QuarterCarSim {
         let a_air = car.system_matrix(false);
         let unit = h_sub / (1u64 << UNIT_BITS) as f64;
         let mut maps = Vec::with_capacity(2);
-        for (a, b, bs, f) in [(&a_contact, &b_contact, &bs_contact, &[0.0; 4]), (&a_air, &[0.0; 4], &[0.0; 4], &f_air)] {
+        for (a, b, bs, f) in [(&a_contact, &b_contact, &bs_contact, &[0.0; 4]), (&a_air, &[0.0; 4], &[0.0; 4], &f_air)]
+        {
             let mut level = Vec::with_capacity(LEVELS);
             for j in 0..LEVELS {
                 level.push(StepMap::exact(a, b, bs, f, unit * (1u64 << j) as f64)?);
@@ -506,8 +507,7 @@ impl QuarterCarSim {
     fn axle_acceleration(&self, x: &[f64; 4], air: bool, y: f64, s: f64) -> f64 {
         let c = &self.car;
         let susp = c.suspension_stiffness_n_per_m * (x[0] - x[2]) + c.suspension_damping_ns_per_m * (x[1] - x[3]);
-        let tyre =
-            if air { -self.static_load } else { self.kt * (y - x[2]) + c.tyre_damping_ns_per_m * (s - x[3]) };
+        let tyre = if air { -self.static_load } else { self.kt * (y - x[2]) + c.tyre_damping_ns_per_m * (s - x[3]) };
         (susp + tyre) / c.unsprung_mass_kg
     }
 
@@ -873,7 +873,10 @@ mod tests {
         // offset on a flat road) must decay per cycle by exp(Re λ · 2π/Im λ) of the body-bounce
         // eigenvalue pair and oscillate at Im λ/2π.
         for (ks, zeta) in [(1.616e6, 0.1), (0.396e6, 0.2), (1.0e6, 0.05)] {
-            let spec = QuarterCar { suspension_damping_ratio: Some(zeta), ..QuarterCar::steel().with_suspension_stiffness(ks) };
+            let spec = QuarterCar {
+                suspension_damping_ratio: Some(zeta),
+                ..QuarterCar::steel().with_suspension_stiffness(ks)
+            };
             let car = spec.resolved();
             let cs = car.suspension_damping_ns_per_m;
             assert!((cs - 2.0 * zeta * (ks * 4500.0f64).sqrt()).abs() < 1e-9 * cs);
@@ -885,7 +888,11 @@ mod tests {
             let (v, dx) = (20.0, 0.02);
             let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
             let dt = dx / v;
-            let start = VehicleState { x: [0.01, 0.0, 0.0, 0.0], airborne: false, tyre_deflection_m: car.static_tyre_deflection_m() };
+            let start = VehicleState {
+                x: [0.01, 0.0, 0.0, 0.0],
+                airborne: false,
+                tyre_deflection_m: car.static_tyre_deflection_m(),
+            };
             let n = (7.0 / dt) as usize;
             let mut f = Vec::new();
             sim.tyre_forces_resumable(Some(&start), &vec![0.0; n], None, &mut f).unwrap();
@@ -898,7 +905,10 @@ mod tests {
             assert!((period * bb.damped_hz - 1.0).abs() < 2e-3, "period {period} vs {}", 1.0 / bb.damped_hz);
             let measured = (peaks[1].1 / peaks[0].1).ln();
             let expected = re * 2.0 * std::f64::consts::PI / wd;
-            assert!((measured / expected - 1.0).abs() < 5e-3, "ks {ks} ζ {zeta}: log decrement {measured} vs {expected}");
+            assert!(
+                (measured / expected - 1.0).abs() < 5e-3,
+                "ks {ks} ζ {zeta}: log decrement {measured} vs {expected}"
+            );
         }
     }
 
@@ -910,7 +920,8 @@ mod tests {
         let (v, dx, lambda, amp) = (20.0, 0.02, 1.6, 1e-3);
         let omega = 2.0 * std::f64::consts::PI * v / lambda;
         let n = (240.0 / dx) as usize;
-        let road: Vec<f64> = (0..n).map(|i| amp * (2.0 * std::f64::consts::PI * i as f64 * dx / lambda).sin()).collect();
+        let road: Vec<f64> =
+            (0..n).map(|i| amp * (2.0 * std::f64::consts::PI * i as f64 * dx / lambda).sin()).collect();
         let sim = QuarterCarSim::new(&car, v, dx, 1).unwrap();
         let mut f = Vec::new();
         let st = sim.tyre_forces(&road, &mut f).unwrap();
@@ -928,7 +939,8 @@ mod tests {
         let tp = 2.0 * std::f64::consts::PI;
         let l = nalgebra::Complex::new(-hop.damping_ratio * hop.natural_hz * tp, hop.damped_hz * tp);
         let (cs, ct) = (car.suspension_damping_ns_per_m, car.tyre_damping_ns_per_m);
-        let (ms, mu, ks, kt) = (car.sprung_mass_kg, car.unsprung_mass_kg, car.suspension_stiffness_n_per_m, car.tyre_stiffness_n_per_m);
+        let (ms, mu, ks, kt) =
+            (car.sprung_mass_kg, car.unsprung_mass_kg, car.suspension_stiffness_n_per_m, car.tyre_stiffness_n_per_m);
         let a = l * l * ms + l * cs + ks;
         let b = -(l * cs + ks);
         let d = l * l * mu + l * (cs + ct) + ks + kt;
