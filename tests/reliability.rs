@@ -808,3 +808,87 @@ fn shards_of_a_study_with_relative_measured_files_merge_without_study() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_same_results(&results(&whole), &results(&sharded), "merged shards with a relative thickness_file");
 }
+
+/// `output.histories`: "none" and "replicate-0" drop the per-increment histories and thickness
+/// rows of (some) realizations but not one byte of the aggregates, which come from the `series`
+/// parts every realization writes; "replicate-0" keeps exactly replicate 0's rows.
+#[test]
+fn histories_option_changes_no_aggregate_and_keeps_what_it_says() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(smoke()).unwrap();
+    let all_dir = tmp.path().join("all");
+    run_ok(&smoke(), &all_dir, &[]);
+    let all = results(&all_dir);
+    let rows = |dir: &Path, table: &str| -> Vec<u32> {
+        let mut reps = Vec::new();
+        for p in store::part_files(dir, table).unwrap() {
+            match table {
+                "histories" => {
+                    reps.extend(store::read_table::<store::HistoryRow>(&p).unwrap().iter().map(|r| r.replicate))
+                }
+                _ => reps.extend(store::read_table::<store::ThicknessRow>(&p).unwrap().iter().map(|r| r.replicate)),
+            }
+        }
+        reps
+    };
+    let all_hist = rows(&all_dir, "histories");
+    assert!(all_hist.contains(&2), "smoke has 3 replicates");
+    for (option, keeps) in [("none", None), ("replicate-0", Some(0u32))] {
+        let study = tmp.path().join(format!("smoke-{option}.toml"));
+        std::fs::write(&study, text.replace("[output]", &format!("[output]\nhistories = \"{option}\""))).unwrap();
+        let dir = tmp.path().join(option);
+        run_ok(&study, &dir, &[]);
+        let got = results(&dir);
+        for name in ["summary.json", "replicate_metrics.parquet", "group_summary.parquet", "curves.parquet"] {
+            assert!(got[name] == all[name], "{option}: {name} differs from the run with every history");
+        }
+        for k in all.keys().filter(|k| k.starts_with("series/") || k.starts_with("realizations/")) {
+            assert!(got[k] == all[k], "{option}: {k} differs");
+        }
+        for table in ["histories", "thickness"] {
+            let reps = rows(&dir, table);
+            match keeps {
+                None => assert!(reps.is_empty(), "{option}: {table} has rows"),
+                Some(r) => {
+                    assert!(!reps.is_empty() && reps.iter().all(|&x| x == r), "{option}: {table}");
+                    assert_eq!(reps.len(), rows(&all_dir, table).iter().filter(|&&x| x == r).count(), "{table}");
+                }
+            }
+        }
+    }
+}
+
+/// Beyond 1 024 replicates a chunk holds a block of replicates (here 1 030 → blocks of 2, 515
+/// chunks): one thread, two threads, and two shards merged still give the same bytes, and the
+/// manifest lists every chunk once.
+#[test]
+fn replicate_blocks_are_deterministic_across_threads_and_shards() {
+    let tmp = tempfile::tempdir().unwrap();
+    let tiny = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/tiny.toml")).unwrap();
+    let text = tiny
+        .lines()
+        .map(|l| if l.starts_with("replicates =") { "replicates = 1030".to_owned() } else { l.to_owned() })
+        .collect::<Vec<_>>()
+        .join("\n")
+        .replace(r#"run = ["0", "1", "2", "3"]"#, r#"run = ["0", "3"]"#);
+    let study = tmp.path().join("blocks.toml");
+    std::fs::write(&study, text).unwrap();
+    let one = tmp.path().join("one");
+    run_ok(&study, &one, &["--threads", "1"]);
+    let reference = results(&one);
+    assert_eq!(reference.keys().filter(|k| k.starts_with("realizations/")).count(), 515);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(one.join("manifest.json")).unwrap()).unwrap();
+    let chunks = manifest["chunks"].as_array().unwrap();
+    assert_eq!(chunks.len(), 515);
+    assert_eq!(chunks.iter().map(|c| c["realizations"].as_array().unwrap().len()).sum::<usize>(), 2060);
+    let two = tmp.path().join("two");
+    run_ok(&study, &two, &["--threads", "2"]);
+    assert_same_results(&reference, &results(&two), "two threads");
+    let sharded = tmp.path().join("sharded");
+    run_ok(&study, &sharded, &["--shard", "0/2"]);
+    run_ok(&study, &sharded, &["--shard", "1/2"]);
+    let o = wlppm(&["merge", s(&sharded), "--no-report"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_same_results(&reference, &results(&sharded), "two shards merged");
+}

@@ -73,9 +73,10 @@ fn bad_sensitivity_tables_are_refused_with_the_field_named_and_nothing_written()
         "[sensitivity]\ndesign = \"sobol\"\nsamples = 100\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
         "sensitivity.samples",
     );
-    // 2^16 · (2 + 2) points × 4 realizations > the 1 000 000 cap.
+    // A 2000 × 2000 grid: 4·10^6 points × 4 realizations > the 10 000 000 cap (refused before
+    // the grid is enumerated).
     refused(
-        "[sensitivity]\ndesign = \"sobol\"\nsamples = 65536\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n[[sensitivity.factors]]\npath = \"surface.initial_iri_mm_per_m\"\nmin = 2.0\nmax = 4.0\n",
+        "[sensitivity]\ndesign = \"grid\"\nlevels = 2000\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n[[sensitivity.factors]]\npath = \"surface.initial_iri_mm_per_m\"\nmin = 2.0\nmax = 4.0\n",
         "sensitivity",
     );
     // A factor value the study validation refuses names the field and the design point.

@@ -39,6 +39,14 @@ pub struct PlanArgs {
     /// One JSON object per realization (JSON lines) instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Instead of listing the realizations, time a short calibration run (the influence tables
+    /// and replicate 0 of every subgrade law and fleet, each case on its own, on one core) and
+    /// print the expected core-hours and wall time of the whole study; nothing is written.
+    #[arg(long, conflicts_with = "json")]
+    pub estimate: bool,
+    /// Worker threads the wall-time estimate assumes (default: as `wlppm run` would use).
+    #[arg(long, requires = "estimate")]
+    pub threads: Option<usize>,
 }
 
 /// Arguments of `wlppm run`.
@@ -143,6 +151,84 @@ pub(super) fn threads_from(arg: Option<usize>) -> Option<usize> {
     })
 }
 
+/// `wlppm plan --estimate`: times the influence tables and one replicate of every (law, fleet),
+/// case by case, and scales the per-replicate cost to the study's replicates. Replicates differ
+/// (a realization that reaches the model-validity stop early is cheaper), so the figure is an
+/// estimate of the order of ±20 %, not a promise; the calibration itself is printed.
+fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow::Result<i32> {
+    let threads = threads_from(threads).unwrap_or_else(rayon::current_num_threads).max(1);
+    let t0 = Instant::now();
+    let influences = StudyInfluences::for_plan(p).context("building the influence tables")?;
+    let tables_s = t0.elapsed().as_secs_f64();
+    println!("calibration of study {} (one core):", p.name);
+    println!("  influence tables: {tables_s:.2} s (built once per run, or per shard)");
+    let cases = p.cases.len();
+    let mut per_case = vec![0.0f64; cases];
+    let mut per_replicate = 0.0f64;
+    let reps_per_law_fleet = p.replicates as usize;
+    for law in 0..p.laws.len() {
+        for fleet in 0..p.fleets.len() {
+            let g = (law * p.fleets.len() + fleet) as u64 * u64::from(p.replicates);
+            let group = plan::group(p, g);
+            let t = Instant::now();
+            let inputs = plan::InputSynthesis::new(p)
+                .and_then(|s| {
+                    let r = &group.realizations[0];
+                    s.replicate_inputs(p, r.surface_seed, r.thickness_seed)
+                })
+                .map_err(|e| e.to_string());
+            let mut line = format!("  replicate 0, L2 = {}, fleet {}:", p.laws[law].l2, p.fleets[fleet].0);
+            if law == 0 && fleet == 0 {
+                // A replicate's road and thickness field are made once for all its laws and fleets.
+                let secs = t.elapsed().as_secs_f64();
+                per_replicate += secs;
+                line.push_str(&format!(" inputs {secs:.3} s,"));
+            }
+            for (c, r) in group.realizations.iter().enumerate() {
+                let one = plan::Group { realizations: vec![r.clone()], ..group.clone() };
+                let t = Instant::now();
+                let out = runner::run_group_with(p, &one, &influences, 0, &inputs);
+                let secs = t.elapsed().as_secs_f64();
+                if let Some((id, msg)) = out.failed.first() {
+                    anyhow::bail!("the calibration realization {id} failed: {msg}");
+                }
+                per_case[c] += secs;
+                per_replicate += secs;
+                line.push_str(&format!("{} case {} {:.3} s", if c == 0 { "" } else { "," }, r.key.case, secs));
+            }
+            println!("{line}");
+        }
+    }
+    let total_core_s = per_replicate * reps_per_law_fleet as f64;
+    let realizations = plan::realization_count(p);
+    println!(
+        "estimate: {realizations} realizations ≈ {:.3} core-hours ({:.1} ms per realization on average); \
+         wall ≈ {} on {threads} thread(s) plus the tables",
+        total_core_s / 3600.0,
+        1e3 * total_core_s / realizations.max(1) as f64,
+        human_duration(total_core_s / threads as f64)
+    );
+    let shares: Vec<String> = p
+        .cases
+        .iter()
+        .zip(&per_case)
+        .map(|(c, s)| format!("case {} {:.0} %", c.name, 100.0 * s / per_replicate.max(1e-12)))
+        .collect();
+    println!("  cost by case: {}", shares.join(", "));
+    Ok(EXIT_OK)
+}
+
+/// `93 s`, `12.5 min`, `3.2 h`.
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}
+
 /// Runs `wlppm plan`.
 pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
     if args.factors {
@@ -153,6 +239,9 @@ pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
         return Ok(code);
     }
     let (p, _) = load_study(&study)?;
+    if args.estimate {
+        return estimate(&p, args.threads);
+    }
     if args.json {
         for r in plan::realizations(&p) {
             println!(
@@ -167,7 +256,8 @@ pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
         return Ok(EXIT_OK);
     }
     println!(
-        "study {} (seed {}): {} realizations = {} subgrade laws × {} fleets × {} replicates × {} cases, in {} groups",
+        "study {} (seed {}): {} realizations = {} subgrade laws × {} fleets × {} replicates × {} cases, in {} chunks \
+         of {} replicate(s)",
         p.name,
         p.seed,
         plan::realization_count(&p),
@@ -175,7 +265,8 @@ pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
         p.fleets.len(),
         p.replicates,
         p.cases.len(),
-        plan::group_count(&p)
+        plan::chunk_count(&p),
+        plan::chunk_replicates(&p)
     );
     println!("{:>8}  {:<48}  {:>20}  {:>20}", "index", "key", "surface_seed", "thickness_seed");
     for r in plan::realizations(&p) {

@@ -9,9 +9,10 @@
 //! once. A chunk's result depends only on the plan and its index — never on the thread that
 //! runs it — and it is written to `DIR/<table>/part-<chunk:06>.parquet` as soon as it finishes,
 //! so memory does not grow with the study. The manifest lists finished chunks with their files'
-//! sizes and hashes; it is rewritten atomically after a chunk at most once per
-//! [`MANIFEST_INTERVAL`] (a crash loses at most that much bookkeeping: the chunks finished but not
-//! yet listed are recomputed by `--resume`), and at the end. The aggregated tables are computed
+//! sizes and hashes; it is rewritten atomically after every chunk while it lists at most
+//! [`MANIFEST_EVERY_CHUNK`] chunks, then at most once per [`MANIFEST_INTERVAL`] (a crash loses at
+//! most that much bookkeeping: the chunks finished but not yet listed are recomputed by
+//! `--resume`), and at the end. The aggregated tables are computed
 //! afterwards by streaming the `series` and `realizations` parts in chunk order through the
 //! [`StudyAggregator`], so they are byte-identical for any thread count, any shard split (after
 //! `merge`) and after a resume.
@@ -311,8 +312,12 @@ pub fn shard_realizations(plan: &StudyPlan, shard: Option<Shard>) -> u64 {
     shard_chunks(plan, shard).into_iter().map(|c| plan::chunk(plan, c).groups.count() as u64 * per_group).sum()
 }
 
-/// Shortest time between two manifest rewrites during a run (the last one is always written).
+/// Shortest time between two manifest rewrites during a run once it lists more than
+/// [`MANIFEST_EVERY_CHUNK`] chunks (the last one is always written): rewriting a manifest of
+/// 10⁵ realizations after each of its thousands of chunks would cost more than the work.
 pub const MANIFEST_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
+/// Up to this many listed chunks the manifest (then small) is rewritten after every chunk.
+pub const MANIFEST_EVERY_CHUNK: usize = 256;
 
 fn now_unix_s() -> Option<u64> {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).ok().map(|d| d.as_secs())
@@ -629,7 +634,7 @@ pub fn run_study(
                     let (m, dirty, saved) = &mut *guard;
                     m.add_chunk(record);
                     *dirty = true;
-                    if saved.elapsed() >= MANIFEST_INTERVAL {
+                    if m.chunks.len() <= MANIFEST_EVERY_CHUNK || saved.elapsed() >= MANIFEST_INTERVAL {
                         m.updated_unix_s = now_unix_s();
                         m.save(&manifest_path)?;
                         *dirty = false;

@@ -540,8 +540,12 @@ pub struct StudyPlan {
     pub source: PathBuf,
 }
 
-/// Largest number of realizations a study may expand to (a typo guard, like hyperfine's cap).
-pub const MAX_REALIZATIONS: u64 = 1_000_000;
+/// Largest number of realizations a study may expand to: a guard against a typo such as an extra
+/// zero, sized so that one process can still aggregate it. The aggregation keeps every
+/// realization's scalars (lives, PLRF, SE: exact percentiles) and peaks at ≈ 0.8 KB per
+/// realization (measured at 10⁵, benches/README.md), so 10⁷ realizations need ≈ 8 GB in `run`'s
+/// or `merge`'s final step; the per-realization tables are streamed and cost no memory.
+pub const MAX_REALIZATIONS: u64 = 10_000_000;
 
 /// FNV-1a 64-bit hash of bytes.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -2718,14 +2722,14 @@ run = ["0", "1", "2", "3"]
         // refused by the same rule, and the message gives the realization cap.
         for bad in ["0", "1000000000000"] {
             let (_, problem, fix) = one("replicates = 2", &format!("replicates = {bad}"), "study.replicates");
-            assert_eq!(problem, format!("must be a whole number in 1 … 1000000, got {bad}"));
-            assert!(fix.as_deref().is_some_and(|f| f.contains("1000000 realizations")), "{fix:?}");
+            assert_eq!(problem, format!("must be a whole number in 1 … 10000000, got {bad}"));
+            assert!(fix.as_deref().is_some_and(|f| f.contains("10000000 realizations")), "{fix:?}");
         }
         let (_, problem, _) = one("air_min_c = 4", "air_min_c = 4\nwarmest_month = 0", "climate.warmest_month");
         assert_eq!(problem, "must be a whole number in 1 … 12, got 0");
         // The realization cap: the message says how to get past it.
-        let (_, problem, fix) = one("replicates = 2", "replicates = 400000", "study.replicates");
-        assert!(problem.contains("1600000 realizations") && problem.contains("1000000"), "{problem}");
+        let (_, problem, fix) = one("replicates = 2", "replicates = 4000000", "study.replicates");
+        assert!(problem.contains("16000000 realizations") && problem.contains("10000000"), "{problem}");
         assert!(fix.as_deref().is_some_and(|f| f.contains("fewer replicates") && f.contains("--shard")), "{fix:?}");
         // A section too short for the IRI is refused here, with the length it needs at this dx.
         let (_, problem, fix) =
