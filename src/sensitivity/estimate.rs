@@ -203,8 +203,12 @@ pub fn replicate_share(y: &[Vec<f64>], boot: Bootstrap) -> Option<Estimate> {
     if r < 2 || y.iter().any(|v| v.len() != r) {
         return None;
     }
+    // A point whose replicates are all the same value (a deterministic case: smooth road,
+    // uniform thickness) has no within-point variance: exactly 0, not the ~1e-33 rounding noise
+    // of subtracting a mean that is not representable.
+    let var_within = |v: &[f64]| if v.iter().all(|x| x.to_bits() == v[0].to_bits()) { 0.0 } else { sd(v).powi(2) };
     let share = |pts: &[usize]| -> f64 {
-        let within = pts.iter().map(|&p| sd(&y[p]).powi(2)).sum::<f64>() / pts.len() as f64;
+        let within = pts.iter().map(|&p| var_within(&y[p])).sum::<f64>() / pts.len() as f64;
         let all: Vec<f64> = pts.iter().flat_map(|&p| y[p].iter().copied()).collect();
         within / sd(&all).powi(2)
     };
@@ -223,6 +227,19 @@ mod tests {
     use super::super::design::{morris, sobol};
     use super::*;
     use std::f64::consts::PI;
+
+    /// A deterministic output (every replicate of a point equal) has a replicate share of
+    /// exactly 0; one with spread inside the points gets the hand value.
+    #[test]
+    fn replicate_share_is_zero_for_deterministic_outputs_and_matches_a_hand_value() {
+        let boot = Bootstrap { resamples: 50, level: 0.95, seed: 1 };
+        let det: Vec<Vec<f64>> = [0.1, 0.7, 1.3].iter().map(|&v| vec![v; 4]).collect();
+        assert_eq!(replicate_share(&det, boot).unwrap().value, 0.0);
+        // Points {0, 2} and {4, 6}: within variances 2 and 2; all four values 0, 2, 4, 6 have
+        // variance 20/3; share = 2 / (20/3) = 0.3.
+        let y = vec![vec![0.0, 2.0], vec![4.0, 6.0]];
+        assert!((replicate_share(&y, boot).unwrap().value - 0.3).abs() < 1e-15);
+    }
 
     fn ishigami(x: &[f64]) -> f64 {
         let (a, b) = (7.0, 0.1);

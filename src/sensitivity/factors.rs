@@ -118,6 +118,10 @@ pub struct SensitivitySpec {
     /// Cases whose quantities are analysed (default: every case run).
     #[serde(default)]
     pub cases: Option<Vec<String>>,
+    /// Pass counts at which the 95th-percentile rut and fatigue are also outputs
+    /// (`rut_p95_mm@N`, `fatigue_p95@N`), read from each realization's `series` rows.
+    #[serde(default)]
+    pub at_passes: Vec<f64>,
 }
 
 /// A factor's distribution (or level list) over its range.
@@ -443,9 +447,18 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
     if spec.bootstrap.is_some_and(|b| b < 10) {
         c.bad("sensitivity.bootstrap", "must be ≥ 10 resamples", Some("use 1000".into()));
     }
+    for (i, p) in spec.at_passes.iter().enumerate() {
+        if !(p.is_finite() && *p > 0.0) {
+            c.bad(
+                format!("sensitivity.at_passes[{i}]"),
+                format!("must be a positive pass count, got {p}"),
+                Some("e.g. at_passes = [0.5e6, 1.0e6]".into()),
+            );
+        }
+    }
     if let Some(outs) = &spec.outputs {
         for (i, o) in outs.iter().enumerate() {
-            if !super::qoi::QOIS.iter().any(|q| q.0 == o) {
+            if !super::qoi::QOIS.iter().any(|q| q.0 == o) && !super::qoi::at_pass_names(&spec.at_passes).contains(o) {
                 let names: Vec<&str> = super::qoi::QOIS.iter().map(|q| q.0).collect();
                 c.bad(
                     format!("sensitivity.outputs[{i}]"),

@@ -5,7 +5,8 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::store::{self, RealizationRow, ReplicateMetricsRow};
+use crate::aggregate::value_at;
+use crate::store::{self, RealizationRow, ReplicateMetricsRow, SeriesRow};
 use crate::study::plan;
 use crate::study::spec::StudyPlan;
 use crate::Result;
@@ -30,8 +31,24 @@ pub const QOIS: &[(&str, &str, &str)] = &[
 /// without a failing baseline, a failed realization).
 pub type PointValues = BTreeMap<(String, String), Vec<Option<f64>>>;
 
-/// Reads a finished point's quantities of interest from its results directory.
-pub fn point_values(plan: &StudyPlan, dir: &Path) -> Result<PointValues> {
+/// The unit of an output: that of its [`QOIS`] entry, or of the quantity before the `@` of an
+/// `at_passes` output.
+pub fn unit_of(output: &str) -> &'static str {
+    let base = output.split('@').next().unwrap_or(output);
+    QOIS.iter().find(|q| q.0 == base).map_or("", |q| q.1)
+}
+
+/// The names of the outputs `sensitivity.at_passes` adds: `rut_p95_mm@N` and `fatigue_p95@N`
+/// per pass count N (written as in the study file's shortest decimal form).
+pub fn at_pass_names(at_passes: &[f64]) -> Vec<String> {
+    at_passes.iter().flat_map(|p| [format!("rut_p95_mm@{p}"), format!("fatigue_p95@{p}")]).collect()
+}
+
+/// Reads a finished point's quantities of interest from its results directory; with
+/// `at_passes`, also the 95th-percentile rut and fatigue at those pass counts, interpolated in
+/// each realization's `series` rows (undefined for a realization that stopped before — the
+/// model-validity stop — or whose horizon is shorter).
+pub fn point_values(plan: &StudyPlan, dir: &Path, at_passes: &[f64]) -> Result<PointValues> {
     let reps = plan.replicates as usize;
     let horizon = plan.base.traffic.horizon_passes;
     let mut out: PointValues = BTreeMap::new();
@@ -52,6 +69,21 @@ pub fn point_values(plan: &StudyPlan, dir: &Path) -> Result<PointValues> {
             slot(&c, "rut_p95_mm", r, row.rut_p95_mm.filter(|_| ok));
             slot(&c, "fatigue_p95", r, row.fatigue_p95.filter(|_| ok));
             slot(&c, "iri_mm_per_m", r, row.iri_mm_per_m.filter(|_| ok));
+        }
+        if !at_passes.is_empty() {
+            let rows: Vec<SeriesRow> = store::read_table(&store::part_path(dir, "series", c))?;
+            SeriesRow::for_each_series(&rows, |key, _, passes, rut, fat| {
+                let last = passes.last().copied().unwrap_or(0.0);
+                for (p, names) in at_passes.iter().zip(at_pass_names(at_passes).chunks(2)) {
+                    // Within a relative 1e-9 of the last increment counts as reached (the pass
+                    // grid is a sum of monthly increments).
+                    let reached = *p <= last * (1.0 + 1e-9);
+                    let at = p.min(last);
+                    slot(&key.case, &names[0], key.replicate, reached.then(|| value_at(&passes, &rut, at)).flatten());
+                    slot(&key.case, &names[1], key.replicate, reached.then(|| value_at(&passes, &fat, at)).flatten());
+                }
+                Ok(())
+            })?;
         }
     }
     let metrics: Vec<ReplicateMetricsRow> = store::read_table(&store::whole_path(dir, "replicate_metrics"))?;

@@ -8,7 +8,6 @@ use crate::store;
 use crate::Result;
 
 use super::factors::{Dist, Target};
-use super::qoi::QOIS;
 use super::study::{Layout, SensitivityStudy};
 use super::tables::{PointSummaryRow, SensitivityRow};
 
@@ -183,6 +182,104 @@ fn scatter_svg(title: &str, points: &[(String, f64, f64)]) -> String {
     s
 }
 
+/// One panel of the output-against-factor figure: x per point (numeric value, or the level's
+/// index for a categorical factor, named by `labels`), y the point's output mean.
+struct Panel {
+    title: String,
+    xs: Vec<f64>,
+    labels: Option<Vec<String>>,
+    ys: Vec<f64>,
+}
+
+/// The x coordinates of factor `k` at every point: its numeric value, or for text values the
+/// index of the value among the distinct ones (in order of first appearance), with their names.
+fn factor_axis(values: &[Vec<toml::Value>], k: usize) -> (Vec<f64>, Option<Vec<String>>) {
+    let numeric = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    if values.iter().all(|p| numeric(&p[k]).is_some()) {
+        return (values.iter().map(|p| numeric(&p[k]).unwrap_or(f64::NAN)).collect(), None);
+    }
+    let mut names: Vec<String> = Vec::new();
+    let xs = values
+        .iter()
+        .map(|p| {
+            let t = super::factors::text(&p[k]);
+            let i = names.iter().position(|n| *n == t).unwrap_or_else(|| {
+                names.push(t);
+                names.len() - 1
+            });
+            i as f64
+        })
+        .collect();
+    (xs, Some(names))
+}
+
+/// Small multiples: one scatter panel per factor, sharing the y axis (the output).
+fn panels_svg(title: &str, unit: &str, panels: &[Panel]) -> String {
+    let cols = panels.len().clamp(1, 4);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let (pw, ph, top) = (220.0, 170.0, 40.0);
+    let (w, h) = (pw * cols as f64, top + ph * rows as f64);
+    let ys = panels.iter().flat_map(|p| p.ys.iter().copied()).filter(|y| y.is_finite());
+    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    let (ymin, ymax) = if ymin.is_finite() && ymax > ymin { (ymin, ymax) } else { (ymin - 1.0, ymin + 1.0) };
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="11"><rect width="100%" height="100%" fill="white"/><text x="{}" y="20" text-anchor="middle" font-size="14">{}{}</text>"#,
+        w / 2.0,
+        esc(title),
+        if unit.is_empty() { String::new() } else { format!(" ({})", esc(unit)) }
+    );
+    for (i, p) in panels.iter().enumerate() {
+        let (ox, oy) = (pw * (i % cols) as f64, top + ph * (i / cols) as f64);
+        let (l, r, t, b) = (ox + 48.0, ox + pw - 10.0, oy + 20.0, oy + ph - 34.0);
+        let xs = p.xs.iter().copied().filter(|x| x.is_finite());
+        let (xmin, xmax) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        let (xmin, xmax) = if xmin.is_finite() && xmax > xmin { (xmin, xmax) } else { (xmin - 0.5, xmin + 0.5) };
+        let pad = 0.05 * (xmax - xmin);
+        let sx = |x: f64| l + (x - xmin + pad) / (xmax - xmin + 2.0 * pad) * (r - l);
+        let sy = |y: f64| b - (y - ymin) / (ymax - ymin) * (b - t);
+        let _ = write!(
+            s,
+            r##"<rect x="{l:.1}" y="{t:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="#888"/><text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"##,
+            r - l,
+            b - t,
+            (l + r) / 2.0,
+            oy + 14.0,
+            esc(&p.title)
+        );
+        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, l - 3.0, b, g(ymin));
+        let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, l - 3.0, t + 8.0, g(ymax));
+        match &p.labels {
+            Some(names) => {
+                for (j, n) in names.iter().enumerate() {
+                    let _ = write!(
+                        s,
+                        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+                        sx(j as f64),
+                        b + 13.0,
+                        esc(n)
+                    );
+                }
+            }
+            None => {
+                let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="start">{}</text>"#, l, b + 13.0, g(xmin));
+                let _ = write!(s, r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#, r, b + 13.0, g(xmax));
+            }
+        }
+        for (x, y) in p.xs.iter().zip(&p.ys).filter(|(x, y)| x.is_finite() && y.is_finite()) {
+            let _ = write!(
+                s,
+                r##"<circle cx="{:.1}" cy="{:.1}" r="2.5" fill="#1f77b4" fill-opacity="0.6"/>"##,
+                sx(*x),
+                sy(*y)
+            );
+        }
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
 fn find<'a>(
     rows: &'a [SensitivityRow],
     case: &str,
@@ -279,7 +376,7 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
     }
     for case in &cases {
         for output in &outputs {
-            let unit = QOIS.iter().find(|q| q.0 == output).map_or("", |q| q.1);
+            let unit = super::qoi::unit_of(output);
             let share = triple(find(rows, case, output, "(replicate)", "replicate_share"));
             let any = rows.iter().any(|r| &r.case == case && &r.output == output && r.factor != "(replicate)");
             if !any {
@@ -395,6 +492,31 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
                     let _ = writeln!(md);
                 }
             }
+            // Output against each factor: one panel per factor, one dot per design point.
+            let means: Vec<f64> = (0..s.points())
+                .map(|pt| {
+                    summary
+                        .iter()
+                        .find(|r| r.point as usize == pt && &r.case == case && &r.output == output)
+                        .and_then(|r| r.mean)
+                        .unwrap_or(f64::NAN)
+                })
+                .collect();
+            let panels: Vec<Panel> = s
+                .factors
+                .iter()
+                .enumerate()
+                .map(|(k, f)| {
+                    let (xs, labels) = factor_axis(&s.values, k);
+                    Panel { title: f.name.clone(), xs, labels, ys: means.clone() }
+                })
+                .collect();
+            let file = format!("{stem}_scatter.svg");
+            store::write_atomic(
+                &figs.join(&file),
+                panels_svg(&format!("case {case}, {output}: point mean against each factor"), unit, &panels).as_bytes(),
+            )?;
+            let _ = writeln!(md, "![](figures/{file})\n");
         }
     }
     let _ = writeln!(md, "Tables: design.parquet (point, factor, value), point_summary.parquet (mean, median, sd over replicates per point), sensitivity.parquet (output, case, factor, index, value, CI). Each design point's own results are in points/pNNNNN/.");

@@ -556,12 +556,17 @@ fn sd_of(v: &[Option<f64>]) -> Option<f64> {
 pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<()> {
     let mut values: Vec<PointValues> = Vec::with_capacity(s.points());
     for (p, pl) in s.plans.iter().enumerate() {
-        values.push(qoi::point_values(pl, &SensitivityStudy::point_dir(out, p))?);
+        values.push(qoi::point_values(pl, &SensitivityStudy::point_dir(out, p), &s.spec.at_passes)?);
     }
-    let outputs: Vec<String> = match &s.spec.outputs {
+    let mut outputs: Vec<String> = match &s.spec.outputs {
         Some(o) => o.clone(),
         None => QOIS.iter().map(|q| q.0.to_owned()).collect(),
     };
+    for name in qoi::at_pass_names(&s.spec.at_passes) {
+        if !outputs.contains(&name) {
+            outputs.push(name);
+        }
+    }
     let cases: Vec<String> = match &s.spec.cases {
         Some(c) => c.clone(),
         None => s.plans[0].cases.iter().map(|c| c.name.clone()).collect(),
