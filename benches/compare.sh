@@ -27,15 +27,13 @@
 #   --old-bench PATH  --mode bench, this criterion `simulation` bench binary of REV)
 #   --new-bin PATH    likewise for the working tree's side (a copy kept while the tree is
 #   --new-bench PATH  rebuilt for something else)
-#   --old-bin PATH    use this already built binary of REV instead of building it (and, for
-#   --old-bench PATH  --mode bench, this criterion `simulation` bench binary of REV)
 #
 # STUDY defaults to studies/minor_road.toml of the working tree; both binaries read the same file.
 # The revision's build is cached in target/compare/<commit> so a second comparison against the
 # same revision does not rebuild it. Absolute times differ between machines; quote the ratio.
 set -euo pipefail
 
-mode=study pairs=5 threads=2 case=3 l2=1 keep=0 old_bin= old_bench=
+mode=study pairs=5 threads=2 case=3 l2=1 keep=0 old_bin= old_bench= new_bin= new_bench=
 filter=minor_road_case3_l2_1_240_months
 args=()
 while [[ $# -gt 0 ]]; do
@@ -51,8 +49,6 @@ while [[ $# -gt 0 ]]; do
     --old-bench) old_bench=$(realpath "$2"); shift 2 ;;
     --new-bin) new_bin=$(realpath "$2"); shift 2 ;;
     --new-bench) new_bench=$(realpath "$2"); shift 2 ;;
-    --old-bin) old_bin=$(realpath "$2"); shift 2 ;;
-    --old-bench) old_bench=$(realpath "$2"); shift 2 ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     -*) echo "compare.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     *) args+=("$1"); shift ;;
