@@ -892,3 +892,17 @@ fn replicate_blocks_are_deterministic_across_threads_and_shards() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_same_results(&reference, &results(&sharded), "two shards merged");
 }
+
+/// `wlppm plan --estimate` times a calibration and prints the whole study's cost, writing nothing
+/// (the smoke study names no output directory that could appear).
+#[test]
+fn plan_estimate_prints_core_hours_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = cmd(&["plan", s(&smoke()), "--estimate", "--threads", "2"]).current_dir(tmp.path()).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out.lines().find(|l| l.starts_with("estimate: 24 realizations ≈ ")).unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("core-hours") && line.contains("on 2 thread(s)"), "{line}");
+    assert_eq!(out.lines().filter(|l| l.starts_with("  replicate 0, L2 = ")).count(), 2, "{out}");
+    assert!(std::fs::read_dir(tmp.path()).unwrap().next().is_none(), "plan --estimate wrote files");
+}

@@ -76,6 +76,30 @@ fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
 }
 
 /// `wlppm plan` of a sensitivity study: the design points and their factor values.
+/// `wlppm plan --estimate` of a sensitivity study: calibrates its base point (point 0) and scales
+/// to every point. Points differ in cost (a thicker asphalt layer lives longer; a factor on the
+/// structure needs its own influence tables), so this is an order of magnitude, not a promise.
+pub fn estimate_if_sensitivity(path: &Path, threads: Option<usize>) -> anyhow::Result<Option<i32>> {
+    let Some((s, _)) = load(path)? else { return Ok(None) };
+    let threads = super::study::threads_from(threads).unwrap_or_else(rayon::current_num_threads).max(1);
+    let base = &s.plans[0];
+    println!("calibration of sensitivity study {} at design point 0 (one core):", s.name);
+    let c = super::study::calibrate(base)?;
+    let points = s.points() as f64;
+    let core_s = c.per_replicate_s * f64::from(base.replicates) * points;
+    println!(
+        "estimate: {} points × {} realizations ≈ {:.3} core-hours; wall ≈ {} on {threads} thread(s), plus up to \
+         {} influence-table builds (one per distinct structure, ≈ {:.1} s each)",
+        s.points(),
+        wlppm::study::plan::realization_count(base),
+        core_s / 3600.0,
+        super::study::human_duration(core_s / threads as f64),
+        s.points(),
+        c.tables_s
+    );
+    Ok(Some(EXIT_OK))
+}
+
 pub fn plan_if_sensitivity(path: &Path, json: bool, _v: Verbosity) -> anyhow::Result<Option<i32>> {
     let Some((s, _)) = load(path)? else { return Ok(None) };
     if json {

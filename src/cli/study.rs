@@ -157,15 +157,47 @@ pub(super) fn threads_from(arg: Option<usize>) -> Option<usize> {
 /// estimate of the order of ±20 %, not a promise; the calibration itself is printed.
 fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow::Result<i32> {
     let threads = threads_from(threads).unwrap_or_else(rayon::current_num_threads).max(1);
+    println!("calibration of study {} (one core):", p.name);
+    let c = calibrate(p)?;
+    let total_core_s = c.per_replicate_s * f64::from(p.replicates);
+    let realizations = plan::realization_count(p);
+    println!(
+        "estimate: {realizations} realizations ≈ {:.3} core-hours = {:.0} core-seconds ({:.1} ms per realization \
+         on average); wall ≈ {} on {threads} thread(s) plus the tables",
+        total_core_s / 3600.0,
+        total_core_s,
+        1e3 * total_core_s / realizations.max(1) as f64,
+        human_duration(total_core_s / threads as f64)
+    );
+    let shares: Vec<String> = p
+        .cases
+        .iter()
+        .zip(&c.per_case_s)
+        .map(|(case, s)| format!("case {} {:.0} %", case.name, 100.0 * s / c.per_replicate_s.max(1e-12)))
+        .collect();
+    println!("  cost by case: {}", shares.join(", "));
+    Ok(EXIT_OK)
+}
+
+/// What a calibration run measured (seconds on one core).
+pub(super) struct Calibration {
+    /// Building the study's influence tables.
+    pub tables_s: f64,
+    /// One replicate: its inputs and every case of every law and fleet.
+    pub per_replicate_s: f64,
+    /// The share of each case in `per_replicate_s` (study case order).
+    pub per_case_s: Vec<f64>,
+}
+
+/// Times the influence tables and replicate 0 of every (law, fleet), case by case, printing
+/// each figure.
+pub(super) fn calibrate(p: &wlppm::study::spec::StudyPlan) -> anyhow::Result<Calibration> {
     let t0 = Instant::now();
     let influences = StudyInfluences::for_plan(p).context("building the influence tables")?;
     let tables_s = t0.elapsed().as_secs_f64();
-    println!("calibration of study {} (one core):", p.name);
     println!("  influence tables: {tables_s:.2} s (built once per run, or per shard)");
-    let cases = p.cases.len();
-    let mut per_case = vec![0.0f64; cases];
+    let mut per_case = vec![0.0f64; p.cases.len()];
     let mut per_replicate = 0.0f64;
-    let reps_per_law_fleet = p.replicates as usize;
     for law in 0..p.laws.len() {
         for fleet in 0..p.fleets.len() {
             let g = (law * p.fleets.len() + fleet) as u64 * u64::from(p.replicates);
@@ -199,27 +231,11 @@ fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow
             println!("{line}");
         }
     }
-    let total_core_s = per_replicate * reps_per_law_fleet as f64;
-    let realizations = plan::realization_count(p);
-    println!(
-        "estimate: {realizations} realizations ≈ {:.3} core-hours ({:.1} ms per realization on average); \
-         wall ≈ {} on {threads} thread(s) plus the tables",
-        total_core_s / 3600.0,
-        1e3 * total_core_s / realizations.max(1) as f64,
-        human_duration(total_core_s / threads as f64)
-    );
-    let shares: Vec<String> = p
-        .cases
-        .iter()
-        .zip(&per_case)
-        .map(|(c, s)| format!("case {} {:.0} %", c.name, 100.0 * s / per_replicate.max(1e-12)))
-        .collect();
-    println!("  cost by case: {}", shares.join(", "));
-    Ok(EXIT_OK)
+    Ok(Calibration { tables_s, per_replicate_s: per_replicate, per_case_s: per_case })
 }
 
 /// `93 s`, `12.5 min`, `3.2 h`.
-fn human_duration(s: f64) -> String {
+pub(super) fn human_duration(s: f64) -> String {
     if s < 120.0 {
         format!("{s:.0} s")
     } else if s < 7200.0 {
@@ -235,6 +251,11 @@ pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
         return super::sensitivity::list_factors();
     }
     let study = args.study.clone().expect("clap requires the study without --factors");
+    if args.estimate {
+        if let Some(code) = super::sensitivity::estimate_if_sensitivity(&study, args.threads)? {
+            return Ok(code);
+        }
+    }
     if let Some(code) = super::sensitivity::plan_if_sensitivity(&study, args.json, v)? {
         return Ok(code);
     }
