@@ -391,7 +391,12 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
             if share.0.is_finite() {
                 let _ = writeln!(md, "Replicate randomness (road and thickness realization) is {} of the output variance over the design's (point, replicate) values.\n", ci(share));
             }
-            let stem = format!("{}_case{}_{}", design, case.replace(|c: char| !c.is_ascii_alphanumeric(), "-"), output);
+            let stem = format!(
+                "{}_case{}_{}",
+                design,
+                case.replace(|c: char| !c.is_ascii_alphanumeric(), "-"),
+                output.replace('@', "_at_")
+            );
             match &s.layout {
                 Layout::Morris(_) => {
                     let mut t: Vec<(String, (f64, f64, f64), (f64, f64, f64), (f64, f64, f64))> = s
