@@ -127,3 +127,25 @@ fn morris_study_is_byte_identical_for_any_thread_count_and_after_resume() {
         assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{f} differs after resume");
     }
 }
+
+/// Two shards of a sensitivity study in one directory, then `wlppm merge`: the same tables as
+/// a single run, byte for byte (with `sensitivity.at_passes` outputs read from the series parts).
+#[test]
+fn sharded_and_merged_sensitivity_study_equals_the_whole_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), &MORRIS.replace("bootstrap = 50", "bootstrap = 50\nat_passes = [0.15e6]"));
+    let whole = dir.path().join("whole");
+    let sharded = dir.path().join("sharded");
+    let ok = |o: Output| assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    ok(wlppm(&["run", s.to_str().unwrap(), "--out", whole.to_str().unwrap(), "--quiet"]));
+    for shard in ["0/2", "1/2"] {
+        ok(wlppm(&["run", s.to_str().unwrap(), "--out", sharded.to_str().unwrap(), "--shard", shard, "--quiet"]));
+    }
+    assert!(!sharded.join("sensitivity.parquet").exists(), "a shard does not analyse");
+    ok(wlppm(&["merge", sharded.to_str().unwrap(), "--quiet"]));
+    for f in ["design.parquet", "point_summary.parquet", "sensitivity.parquet", "sensitivity.json", "report.md"] {
+        assert!(std::fs::read(whole.join(f)).unwrap() == std::fs::read(sharded.join(f)).unwrap(), "{f} differs");
+    }
+    let report = std::fs::read_to_string(whole.join("report.md")).unwrap();
+    assert!(report.contains("rut_p95_mm@150000") && report.contains("_scatter.svg"), "{report}");
+}
