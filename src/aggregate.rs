@@ -56,7 +56,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use serde::{Deserialize, Serialize};
 
 use crate::history::{check_no_nan, percentile_of_sorted};
-pub use crate::history::{first_crossing, percentile, percentile_select, value_at, Criteria, Lives, STOP_RUT_MAX_MM};
+pub use crate::history::{
+    first_crossing, percentile, percentile_select, value_at, value_at_horizon, Criteria, Lives, STOP_RUT_MAX_MM,
+};
 use crate::simulation::{CriterionPasses, FailureMode, IncrementRecord};
 use crate::study::RealizationKey;
 use crate::{Error, Result};
@@ -725,13 +727,8 @@ impl StudyAggregator {
     /// state). Errors on an unknown key, a duplicate, an empty history or a pass grid that
     /// differs from the histories already added.
     pub fn add_history(&mut self, key: &RealizationKey, history: &[IncrementRecord]) -> Result<()> {
-        self.add_series(
-            key,
-            history.iter().map(|r| r.increment).collect(),
-            history.iter().map(|r| r.passes).collect(),
-            history.iter().map(|r| r.rut_p95_mm).collect(),
-            history.iter().map(|r| r.fatigue_p95).collect(),
-        )
+        let s = Series::from_history(history);
+        self.add_series(key, s.increments, s.passes, s.rut_p95, s.fatigue_p95)
     }
 
     /// [`add_history`](Self::add_history) from the four columns the aggregation uses (as the
@@ -1041,6 +1038,15 @@ mod tests {
     }
 
     // ---- crossings --------------------------------------------------------------------------
+
+    #[test]
+    fn value_at_horizon_takes_the_horizon_up_to_rounding() {
+        let passes = [0.0, 1.0, 2.0];
+        let v = [0.0, 10.0, 30.0];
+        assert_eq!(value_at_horizon(&passes, &v, 1.5), Some(20.0));
+        assert_eq!(value_at_horizon(&passes, &v, 2.0 * (1.0 + 1e-12)), Some(30.0));
+        assert_eq!(value_at_horizon(&passes, &v, 2.1), None);
+    }
 
     #[test]
     fn first_crossing_and_value_at_interpolate_linearly() {

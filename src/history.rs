@@ -227,6 +227,14 @@ pub fn value_at(passes: &[f64], values: &[f64], at: f64) -> Option<f64> {
     Some(values[i - 1] + t * (values[i] - values[i - 1]))
 }
 
+/// [`value_at`], except that a pass count beyond the last row by at most 1e-9 relative (the
+/// horizon itself, up to the rounding of a sum of increments) takes the last row.
+pub fn value_at_horizon(passes: &[f64], values: &[f64], at: f64) -> Option<f64> {
+    let last = *passes.last()?;
+    let at = if at > last && at <= last * (1.0 + 1e-9) { last } else { at };
+    value_at(passes, values, at)
+}
+
 // ---------------------------------------------------------------------------------------------
 // Criteria, PLRF, SE
 // ---------------------------------------------------------------------------------------------

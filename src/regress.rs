@@ -149,7 +149,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::aggregate::student_t_cdf;
+use crate::aggregate::{student_t_cdf, value_at_horizon};
 use crate::store::column::table;
 use crate::store::{self, FileRecord, RealizationRow, ReplicateMetricsRow, SeriesRow, TableMeta};
 use crate::study::influences::StudyInfluences;
@@ -374,14 +374,6 @@ table! {
     }
 }
 
-/// Value of the piecewise-linear history at `at`; a pass count beyond the last row by at most
-/// 1e-9 relative (the horizon itself, up to rounding) takes the last row.
-fn history_value(passes: &[f64], values: &[f64], at: f64) -> Option<f64> {
-    let last = *passes.last()?;
-    let at = if at > last && at <= last * (1.0 + 1e-9) { last } else { at };
-    crate::aggregate::value_at(passes, values, at)
-}
-
 /// The curve points of every realization in `series` (rows as read from the series parts) at
 /// each of `pass_points`, in row order then pass-point order.
 pub fn curve_points(series: &[SeriesRow], pass_points: &[f64]) -> Vec<CurvePointRow> {
@@ -395,8 +387,8 @@ pub fn curve_points(series: &[SeriesRow], pass_points: &[f64]) -> Vec<CurvePoint
                 fleet: key.fleet.clone(),
                 replicate: key.replicate,
                 passes: p,
-                rut_p95_mm: history_value(&passes, &rut, p),
-                fatigue_p95: history_value(&passes, &fat, p),
+                rut_p95_mm: value_at_horizon(&passes, &rut, p),
+                fatigue_p95: value_at_horizon(&passes, &fat, p),
             });
         }
         Ok(())
@@ -1623,14 +1615,5 @@ mod tests {
             text.contains("DRIFT") && text.contains("det_moved") && text.contains("shifted") && !text.contains("same "),
             "{text}"
         );
-    }
-
-    #[test]
-    fn history_value_takes_the_horizon_up_to_rounding() {
-        let passes = [0.0, 1.0, 2.0];
-        let v = [0.0, 10.0, 30.0];
-        assert_eq!(history_value(&passes, &v, 1.5), Some(20.0));
-        assert_eq!(history_value(&passes, &v, 2.0 * (1.0 + 1e-12)), Some(30.0));
-        assert_eq!(history_value(&passes, &v, 2.1), None);
     }
 }

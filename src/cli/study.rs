@@ -196,25 +196,23 @@ pub(super) fn calibrate(p: &wlppm::study::spec::StudyPlan) -> anyhow::Result<Cal
     let influences = StudyInfluences::for_plan(p).context("building the influence tables")?;
     let tables_s = t0.elapsed().as_secs_f64();
     println!("  influence tables: {tables_s:.2} s (built once per run, or per shard)");
+    // Replicate 0's road and thickness field, made once for all its laws and fleets (as a run
+    // does; the seeds depend on the replicate only).
+    let t = Instant::now();
+    let (surface_seed, thickness_seed) = plan::replicate_seeds(p.seed, 0);
+    let inputs = plan::InputSynthesis::new(p)
+        .and_then(|s| s.replicate_inputs(p, surface_seed, thickness_seed))
+        .map_err(|e| e.to_string());
+    let inputs_s = t.elapsed().as_secs_f64();
     let mut per_case = vec![0.0f64; p.cases.len()];
-    let mut per_replicate = 0.0f64;
+    let mut per_replicate = inputs_s;
     for law in 0..p.laws.len() {
         for fleet in 0..p.fleets.len() {
             let g = (law * p.fleets.len() + fleet) as u64 * u64::from(p.replicates);
             let group = plan::group(p, g);
-            let t = Instant::now();
-            let inputs = plan::InputSynthesis::new(p)
-                .and_then(|s| {
-                    let r = &group.realizations[0];
-                    s.replicate_inputs(p, r.surface_seed, r.thickness_seed)
-                })
-                .map_err(|e| e.to_string());
             let mut line = format!("  replicate 0, L2 = {}, fleet {}:", p.laws[law].l2, p.fleets[fleet].0);
             if law == 0 && fleet == 0 {
-                // A replicate's road and thickness field are made once for all its laws and fleets.
-                let secs = t.elapsed().as_secs_f64();
-                per_replicate += secs;
-                line.push_str(&format!(" inputs {secs:.3} s,"));
+                line.push_str(&format!(" inputs {inputs_s:.3} s,"));
             }
             for (c, r) in group.realizations.iter().enumerate() {
                 let one = plan::Group { realizations: vec![r.clone()], ..group.clone() };

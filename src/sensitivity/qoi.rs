@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::aggregate::value_at;
+use crate::aggregate::value_at_horizon;
 use crate::store::{self, RealizationRow, ReplicateMetricsRow, SeriesRow};
 use crate::study::plan;
 use crate::study::spec::StudyPlan;
@@ -73,14 +73,9 @@ pub fn point_values(plan: &StudyPlan, dir: &Path, at_passes: &[f64]) -> Result<P
         if !at_passes.is_empty() {
             let rows: Vec<SeriesRow> = store::read_table(&store::part_path(dir, "series", c))?;
             SeriesRow::for_each_series(&rows, |key, _, passes, rut, fat| {
-                let last = passes.last().copied().unwrap_or(0.0);
-                for (p, names) in at_passes.iter().zip(at_pass_names(at_passes).chunks(2)) {
-                    // Within a relative 1e-9 of the last increment counts as reached (the pass
-                    // grid is a sum of monthly increments).
-                    let reached = *p <= last * (1.0 + 1e-9);
-                    let at = p.min(last);
-                    slot(&key.case, &names[0], key.replicate, reached.then(|| value_at(&passes, &rut, at)).flatten());
-                    slot(&key.case, &names[1], key.replicate, reached.then(|| value_at(&passes, &fat, at)).flatten());
+                for (&p, names) in at_passes.iter().zip(at_pass_names(at_passes).chunks(2)) {
+                    slot(&key.case, &names[0], key.replicate, value_at_horizon(&passes, &rut, p));
+                    slot(&key.case, &names[1], key.replicate, value_at_horizon(&passes, &fat, p));
                 }
                 Ok(())
             })?;
