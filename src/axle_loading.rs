@@ -277,23 +277,72 @@ pub fn peaks_of_history(history: &[f64], range: std::ops::Range<usize>, j: usize
     }
 }
 
+/// The largest force of each axle over any range of time steps in O(1) per query: a sparse
+/// table whose level `l` holds the maxima of `2^l` consecutive steps. It lets the peak search
+/// bound an axle's remaining products by the forces inside that axle's own window rather than by
+/// the run's largest force (a dynamic force varies by tens of per cent along a road, so the
+/// global bound kept searches going long after nothing nearby could win).
+#[derive(Debug, Clone, Default)]
+pub struct ForceMaxima {
+    /// `levels[a][l][m]` = max of axle `a`'s forces over steps `m .. m + 2^l`.
+    levels: Vec<Vec<Vec<f64>>>,
+}
+
+impl ForceMaxima {
+    /// The table of `forces` (reusing this one's storage).
+    pub fn rebuild(&mut self, forces: &AxleForces) {
+        let steps = forces.steps();
+        self.levels.resize(forces.forces_n.len(), Vec::new());
+        for (levels, f) in self.levels.iter_mut().zip(&forces.forces_n) {
+            let depth = (usize::BITS - steps.max(1).leading_zeros()) as usize;
+            levels.resize(depth, Vec::new());
+            levels[0].clear();
+            levels[0].extend_from_slice(&f[..steps]);
+            for l in 1..depth {
+                let (done, rest) = levels.split_at_mut(l);
+                let (prev, cur) = (&done[l - 1], &mut rest[0]);
+                let half = 1 << (l - 1);
+                cur.clear();
+                cur.extend((0..=steps - (1 << l)).map(|m| prev[m].max(prev[m + half])));
+            }
+        }
+    }
+
+    /// The table of `forces`.
+    pub fn new(forces: &AxleForces) -> Self {
+        let mut t = ForceMaxima::default();
+        t.rebuild(forces);
+        t
+    }
+
+    /// The largest force of axle `a` over steps `lo ..= hi` (`lo ≤ hi` < steps).
+    #[inline]
+    pub fn max(&self, a: usize, lo: usize, hi: usize) -> f64 {
+        let l = (usize::BITS - 1 - (hi - lo + 1).leading_zeros()) as usize;
+        let v = &self.levels[a][l];
+        v[lo].max(v[hi + 1 - (1 << l)])
+    }
+}
+
 /// [`peaks_of_history`] of [`superposed_history`] without building the whole history: the same
 /// numbers (each `R(m)` is summed in the same order), found by walking outward from the step at
 /// which each axle is over the point and stopping once nothing further in its owned steps can
 /// beat the best so far.
 ///
-/// The bound on `R(m)` at `k` or more steps from axle `a`'s own position is
-/// `F_max,a·cap_a(k) + Σ_{b≠a} F_max,b·cap_b(g_ab)`: `cap` is a tail bound of the positive part
-/// of each axle's function (`caps[i]`, blended as `fns[i]`, e.g. [`crate::damage::tail_cap`]),
-/// `F_max` each axle's largest force (forces are ≥ 0) and `g_ab` the least distance of axle `b`
-/// from any step `a` owns ([`AxleOwners`]). The test carries a relative margin of 1e-12 for the
-/// different order of the bound's sum, so a skipped step never holds a larger value.
+/// The bound on `R(m)` at `k` or more steps from axle `a`'s own position, over the steps `W_a`
+/// that `a` owns, is `F_a·cap_a(k) + Σ_{b≠a} F_b·cap_b(g_ab)`: `cap` is a tail bound of the
+/// positive part of each axle's function (`caps[i]`, blended as `fns[i]`, e.g.
+/// [`crate::damage::tail_cap`]), `F_b` axle `b`'s largest force over `W_a` (`force_max`; forces
+/// are ≥ 0) and `g_ab` the least distance of axle `b` from any step `a` owns ([`AxleOwners`]).
+/// The test carries a relative margin of 1e-12 for the different order of the bound's sum, so a
+/// skipped step never holds a larger value. Axles whose function cannot reach `W_a` are left out
+/// of its sums (they add nothing there).
 #[allow(clippy::too_many_arguments)]
 pub fn peaks_bounded(
     forces: &AxleForces,
     fns: &[AxleFunction<'_>],
     caps: &[AxleFunction<'_>],
-    f_max: &[f64],
+    force_max: &ForceMaxima,
     j: usize,
     owners: &AxleOwners,
     peaks: &mut [f64],
@@ -314,16 +363,6 @@ pub fn peaks_bounded(
         hi = hi.max(c[a] + len[a]);
     }
     let (lo, hi) = (lo.clamp(0, steps), hi.clamp(0, steps).max(lo.clamp(0, steps)));
-    let r_at = |m: i64| -> f64 {
-        let mut r = 0.0;
-        for b in 0..na {
-            let k = (c[b] - m).unsigned_abs() as usize;
-            if (k as i64) < len[b] {
-                r += forces.forces_n[b][m as usize] * fns[b].at(k);
-            }
-        }
-        r
-    };
     for a in 0..na {
         // Steps a owns: u = j − m in owned[a].
         let (ul, uh) = owners.owned[a];
@@ -334,20 +373,38 @@ pub fn peaks_bounded(
             peaks[a] = best;
             continue;
         }
-        let others: f64 = (0..na)
-            .filter(|&b| b != a)
-            .map(|b| {
-                let g = owners.gap[a][b];
-                f_max[b] * if g < caps[b].len() { caps[b].at(g) } else { 0.0 }
-            })
-            .sum();
+        // The axles whose function reaches a step of W_a, in axle order (the order of the sum).
+        let (mut near, mut n_near) = ([0usize; MAX_AXLES], 0);
+        let mut others = 0.0;
+        for b in 0..na {
+            let g = owners.gap[a][b];
+            if (g as i64) < len[b] {
+                near[n_near] = b;
+                n_near += 1;
+            }
+            if b != a && g < caps[b].len() {
+                others += force_max.max(b, m_lo as usize, m_hi as usize) * caps[b].at(g);
+            }
+        }
+        let near = &near[..n_near];
+        let r_at = |m: i64| -> f64 {
+            let mut r = 0.0;
+            for &b in near {
+                let k = (c[b] - m).unsigned_abs() as usize;
+                if (k as i64) < len[b] {
+                    r += forces.forces_n[b][m as usize] * fns[b].at(k);
+                }
+            }
+            r
+        };
+        let f_a = force_max.max(a, m_lo as usize, m_hi as usize);
         let ca = c[a];
         let reach = (ca - m_lo).max(m_hi - ca).max(0);
         let mut k = 0i64;
         while k <= reach {
             if k > 0 {
                 let cap = if (k as usize) < caps[a].len() { caps[a].at(k as usize) } else { 0.0 };
-                if (f_max[a] * cap + others) * (1.0 + 1e-12) <= best {
+                if (f_a * cap + others) * (1.0 + 1e-12) <= best {
                     break;
                 }
             }
@@ -495,6 +552,25 @@ mod tests {
     }
 
     #[test]
+    fn force_maxima_are_the_maxima_of_every_range() {
+        // Oracle: a direct scan of each range.
+        let steps = 37;
+        let f = AxleForces {
+            first_index: vec![5, 0],
+            forces_n: (0..2).map(|a| (0..steps).map(|m| ((m * (a + 2)) as f64 * 0.71).sin().abs() * 1e4).collect()).collect(),
+        };
+        let t = ForceMaxima::new(&f);
+        for a in 0..2 {
+            for lo in 0..steps {
+                for hi in lo..steps {
+                    let want = f.forces_n[a][lo..=hi].iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+                    assert_eq!(t.max(a, lo, hi), want, "axle {a}, {lo}..={hi}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn bounded_peaks_are_the_peaks_of_the_whole_history() {
         // Oracle: peaks_of_history over superposed_history (every step computed), bit for bit,
         // for forces with lift-off zeros, blends and functions with negative lobes.
@@ -510,7 +586,7 @@ mod tests {
                 })
                 .collect(),
         };
-        let fmax: Vec<f64> = f.forces_n.iter().map(|x| x.iter().fold(0.0f64, |a, &b| a.max(b))).collect();
+        let fmax = ForceMaxima::new(&f);
         let bottom: Vec<f64> = (0..18).map(|k| { let u = k as f64 / 4.0; (1.0 - 2.0 * u * u) * (-u * u).exp() }).collect();
         let wide: Vec<f64> = (0..40).map(|k| (-(k as f64) / 12.0).exp()).collect();
         let other: Vec<f64> = (0..25).map(|k| 1.2 * (-(k as f64) / 9.0).exp() - 0.1).collect();

@@ -1012,7 +1012,8 @@ fn accumulate_axles(
     let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
     let empty: &[f64] = &[];
     let mut peaks = [0.0f64; MAX_AXLES];
-    let f_max: Vec<f64> = forces.forces_n.iter().map(|f| f.iter().fold(0.0f64, |m, &x| m.max(x))).collect();
+    let mut f_max = std::mem::take(&mut scratch.force_max);
+    f_max.rebuild(forces);
     let point = |i: usize, b: &Blend, scratch: &mut Scratch| -> (f64, f64, f64) {
         let none = AxleFunction { own: empty, other: empty, w: 1.0 };
         let (mut bottom, mut sub, mut visc) = ([none; MAX_AXLES], [none; MAX_AXLES], [none; MAX_AXLES]);
@@ -1084,6 +1085,7 @@ fn accumulate_axles(
     let steps = forces.steps();
     let memo_ok = |i: usize| constant && i >= hi_first + reach && i + reach < lo_first + steps;
     add_points(blend, i0, memo_ok, |s| by_tyre[0][s].set, point, (weight, dt), (fat, rut_s, rut_a), scratch);
+    scratch.force_max = f_max;
 }
 
 /// Force histories by section point: series `k` starts at road sample `starts[k]`; the result
@@ -1157,6 +1159,8 @@ struct Scratch {
     work: Vec<f64>,
     /// An articulated point's blended strain functions, two per tyre (see `accumulate_axles`).
     blended: Vec<Vec<f64>>,
+    /// Range maxima of an articulated vehicle's axle forces (see `axle_loading::peaks_bounded`).
+    force_max: axle_loading::ForceMaxima,
     /// Responses per distinct (own set, neighbour set, weight bits) under equal forces.
     memo: std::collections::HashMap<(usize, usize, u64), (f64, f64, f64), MemoHasher>,
     /// Compute every point (the reference the memo is tested against).

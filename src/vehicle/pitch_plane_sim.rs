@@ -91,11 +91,13 @@ pub const FRICTION_STEP_S: f64 = 1e-3;
 /// The deflection rate (m/s) below which the friction law's RK4 step β/rate is kept.
 const FRICTION_RATE_M_PER_S: f64 = 1.0;
 
-/// Exact map of one mode over one duration, row-major `ns × (ns + 2·na + 1)` acting on
-/// `[x, y, s, 1]`.
+/// Exact map of one mode over one duration, `ns × (ns + 2·na + 1)` acting on `[x, y, s, 1]`,
+/// stored four rows at a time: `w[p·width + c][r]` is row `4p + r`, column `c` (rows past `ns`
+/// are zero). [`PitchPlaneSim::apply`] then forms four rows' dot products side by side, each in
+/// the order of [`dot`], so the vector unit works on four independent sums.
 #[derive(Debug, Clone)]
 struct Map {
-    w: Vec<f64>,
+    w: Vec<[f64; 4]>,
 }
 
 #[derive(Debug)]
@@ -336,10 +338,10 @@ impl PitchPlaneSim {
         if e.iter().any(|v| !v.is_finite()) {
             return Err(format!("exp(M·{tau:e}) is not finite (mode {mask:#b})"));
         }
-        let mut w = vec![0.0; ns * self.width];
+        let mut w = vec![[0.0; 4]; ns.div_ceil(4) * self.width];
         for i in 0..ns {
             for c in 0..self.width {
-                w[i * self.width + c] = e[(i, c)];
+                w[(i / 4) * self.width + c][i % 4] = e[(i, c)];
             }
         }
         Ok(Map { w })
@@ -374,12 +376,14 @@ impl PitchPlaneSim {
     fn apply(&self, map: &Map, x: &[f64], y: &[f64], s: &[f64], out: &mut [f64]) {
         let ns = 2 * self.n;
         let na = self.na;
-        for (i, o) in out.iter_mut().enumerate().take(ns) {
-            let row = &map.w[i * self.width..(i + 1) * self.width];
-            let (rx, rest) = row.split_at(ns);
+        for (p, block) in map.w.chunks_exact(self.width).enumerate() {
+            let (rx, rest) = block.split_at(ns);
             let (ry, rest) = rest.split_at(na);
             let (rs, r1) = rest.split_at(na);
-            *o = dot(rx, x) + (dot(ry, y) + dot(rs, s)) + r1[0];
+            let (dx, dy, ds) = (dot4(rx, x), dot4(ry, y), dot4(rs, s));
+            for r in 0..4.min(ns - 4 * p) {
+                out[4 * p + r] = dx[r] + (dy[r] + ds[r]) + r1[0][r];
+            }
         }
     }
 
@@ -807,6 +811,29 @@ fn road_at(y: &[f64], s: &[f64], tau: f64, out: &mut [f64]) {
     }
 }
 
+/// [`dot`] of four rows with one vector (`rows[k][r]` = row `r`, column `k`), each row's sum in
+/// the same order as [`dot`]'s, so each lane is the same number `dot` gives.
+#[inline(always)]
+fn dot4(rows: &[[f64; 4]], b: &[f64]) -> [f64; 4] {
+    let mut acc = [[0.0f64; 4]; 4];
+    let chunks = rows.len() / 4;
+    for c in 0..chunks {
+        for l in 0..4 {
+            let (w, v) = (rows[4 * c + l], b[4 * c + l]);
+            for r in 0..4 {
+                acc[l][r] += w[r] * v;
+            }
+        }
+    }
+    let mut tail = [0.0f64; 4];
+    for k in 4 * chunks..rows.len() {
+        for r in 0..4 {
+            tail[r] += rows[k][r] * b[k];
+        }
+    }
+    std::array::from_fn(|r| (acc[0][r] + acc[1][r]) + (acc[2][r] + acc[3][r]) + tail[r])
+}
+
 /// Dot product with four partial sums (a short dependency chain; deterministic order).
 #[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -822,4 +849,25 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         tail += a[k] * b[k];
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{dot, dot4};
+
+    #[test]
+    fn four_row_dot_gives_each_rows_dot_bit_for_bit() {
+        // Oracle: `dot` of each row on its own (the order every map application used before
+        // rows were interleaved), for lengths with and without a tail.
+        for len in [1usize, 3, 4, 7, 16, 27] {
+            let rows: Vec<Vec<f64>> =
+                (0..4).map(|r| (0..len).map(|k| ((k * 7 + r * 3) as f64 * 0.37).sin() * 10f64.powi((k % 5) as i32 - 2)).collect()).collect();
+            let v: Vec<f64> = (0..len).map(|k| (k as f64 * 1.3).cos() - 0.2).collect();
+            let interleaved: Vec<[f64; 4]> = (0..len).map(|k| std::array::from_fn(|r| rows[r][k])).collect();
+            let got = dot4(&interleaved, &v);
+            for r in 0..4 {
+                assert_eq!(got[r].to_bits(), dot(&rows[r], &v).to_bits(), "len {len}, row {r}");
+            }
+        }
+    }
 }
