@@ -666,8 +666,9 @@ pub fn run_instance(
             };
             liftoffs += stats.liftoff_events as u64;
             // A tyre force is finite and never negative (lift-off gives 0): the peak searches'
-            // early end relies on it (`damage::peak_response_blend`).
-            if forces.iter().any(|f| !(f.is_finite() && *f >= 0.0)) {
+            // early end relies on it (`damage::peak_response_blend`). Static forces are all W.
+            let check = if config.loads == LoadMode::Static { &forces[..forces.len().min(1)] } else { &forces[..] };
+            if check.iter().any(|f| !(f.is_finite() && *f >= 0.0)) {
                 return Err(Error::numerical(
                     "quarter-car",
                     format!("non-finite or negative tyre force for vehicle `{}`", veh.name),
@@ -1279,13 +1280,23 @@ fn add_points<'s>(
 ) {
     let mut memo = std::mem::take(&mut scratch.memo);
     memo.clear();
+    // The last key looked up and its value: neighbouring points mostly share a key (every point
+    // of a uniform section does), and a comparison is cheaper than a hash lookup.
+    let mut last: Option<((usize, usize, u64), (f64, f64, f64))> = None;
     for (j, b) in blend.iter().enumerate() {
         let i = i0 + j;
         let (d_fat, d_sub, conv) = if !scratch.no_memo && memo_ok(i) {
             let id = |s: usize| std::ptr::from_ref(set_of(s)) as usize;
             let (own, other) = (id(b.own), id(b.other));
             let key = if own == other || b.w_own >= 1.0 { (own, own, 1f64.to_bits()) } else { (own, other, b.w_own.to_bits()) };
-            *memo.entry(key).or_insert_with(|| point(i, b, scratch))
+            match last {
+                Some((k, v)) if k == key => v,
+                _ => {
+                    let v = *memo.entry(key).or_insert_with(|| point(i, b, scratch));
+                    last = Some((key, v));
+                    v
+                }
+            }
         } else {
             point(i, b, scratch)
         };
