@@ -277,33 +277,40 @@ pub fn peaks_of_history(history: &[f64], range: std::ops::Range<usize>, j: usize
     }
 }
 
-/// The largest force of each axle over any range of time steps in O(1) per query: a sparse
-/// table whose level `l` holds the maxima of `2^l` consecutive steps. It lets the peak search
-/// bound an axle's remaining products by the forces inside that axle's own window rather than by
-/// the run's largest force (a dynamic force varies by tens of per cent along a road, so the
-/// global bound kept searches going long after nothing nearby could win).
+/// An upper bound on each axle's force over any range of time steps, in O(1) per query: the
+/// largest force of the blocks of [`FORCE_BLOCK`] steps that the range touches (a sparse table
+/// over the blocks: level `l` holds the maxima of `2^l` consecutive blocks). It lets the peak
+/// search bound an axle's remaining products by the forces near that axle's own window rather
+/// than by the run's largest force (a dynamic force varies by tens of per cent along a road, so
+/// the global bound kept searches going long after nothing nearby could win). Blocks keep the
+/// table small: it is rebuilt for every vehicle and slice, also where the memo leaves little
+/// else to do.
 #[derive(Debug, Clone, Default)]
 pub struct ForceMaxima {
-    /// `levels[a][l][m]` = max of axle `a`'s forces over steps `m .. m + 2^l`.
+    /// `levels[a][l][k]` = max of axle `a`'s forces over blocks `k .. k + 2^l`.
     levels: Vec<Vec<Vec<f64>>>,
 }
+
+/// Steps per block of [`ForceMaxima`].
+pub const FORCE_BLOCK: usize = 8;
 
 impl ForceMaxima {
     /// The table of `forces` (reusing this one's storage).
     pub fn rebuild(&mut self, forces: &AxleForces) {
         let steps = forces.steps();
+        let blocks = steps.div_ceil(FORCE_BLOCK).max(1);
+        let depth = (usize::BITS - blocks.leading_zeros()) as usize;
         self.levels.resize(forces.forces_n.len(), Vec::new());
         for (levels, f) in self.levels.iter_mut().zip(&forces.forces_n) {
-            let depth = (usize::BITS - steps.max(1).leading_zeros()) as usize;
             levels.resize(depth, Vec::new());
             levels[0].clear();
-            levels[0].extend_from_slice(&f[..steps]);
+            levels[0].extend(f[..steps].chunks(FORCE_BLOCK).map(|c| c.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x))));
             for l in 1..depth {
                 let (done, rest) = levels.split_at_mut(l);
                 let (prev, cur) = (&done[l - 1], &mut rest[0]);
                 let half = 1 << (l - 1);
                 cur.clear();
-                cur.extend((0..=steps - (1 << l)).map(|m| prev[m].max(prev[m + half])));
+                cur.extend((0..=blocks - (1 << l)).map(|k| prev[k].max(prev[k + half])));
             }
         }
     }
@@ -315,12 +322,14 @@ impl ForceMaxima {
         t
     }
 
-    /// The largest force of axle `a` over steps `lo ..= hi` (`lo ≤ hi` < steps).
+    /// At least the largest force of axle `a` over steps `lo ..= hi` (`lo ≤ hi` < steps): the
+    /// largest over the blocks they touch.
     #[inline]
     pub fn max(&self, a: usize, lo: usize, hi: usize) -> f64 {
-        let l = (usize::BITS - 1 - (hi - lo + 1).leading_zeros()) as usize;
+        let (kl, kh) = (lo / FORCE_BLOCK, hi / FORCE_BLOCK);
+        let l = (usize::BITS - 1 - (kh - kl + 1).leading_zeros()) as usize;
         let v = &self.levels[a][l];
-        v[lo].max(v[hi + 1 - (1 << l)])
+        v[kl].max(v[kh + 1 - (1 << l)])
     }
 }
 
@@ -552,7 +561,7 @@ mod tests {
     }
 
     #[test]
-    fn force_maxima_are_the_maxima_of_every_range() {
+    fn force_maxima_are_the_maxima_of_the_blocks_every_range_touches() {
         // Oracle: a direct scan of each range.
         let steps = 37;
         let f = AxleForces {
@@ -563,8 +572,12 @@ mod tests {
         for a in 0..2 {
             for lo in 0..steps {
                 for hi in lo..steps {
-                    let want = f.forces_n[a][lo..=hi].iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+                    // The blocks the range touches, scanned.
+                    let (bl, bh) = (lo / FORCE_BLOCK * FORCE_BLOCK, ((hi / FORCE_BLOCK + 1) * FORCE_BLOCK).min(steps));
+                    let want = f.forces_n[a][bl..bh].iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+                    let exact = f.forces_n[a][lo..=hi].iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x));
                     assert_eq!(t.max(a, lo, hi), want, "axle {a}, {lo}..={hi}");
+                    assert!(want >= exact);
                 }
             }
         }
