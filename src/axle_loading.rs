@@ -341,8 +341,9 @@ impl ForceMaxima {
 /// The bound on `R(m)` at `k` or more steps from axle `a`'s own position, over the steps `W_a`
 /// that `a` owns, is `F_a·cap_a(k) + Σ_{b≠a} F_b·cap_b(g_ab)`: `cap` is a tail bound of the
 /// positive part of each axle's function (`caps[i]`, blended as `fns[i]`, e.g.
-/// [`crate::damage::tail_cap`]), `F_b` axle `b`'s largest force over `W_a` (`force_max`; forces
-/// are ≥ 0) and `g_ab` the least distance of axle `b` from any step `a` owns ([`AxleOwners`]).
+/// [`crate::damage::tail_cap`]), `F_b` a bound on axle `b`'s force over `W_a` (the largest of
+/// the [`ForceMaxima`] blocks `W_a` touches; forces are ≥ 0) and `g_ab` the least distance of
+/// axle `b` from any step `a` owns ([`AxleOwners`]).
 /// The test carries a relative margin of 1e-12 for the different order of the bound's sum, so a
 /// skipped step never holds a larger value. Axles whose function cannot reach `W_a` are left out
 /// of its sums (they add nothing there).

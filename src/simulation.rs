@@ -1160,7 +1160,7 @@ struct Scratch {
     work: Vec<f64>,
     /// An articulated point's blended strain functions, two per tyre (see `accumulate_axles`).
     blended: Vec<Vec<f64>>,
-    /// Range maxima of an articulated vehicle's axle forces (see `axle_loading::peaks_bounded`).
+    /// Block maxima of an articulated vehicle's axle forces (see `axle_loading::peaks_bounded`).
     force_max: axle_loading::ForceMaxima,
     /// Responses per distinct (own set, neighbour set, weight bits) under equal forces.
     memo: std::collections::HashMap<(usize, usize, u64), (f64, f64, f64), MemoHasher>,
