@@ -1151,6 +1151,11 @@ impl std::hash::Hasher for MemoHash {
 }
 
 type MemoHasher = std::hash::BuildHasherDefault<MemoHash>;
+/// A point's memo key under equal forces: its own set, its neighbour's set and the blend weight's
+/// bits (see `add_points`).
+type MemoKey = (usize, usize, u64);
+/// A point's fatigue damage, subgrade rut and viscous convolution of one pass.
+type PointResponses = (f64, f64, f64);
 
 #[derive(Default)]
 struct Scratch {
@@ -1163,7 +1168,7 @@ struct Scratch {
     /// Block maxima of an articulated vehicle's axle forces (see `axle_loading::peaks_bounded`).
     force_max: axle_loading::ForceMaxima,
     /// Responses per distinct (own set, neighbour set, weight bits) under equal forces.
-    memo: std::collections::HashMap<(usize, usize, u64), (f64, f64, f64), MemoHasher>,
+    memo: std::collections::HashMap<MemoKey, PointResponses, MemoHasher>,
     /// Compute every point (the reference the memo is tested against).
     no_memo: bool,
 }
@@ -1282,7 +1287,7 @@ fn add_points<'s>(
     memo.clear();
     // The last key looked up and its value: neighbouring points mostly share a key (every point
     // of a uniform section does), and a comparison is cheaper than a hash lookup.
-    let mut last: Option<((usize, usize, u64), (f64, f64, f64))> = None;
+    let mut last: Option<(MemoKey, PointResponses)> = None;
     for (j, b) in blend.iter().enumerate() {
         let i = i0 + j;
         let (d_fat, d_sub, conv) = if !scratch.no_memo && memo_ok(i) {
