@@ -321,6 +321,14 @@ struct Blend {
     w_own: f64,
 }
 
+impl Blend {
+    /// True when the point takes one set alone: its own and its neighbour's are the same
+    /// (`own`, `other` the two sub-sections' sets) or its own weight is 1.
+    fn single(&self, own: &InfluenceSet, other: &InfluenceSet) -> bool {
+        std::ptr::eq(own, other) || self.w_own >= 1.0
+    }
+}
+
 /// Checks an instance before it runs; every problem is reported with its field.
 pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> {
     let mut errs = Vec::new();
@@ -1027,7 +1035,7 @@ fn accumulate_axles(
         let mut w_of = [1.0f64; MAX_AXLES];
         for (t, fns) in by_tyre.iter().enumerate() {
             let (own, other) = (fns[b.own].set, fns[b.other].set);
-            if !(std::ptr::eq(own, other) || b.w_own >= 1.0) {
+            if !b.single(own, other) {
                 w_of[t] = b.w_own;
                 let n = own.strain_bottom.len().max(other.strain_bottom.len());
                 blend_into(&mut blended[2 * t], &own.strain_bottom, &other.strain_bottom, b.w_own, n);
@@ -1207,7 +1215,7 @@ fn accumulate(
     let point = |i: usize, b: &Blend, scratch: &mut Scratch| -> (f64, f64, f64) {
         let (own, t_own, p_own, c_own) = get(b.own);
         let (other, t_other, p_other, c_other) = get(b.other);
-        let same = std::ptr::eq(own, other) || b.w_own >= 1.0;
+        let same = b.single(own, other);
         // Peaks need the blended influence functions only up to the last positive value of
         // either (see `positive_len`), and only until the tail bound ends the search.
         let w = if same { 1.0 } else { b.w_own };
@@ -1291,9 +1299,9 @@ fn add_points<'s>(
     for (j, b) in blend.iter().enumerate() {
         let i = i0 + j;
         let (d_fat, d_sub, conv) = if !scratch.no_memo && memo_ok(i) {
-            let id = |s: usize| std::ptr::from_ref(set_of(s)) as usize;
-            let (own, other) = (id(b.own), id(b.other));
-            let key = if own == other || b.w_own >= 1.0 { (own, own, 1f64.to_bits()) } else { (own, other, b.w_own.to_bits()) };
+            let (own, other) = (set_of(b.own), set_of(b.other));
+            let id = |set: &InfluenceSet| std::ptr::from_ref(set) as usize;
+            let key = if b.single(own, other) { (id(own), id(own), 1f64.to_bits()) } else { (id(own), id(other), b.w_own.to_bits()) };
             match last {
                 Some((k, v)) if k == key => v,
                 _ => {

@@ -52,9 +52,10 @@
 //! `h = Δt/k`, the whole number `k` chosen so that `h ≤ min(`[`FRICTION_STEP_S`]`, β/(1 m/s))`:
 //! 1 ms resolves the vehicle's modes (the fastest, axle hop on a stuck leaf spring, is
 //! ≈ 20 Hz) and the β rule keeps the friction law's rate `|u̇|/β` inside RK4's stability
-//! limit (`h·|u̇|/β < 2.8`) for deflection rates up to ≈ 2.8 m/s. A stability guard refines one road interval
-//! further when the deflection rates at its start plus the fastest tyre compression could
-//! exceed that (`k ≥ Δt·(|u̇| + max|ẏ − ż_u|)/β`: deep ruts and steps, never ordinary roads),
+//! limit (`h·|u̇|/β < 2.8`) for deflection rates up to ≈ 2.8 m/s. A stability guard refines one
+//! road interval further, so that `h·rate/β ≤ 1`, when the deflection rate at its start plus the
+//! fastest tyre compression rate would otherwise exceed `β/h` (`k ≥ Δt·(|u̇| + max|ẏ − ż_u|)/β`:
+//! deep ruts and steps, never ordinary roads),
 //! and each friction force is kept within ±F_c, as the exact solution is. After such an impact
 //! the bouncing that follows is sensitive to the step; the impact peaks are not (the pothole
 //! test). The road stays piecewise linear and every RK4 step
@@ -404,11 +405,18 @@ impl PitchPlaneSim {
         cur
     }
 
+    /// Tyre deflection δ (m, compression positive) of axle `i` in state `x` (positions first)
+    /// with road `yt` under the axles: static deflection + road − axle position.
+    #[inline(always)]
+    fn tyre_deflection(&self, i: usize, x: &[f64], yt: &[f64]) -> f64 {
+        self.static_deflection[i] + yt[i] - x[self.dof[i]]
+    }
+
     /// Bit set of axles that violate mode `mask` in state `x` with road `yt` under them.
     fn violations(&self, x: &[f64], yt: &[f64], mask: usize) -> usize {
         let mut bits = 0;
         for i in 0..self.na {
-            let delta = self.static_deflection[i] + yt[i] - x[self.dof[i]];
+            let delta = self.tyre_deflection(i, x, yt);
             let air = mask & (1 << i) != 0;
             if (air && delta > 0.0) || (!air && delta < 0.0) || !delta.is_finite() {
                 bits |= 1 << i;
@@ -587,18 +595,14 @@ impl PitchPlaneSim {
             self.road_interval(road_m, m, (&mut y, &mut y1, &mut s));
             let maps = self.maps(mask)?;
             self.apply(&maps.step, &x, &y, &s, &mut x1);
-            let mut ok = true;
-            for i in 0..na {
+            let ok = s.iter().enumerate().all(|(i, &si)| {
                 let sig = if mask & (1 << i) != 0 { -1.0 } else { 1.0 };
-                let (di, vi) = (self.dof[i], self.n + self.dof[i]);
-                let g0 = sig * (self.static_deflection[i] + y[i] - x[di]);
-                let g1 = sig * (self.static_deflection[i] + y1[i] - x1[di]);
-                let bound = 0.25 * h * ((s[i] - x[vi]).abs() + (s[i] - x1[vi]).abs());
-                if !(g1 >= 0.0 && g0.min(g1) >= bound) {
-                    ok = false;
-                    break;
-                }
-            }
+                let vi = self.n + self.dof[i];
+                let g0 = sig * self.tyre_deflection(i, &x, &y);
+                let g1 = sig * self.tyre_deflection(i, &x1, &y1);
+                let bound = 0.25 * h * ((si - x[vi]).abs() + (si - x1[vi]).abs());
+                g1 >= 0.0 && g0.min(g1) >= bound
+            });
             if ok {
                 std::mem::swap(&mut x, &mut x1);
                 stats.airborne_time_s += h * mask.count_ones() as f64;
@@ -651,7 +655,7 @@ impl PitchPlaneSim {
         let airborne = |x: &[f64], yt: &[f64]| {
             (0..na)
                 .filter(|&i| {
-                    let delta = self.static_deflection[i] + yt[i] - x[self.dof[i]];
+                    let delta = self.tyre_deflection(i, x, yt);
                     delta.is_nan() || delta <= 0.0
                 })
                 .fold(0, |m, i| m | (1 << i))
@@ -726,7 +730,7 @@ impl PitchPlaneSim {
         }
         for a in 0..self.na {
             let d = self.dof[a];
-            let delta = self.static_deflection[a] + yt[a] - q[d];
+            let delta = self.tyre_deflection(a, q, yt);
             g[d] += if delta > 0.0 { self.kt[a] * (yt[a] - q[d]) + self.ct[a] * (s[a] - v[d]) } else { -self.static_load[a] };
         }
         out[..n].copy_from_slice(v);
