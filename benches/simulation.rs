@@ -39,11 +39,10 @@ fn study(c: &mut Criterion, study: &str, instances: &[(&str, f64, &str)]) {
 
 /// Case 3 at L2 = 3.5 of every fleet of the suspension study, over its first 8 increments.
 fn fleets(c: &mut Criterion) {
-    let names: Vec<String> =
-        ["quarter-car", "steel-articulated", "air-articulated", "steel-friction-articulated"]
-            .iter()
-            .map(|f| format!("suspension_case3_{f}_8_months"))
-            .collect();
+    let names: Vec<String> = ["quarter-car", "steel-articulated", "air-articulated", "steel-friction-articulated"]
+        .iter()
+        .map(|f| format!("suspension_case3_{f}_8_months"))
+        .collect();
     let filter = bench_filter();
     if !names.iter().any(|n| filter.as_deref().is_none_or(|f| n.contains(f))) {
         return;

@@ -267,7 +267,13 @@ pub fn superposed_history(
 
 /// The per-axle peaks of a superposed history over `range` (from [`superposed_history`]) at
 /// sample `j`, written into `peaks` (−∞ for an axle that owns no step of the range).
-pub fn peaks_of_history(history: &[f64], range: std::ops::Range<usize>, j: usize, owners: &AxleOwners, peaks: &mut [f64]) {
+pub fn peaks_of_history(
+    history: &[f64],
+    range: std::ops::Range<usize>,
+    j: usize,
+    owners: &AxleOwners,
+    peaks: &mut [f64],
+) {
     peaks.iter_mut().for_each(|p| *p = f64::NEG_INFINITY);
     for (r, m) in history.iter().zip(range) {
         let i = owners.at(j as i64 - m as i64);
@@ -304,7 +310,8 @@ impl ForceMaxima {
         for (levels, f) in self.levels.iter_mut().zip(&forces.forces_n) {
             levels.resize(depth, Vec::new());
             levels[0].clear();
-            levels[0].extend(f[..steps].chunks(FORCE_BLOCK).map(|c| c.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x))));
+            levels[0]
+                .extend(f[..steps].chunks(FORCE_BLOCK).map(|c| c.iter().fold(f64::NEG_INFINITY, |m, &x| m.max(x))));
             for l in 1..depth {
                 let (done, rest) = levels.split_at_mut(l);
                 let (prev, cur) = (&done[l - 1], &mut rest[0]);
@@ -508,7 +515,9 @@ mod tests {
         let steps = 200;
         let f = AxleForces {
             first_index: vec![60, 47, 0],
-            forces_n: (0..3).map(|a| (0..steps).map(|m| 3e4 + 4e3 * ((m + 17 * a) as f64 * 0.21).sin()).collect()).collect(),
+            forces_n: (0..3)
+                .map(|a| (0..steps).map(|m| 3e4 + 4e3 * ((m + 17 * a) as f64 * 0.21).sin()).collect())
+                .collect(),
         };
         let a: Vec<f64> = (0..20).map(|k| (-(k as f64) * 0.25).exp() - 0.1).collect();
         let b: Vec<f64> = (0..26).map(|k| 1.3 * (-(k as f64) * 0.2).exp() - 0.05).collect();
@@ -567,7 +576,9 @@ mod tests {
         let steps = 37;
         let f = AxleForces {
             first_index: vec![5, 0],
-            forces_n: (0..2).map(|a| (0..steps).map(|m| ((m * (a + 2)) as f64 * 0.71).sin().abs() * 1e4).collect()).collect(),
+            forces_n: (0..2)
+                .map(|a| (0..steps).map(|m| ((m * (a + 2)) as f64 * 0.71).sin().abs() * 1e4).collect())
+                .collect(),
         };
         let t = ForceMaxima::new(&f);
         for a in 0..2 {
@@ -595,16 +606,27 @@ mod tests {
             forces_n: (0..5)
                 .map(|a| {
                     (0..steps)
-                        .map(|m| (3e4 + 2.5e4 * ((m * (a + 3)) as f64 * 0.13).sin() * ((m as f64) * 0.011).cos()).max(0.0))
+                        .map(|m| {
+                            (3e4 + 2.5e4 * ((m * (a + 3)) as f64 * 0.13).sin() * ((m as f64) * 0.011).cos()).max(0.0)
+                        })
                         .collect()
                 })
                 .collect(),
         };
         let fmax = ForceMaxima::new(&f);
-        let bottom: Vec<f64> = (0..18).map(|k| { let u = k as f64 / 4.0; (1.0 - 2.0 * u * u) * (-u * u).exp() }).collect();
+        let bottom: Vec<f64> = (0..18)
+            .map(|k| {
+                let u = k as f64 / 4.0;
+                (1.0 - 2.0 * u * u) * (-u * u).exp()
+            })
+            .collect();
         let wide: Vec<f64> = (0..40).map(|k| (-(k as f64) / 12.0).exp()).collect();
         let other: Vec<f64> = (0..25).map(|k| 1.2 * (-(k as f64) / 9.0).exp() - 0.1).collect();
-        let cap = |h: &[f64]| { let mut c = Vec::new(); crate::damage::tail_cap(h, &mut c); c };
+        let cap = |h: &[f64]| {
+            let mut c = Vec::new();
+            crate::damage::tail_cap(h, &mut c);
+            c
+        };
         let (cb, cw, co) = (cap(&bottom), cap(&wide), cap(&other));
         let owners = AxleOwners::new(&first, 80);
         let (mut h, mut want, mut got) = (Vec::new(), vec![0.0; 5], vec![0.0; 5]);
@@ -617,7 +639,11 @@ mod tests {
                     peaks_of_history(&h, range, j, &owners, &mut want);
                     peaks_bounded(&f, &[g; 5], &[gc; 5], &fmax, j, &owners, &mut got);
                     for a in 0..5 {
-                        assert_eq!(got[a].to_bits(), want[a].to_bits(), "j = {j}, w = {w}, axle {a}: {got:?} vs {want:?}");
+                        assert_eq!(
+                            got[a].to_bits(),
+                            want[a].to_bits(),
+                            "j = {j}, w = {w}, axle {a}: {got:?} vs {want:?}"
+                        );
                     }
                 }
             }

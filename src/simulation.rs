@@ -47,6 +47,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::axle_loading::{self, AxleFunction, AxleOwners};
 use crate::climate::{Climate, IncrementTemperature, HOURS_PER_MONTH};
 use crate::damage::{
     self, CycleCounting, LevelPosition, ModulusDegradation, ModulusStepping, RainflowCycle, SubgradeRutLaw,
@@ -54,7 +55,6 @@ use crate::damage::{
 use crate::history::{percentile_select, Criteria};
 use crate::materials::{Asphalt, FatigueLaw, MixDesign};
 use crate::profile::{IriFilter, Levels};
-use crate::axle_loading::{self, AxleFunction, AxleOwners};
 use crate::vehicle::{AxleForces, Fleet, LoadMode, PitchPlaneSim, QuarterCarSim, Tyre};
 use crate::{Error, Result};
 
@@ -597,7 +597,9 @@ pub fn run_instance(
             .model
             .axle_groups
             .iter()
-            .flat_map(|g| std::iter::repeat_n(tyres.iter().position(|t| *t == g.tyre).expect("own tyre"), g.positions_m.len()))
+            .flat_map(|g| {
+                std::iter::repeat_n(tyres.iter().position(|t| *t == g.tyre).expect("own tyre"), g.positions_m.len())
+            })
             .collect();
         let r0 = i_cap.saturating_sub(span);
         let first: Vec<usize> = sim.offsets().iter().map(|&o| span - o).collect();
@@ -691,7 +693,8 @@ pub fn run_instance(
                 if weight <= 0.0 {
                     continue;
                 }
-                let (e_by_t, lambda_by_t) = slice_states(&asphalt, sl, &levels.values, veh.speed_m_per_s, &mut warnings);
+                let (e_by_t, lambda_by_t) =
+                    slice_states(&asphalt, sl, &levels.values, veh.speed_m_per_s, &mut warnings);
                 fill(&mut qc_fns, &veh.tyre, &e_by_t)?;
                 let fns = qc_fns.fns(&mod_level, &levels.index, n_m);
                 accumulate(
@@ -754,7 +757,8 @@ pub fn run_instance(
                 if weight <= 0.0 {
                     continue;
                 }
-                let (e_by_t, lambda_by_t) = slice_states(&asphalt, sl, &levels.values, veh.speed_m_per_s, &mut warnings);
+                let (e_by_t, lambda_by_t) =
+                    slice_states(&asphalt, sl, &levels.values, veh.speed_m_per_s, &mut warnings);
                 for (fns, tyre) in art_fns.iter_mut().zip(&geo.tyres) {
                     fill(fns, tyre, &e_by_t)?;
                 }
@@ -943,7 +947,9 @@ impl LevelFns {
                 } else {
                     let idx = thick_level[s] * n_m + p.lower;
                     SubFns {
-                        set: self.table[idx].as_ref().expect("influence functions of every present level pair are filled"),
+                        set: self.table[idx]
+                            .as_ref()
+                            .expect("influence functions of every present level pair are filled"),
                         positive: self.positive[idx],
                         caps: &self.caps[idx],
                     }
@@ -955,7 +961,13 @@ impl LevelFns {
 
 /// Asphalt stiffness E0 (MPa) and viscosity λ_a per thickness level for one slice and speed
 /// (Eq 2, 4, 6–8, 13–14); new material-range warnings are appended to `warnings`.
-fn slice_states(asphalt: &Asphalt, sl: &Slice, h: &[f64], speed: f64, warnings: &mut Vec<String>) -> (Vec<f64>, Vec<f64>) {
+fn slice_states(
+    asphalt: &Asphalt,
+    sl: &Slice,
+    h: &[f64],
+    speed: f64,
+    warnings: &mut Vec<String>,
+) -> (Vec<f64>, Vec<f64>) {
     let mut e = Vec::with_capacity(h.len());
     let mut lambda = Vec::with_capacity(h.len());
     for &h in h {
@@ -1068,7 +1080,15 @@ fn accumulate_axles(
                 &mut scratch.cycles,
             )
         } else {
-            axle_loading::peaks_bounded(forces, &bottom[..na], &cap_bottom[..na], &f_max, i, &geo.owners, &mut peaks[..na]);
+            axle_loading::peaks_bounded(
+                forces,
+                &bottom[..na],
+                &cap_bottom[..na],
+                &f_max,
+                i,
+                &geo.owners,
+                &mut peaks[..na],
+            );
             peaks[..na].iter().map(|&p| fatigue_law.damage_per_cycle(p)).sum()
         };
         axle_loading::peaks_bounded(forces, &sub[..na], &cap_sub[..na], &f_max, i, &geo.owners, &mut peaks[..na]);
@@ -1301,7 +1321,11 @@ fn add_points<'s>(
         let (d_fat, d_sub, conv) = if !scratch.no_memo && memo_ok(i) {
             let (own, other) = (set_of(b.own), set_of(b.other));
             let id = |set: &InfluenceSet| std::ptr::from_ref(set) as usize;
-            let key = if b.single(own, other) { (id(own), id(own), 1f64.to_bits()) } else { (id(own), id(other), b.w_own.to_bits()) };
+            let key = if b.single(own, other) {
+                (id(own), id(own), 1f64.to_bits())
+            } else {
+                (id(own), id(other), b.w_own.to_bits())
+            };
             match last {
                 Some((k, v)) if k == key => v,
                 _ => {
@@ -1669,7 +1693,8 @@ mod tests {
             }
             // The same for a static tandem (axles 13 samples apart, superposed histories).
             let len = forces.len() + 13;
-            let tandem = AxleForces { first_index: vec![13, 0], forces_n: vec![vec![40_000.0; len], vec![35_000.0; len]] };
+            let tandem =
+                AxleForces { first_index: vec![13, 0], forces_n: vec![vec![40_000.0; len], vec![35_000.0; len]] };
             let geo = ArticulatedGeometry {
                 r0: 0,
                 resumable: false,
@@ -1683,8 +1708,21 @@ mod tests {
                 let mut scratch = Scratch { no_memo, ..Scratch::default() };
                 let fns = sub_fns();
                 accumulate_axles(
-                    &tandem, 100, &blend, &lv.index, &[fns], &geo, &lambda, 0.1 / 22.5, 1e3, &dm, &law, &mut f, &mut s,
-                    &mut a, &mut scratch,
+                    &tandem,
+                    100,
+                    &blend,
+                    &lv.index,
+                    &[fns],
+                    &geo,
+                    &lambda,
+                    0.1 / 22.5,
+                    1e3,
+                    &dm,
+                    &law,
+                    &mut f,
+                    &mut s,
+                    &mut a,
+                    &mut scratch,
                 );
                 (f, s, a, scratch.memo.len())
             };
@@ -1777,7 +1815,11 @@ mod tests {
                         assert!(close(x, y), "{counting:?} {stepping:?} increment {}: {name} {x} vs {y}", p.increment);
                     }
                 }
-                assert!(qc.last().fatigue_p95 > 0.0 && qc.last().modulus_ratio_mean < 1.0, "feedback exercised: {:?}", qc.last());
+                assert!(
+                    qc.last().fatigue_p95 > 0.0 && qc.last().modulus_ratio_mean < 1.0,
+                    "feedback exercised: {:?}",
+                    qc.last()
+                );
                 // Spatial repeatability sees the same force histories.
                 let r = qc.repeatability.unwrap();
                 for s in [art.repeatability.unwrap(), mix.repeatability.unwrap()] {

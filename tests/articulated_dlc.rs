@@ -43,7 +43,9 @@
 
 use wlppm::profile::{self, surface_with_section_iri};
 use wlppm::rng::stream_rng;
-use wlppm::vehicle::articulated::{tractor_semitrailer_air, tractor_semitrailer_steel, tractor_semitrailer_steel_friction};
+use wlppm::vehicle::articulated::{
+    tractor_semitrailer_air, tractor_semitrailer_steel, tractor_semitrailer_steel_friction,
+};
 use wlppm::vehicle::{AxleForces, PitchPlaneSim, PitchPlaneVehicle};
 
 const DX: f64 = 0.1;
@@ -158,8 +160,7 @@ fn dlc_of_the_presets_beside_published_measurements() {
         "preset", "axle", "IRI 2", "IRI 4", "ratio"
     );
     for (p, (label, _)) in presets.iter().enumerate() {
-        for i in 0..results[p][0].len() {
-            let (a, b) = (&results[p][0][i], &results[p][1][i]);
+        for (a, b) in results[p][0].iter().zip(&results[p][1]) {
             println!(
                 "{:<10} {:<12} {:>8.4} {:>8.4} {:>7.3}   {:.3?} | {:.3?}",
                 label,
@@ -173,9 +174,13 @@ fn dlc_of_the_presets_beside_published_measurements() {
         }
     }
     for (r, iri) in IRIS.iter().enumerate() {
-        for i in 0..results[0][r].len() {
-            let (s, a, f) = (&results[0][r][i], &results[1][r][i], &results[2][r][i]);
-            println!("IRI {iri} {:<12} air/steel = {:.3}, friction/steel = {:.3}", s.name, a.dlc / s.dlc, f.dlc / s.dlc);
+        for ((s, a), f) in results[0][r].iter().zip(&results[1][r]).zip(&results[2][r]) {
+            println!(
+                "IRI {iri} {:<12} air/steel = {:.3}, friction/steel = {:.3}",
+                s.name,
+                a.dlc / s.dlc,
+                f.dlc / s.dlc
+            );
         }
     }
     for (p, (label, _)) in presets.iter().enumerate() {
@@ -206,19 +211,17 @@ fn dlc_of_the_presets_beside_published_measurements() {
                 }
             }
         }
-        for i in 0..results[p][0].len() {
+        for (a, b) in results[p][0].iter().zip(&results[p][1]) {
             // (b) rougher road, larger DLC, every axle.
-            let (a, b) = (&results[p][0][i], &results[p][1][i]);
             if b.dlc <= a.dlc {
                 failures.push(format!("(b) {label} {}: DLC IRI 4 {:.4} ≤ IRI 2 {:.4}", a.name, b.dlc, a.dlc));
             }
         }
     }
     for (r, iri) in IRIS.iter().enumerate() {
-        for i in 0..results[0][r].len() {
-            let a = &results[1][r][i];
+        for ((steel, a), friction) in results[0][r].iter().zip(&results[1][r]).zip(&results[2][r]) {
             // (c) air below steel (both steel sets) on the drive axle and the tridem.
-            for (label, s) in [("steel", &results[0][r][i]), ("friction", &results[2][r][i])] {
+            for (label, s) in [("steel", steel), ("friction", friction)] {
                 assert_eq!(s.name, a.name);
                 if is_suspended_by_preset_suspension(&s.name) && a.dlc >= s.dlc {
                     failures.push(format!("(c) IRI {iri} {}: air {:.4} ≥ {label} {:.4}", s.name, a.dlc, s.dlc));
@@ -233,13 +236,10 @@ fn dlc_of_the_presets_beside_published_measurements() {
     // is amplitude-dependent (a smoother road leaves the leaves stuck more of the time), so its
     // ratio is printed, not bounded.
     for (p, (label, _)) in presets.iter().enumerate().take(LINEAR) {
-        for i in 0..results[p][0].len() {
-            let ratio = results[p][1][i].dlc / results[p][0][i].dlc;
+        for (a, b) in results[p][0].iter().zip(&results[p][1]) {
+            let ratio = b.dlc / a.dlc;
             if (ratio / 2.0 - 1.0).abs() > 0.05 {
-                failures.push(format!(
-                    "(b') {label} {}: DLC ratio IRI 4 / IRI 2 = {ratio:.3}, not 2 ± 5 %",
-                    results[p][0][i].name
-                ));
+                failures.push(format!("(b') {label} {}: DLC ratio IRI 4 / IRI 2 = {ratio:.3}, not 2 ± 5 %", a.name));
             }
         }
     }
@@ -252,8 +252,14 @@ fn dlc_of_the_presets_beside_published_measurements() {
     for (p, (label, _)) in presets.iter().enumerate() {
         if p >= LINEAR {
             let st = &results[p];
-            let drive: Vec<f64> = st.iter().map(|r| r.iter().find(|s| s.name.starts_with("drive")).unwrap().dlc).collect();
-            println!("(e) {label}: drive DLC {drive:.4?}; tridem {:.4?}", st.iter().map(|r| r.iter().filter(|s| s.name.starts_with("tridem")).map(|s| s.dlc).collect::<Vec<_>>()).collect::<Vec<_>>());
+            let drive: Vec<f64> =
+                st.iter().map(|r| r.iter().find(|s| s.name.starts_with("drive")).unwrap().dlc).collect();
+            println!(
+                "(e) {label}: drive DLC {drive:.4?}; tridem {:.4?}",
+                st.iter()
+                    .map(|r| r.iter().filter(|s| s.name.starts_with("tridem")).map(|s| s.dlc).collect::<Vec<_>>())
+                    .collect::<Vec<_>>()
+            );
             continue;
         }
         for (r, iri) in IRIS.iter().enumerate() {

@@ -20,7 +20,9 @@ use wlppm::profile::{self, SpectralSynthesizer, SurfaceSpectrum};
 use wlppm::response::solver::{FieldPoint, PlacedLoad};
 use wlppm::response::InfluenceSetup;
 use wlppm::rng::stream_rng;
-use wlppm::vehicle::articulated::{tractor_semitrailer_air, tractor_semitrailer_steel, tractor_semitrailer_steel_friction};
+use wlppm::vehicle::articulated::{
+    tractor_semitrailer_air, tractor_semitrailer_steel, tractor_semitrailer_steel_friction,
+};
 use wlppm::vehicle::{
     Arrangement, AxleForces, AxleGroup, Body, LoadMode, PitchPlaneSim, PitchPlaneVehicle, QuarterCar, QuarterCarSim,
     Tyre,
@@ -311,7 +313,7 @@ fn rk4_forces(sim: &PitchPlaneSim, road: &[f64], sub: usize) -> Vec<Vec<f64>> {
     let h = dt / sub as f64;
     let mut x = DVector::zeros(2 * n);
     let y0 = road[0];
-    let mut out = vec![vec![0.0; steps]; offs.len()];
+    let mut out = vec![Vec::with_capacity(steps); offs.len()];
     let force = |x: &DVector<f64>, y: &[f64], i: usize, ax_dof: usize| (w[i] + kt[i] * (y[i] - x[ax_dof])).max(0.0);
     let yat = |m: usize, frac: f64| -> Vec<f64> {
         offs.iter()
@@ -326,7 +328,7 @@ fn rk4_forces(sim: &PitchPlaneSim, road: &[f64], sub: usize) -> Vec<Vec<f64>> {
     for m in 0..steps {
         let y = yat(m, 0.0);
         for (i, ax) in asm.axles.iter().enumerate() {
-            out[i][m] = force(&x, &y, i, ax.dof);
+            out[i].push(force(&x, &y, i, ax.dof));
         }
         if m + 1 == steps {
             break;
@@ -373,11 +375,10 @@ fn lift_off_per_axle_matches_rk4() {
     assert!(st.liftoff_events >= 5, "{st:?}");
     let r = rk4_forces(&sim, &road, 400);
     let mut worst: f64 = 0.0;
-    for i in 0..out.forces_n.len() {
-        let w = sim.static_loads_n()[i];
-        let d = out.forces_n[i].iter().zip(&r[i]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / w;
+    for ((exact, rk4), w) in out.forces_n.iter().zip(&r).zip(sim.static_loads_n()) {
+        let d = exact.iter().zip(rk4).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / w;
         worst = worst.max(d);
-        assert!(out.forces_n[i].iter().all(|f| *f >= 0.0 && f.is_finite()));
+        assert!(exact.iter().all(|f| *f >= 0.0 && f.is_finite()));
     }
     println!("lift-off bump: {st:?}; max |exact − RK4|/W over axles = {worst:e}");
     assert!(worst < 1e-4, "max |exact − RK4|/W = {worst:e}");

@@ -580,7 +580,11 @@ fn broken_studies(dir: &Path) -> Vec<(String, String, &'static str)> {
         ("thickness in mm", thickness("t_mm.csv"), "thickness.thickness_file"),
         ("thickness too short", thickness("t_short.csv"), "thickness.thickness_file"),
         ("TOML syntax", r("[study]", "[study"), "line "),
-        ("vehicle: negative mass", truck(&[("mass_kg = 8000", "mass_kg = -8000")]), "fleets[0].articulated[0].model.bodies[0].mass_kg"),
+        (
+            "vehicle: negative mass",
+            truck(&[("mass_kg = 8000", "mass_kg = -8000")]),
+            "fleets[0].articulated[0].model.bodies[0].mass_kg",
+        ),
         (
             "vehicle: axle outside the body",
             truck(&[("positions_m = [0.0, 1.3]", "positions_m = [0.0, 9.5]")]),

@@ -371,7 +371,22 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
              over the mean of the aggregate force Σ w·F⁴ along the section (1: every spot loaded alike). \
              Mean [95 % CI of the mean], median [IQR], 5–95 % spread over replicates.\n"
         );
-        header(&mut o, &["L2", "fleet", "case", "force correlation", "median [IQR]", "p05 – p95", "n", "force concentration", "median [IQR]", "p05 – p95", "n"]);
+        header(
+            &mut o,
+            &[
+                "L2",
+                "fleet",
+                "case",
+                "force correlation",
+                "median [IQR]",
+                "p05 – p95",
+                "n",
+                "force concentration",
+                "median [IQR]",
+                "p05 – p95",
+                "n",
+            ],
+        );
         let f3 = |x: f64| format!("{x:.3}");
         for (g, f) in rep {
             let mut cells = vec![format!("{}", g.l2), cell(&g.fleet), case_label(&g.case)];

@@ -290,13 +290,16 @@ fn find<'a>(
     rows.iter().find(|r| r.case == case && r.output == output && r.factor == factor && r.index == index)
 }
 
-fn triple(r: Option<&SensitivityRow>) -> (f64, f64, f64) {
+/// An estimate and its 95 % confidence bounds: (value, low, high); NaN where absent.
+type Estimate = (f64, f64, f64);
+
+fn triple(r: Option<&SensitivityRow>) -> Estimate {
     r.map_or((f64::NAN, f64::NAN, f64::NAN), |r| {
         (r.value.unwrap_or(f64::NAN), r.ci_low.unwrap_or(f64::NAN), r.ci_high.unwrap_or(f64::NAN))
     })
 }
 
-fn ci(t: (f64, f64, f64)) -> String {
+fn ci(t: Estimate) -> String {
     if t.1.is_finite() {
         format!("{} [{}, {}]", g(t.0), g(t.1), g(t.2))
     } else {
@@ -399,7 +402,7 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
             );
             match &s.layout {
                 Layout::Morris(_) => {
-                    let mut t: Vec<(String, (f64, f64, f64), (f64, f64, f64), (f64, f64, f64))> = s
+                    let mut t: Vec<(String, Estimate, Estimate, Estimate)> = s
                         .factors
                         .iter()
                         .map(|f| {
@@ -425,7 +428,7 @@ pub fn write(s: &SensitivityStudy, out: &Path, rows: &[SensitivityRow], summary:
                     let _ = writeln!(md, "\n![](figures/{file})\n");
                 }
                 Layout::Sobol(_) => {
-                    let mut t: Vec<(String, (f64, f64, f64), (f64, f64, f64))> = s
+                    let mut t: Vec<(String, Estimate, Estimate)> = s
                         .factors
                         .iter()
                         .map(|f| {

@@ -385,8 +385,16 @@ fn structure_key(p: &StudyPlan) -> String {
 /// Builds one table set per distinct structure of the design (union of modulus ranges and
 /// tyres); returns the sets and each point's set index.
 pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<usize>)> {
+    /// One table set being gathered: the first design point with its structure, the union of
+    /// the points' thickness and modulus ranges, and their tyres.
+    struct Gathered {
+        first: usize,
+        thickness: (f64, f64),
+        modulus: (f64, f64),
+        tyres: Vec<Tyre>,
+    }
     let mut keys: Vec<String> = Vec::new();
-    let mut acc: Vec<(usize, (f64, f64), (f64, f64), Vec<Tyre>)> = Vec::new();
+    let mut acc: Vec<Gathered> = Vec::new();
     let mut of_point = Vec::with_capacity(s.plans.len());
     for (i, p) in s.plans.iter().enumerate() {
         let key = structure_key(p);
@@ -398,29 +406,29 @@ pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<u
             Some(k) => k,
             None => {
                 keys.push(key);
-                acc.push((i, h, e, Vec::new()));
+                acc.push(Gathered { first: i, thickness: h, modulus: e, tyres: Vec::new() });
                 keys.len() - 1
             }
         };
         let a = &mut acc[k];
-        a.1 = (a.1 .0.min(h.0), a.1 .1.max(h.1));
-        a.2 = (a.2 .0.min(e.0), a.2 .1.max(e.1));
+        a.thickness = (a.thickness.0.min(h.0), a.thickness.1.max(h.1));
+        a.modulus = (a.modulus.0.min(e.0), a.modulus.1.max(e.1));
         for t in tyres {
-            if !a.3.contains(&t) {
-                a.3.push(t);
+            if !a.tyres.contains(&t) {
+                a.tyres.push(t);
             }
         }
         of_point.push(k);
     }
     let sets = acc
         .iter()
-        .map(|(first, h, e, tyres)| {
-            let p = &s.plans[*first];
+        .map(|a| {
+            let p = &s.plans[a.first];
             StudyInfluences::build_ranges(
                 &p.base,
-                tyres,
-                *h,
-                *e,
+                &a.tyres,
+                a.thickness,
+                a.modulus,
                 p.numerics.table_thickness_nodes,
                 p.numerics.table_modulus_nodes,
             )

@@ -170,7 +170,8 @@ pub fn tractor_semitrailer_steel_friction() -> PitchPlaneVehicle {
 }
 
 /// The names [`preset`] knows.
-pub const PRESETS: &[&str] = &["tractor-semitrailer-steel", "tractor-semitrailer-air", "tractor-semitrailer-steel-friction"];
+pub const PRESETS: &[&str] =
+    &["tractor-semitrailer-steel", "tractor-semitrailer-air", "tractor-semitrailer-steel-friction"];
 
 /// A named preset: `"tractor-semitrailer-steel"`, `"tractor-semitrailer-air"` or
 /// `"tractor-semitrailer-steel-friction"`.

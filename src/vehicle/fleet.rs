@@ -68,19 +68,19 @@ impl Vehicle {
         if let Err(problem) = self.tyre.validate() {
             errors.push(Error::input(source_name, field("tyre"), problem, None));
         }
-        traffic_problems(source_name, path, self.speed_m_per_s, self.share, self.speed_range_m_per_s.as_deref(), errors);
+        traffic_problems(
+            source_name,
+            path,
+            self.speed_m_per_s,
+            self.share,
+            self.speed_range_m_per_s.as_deref(),
+            errors,
+        );
     }
 }
 
 /// Checks the speed, share and speed band of a vehicle of any kind at `path`.
-fn traffic_problems(
-    source_name: &str,
-    path: &str,
-    v: f64,
-    s: f64,
-    range: Option<&[f64]>,
-    errors: &mut Vec<Error>,
-) {
+fn traffic_problems(source_name: &str, path: &str, v: f64, s: f64, range: Option<&[f64]>, errors: &mut Vec<Error>) {
     let field = |name: &str| if path.is_empty() { name.to_owned() } else { format!("{path}.{name}") };
     if !(v.is_finite() && v > 0.0) {
         errors.push(Error::input(
@@ -186,7 +186,14 @@ impl ArticulatedVehicle {
                 None,
             ));
         }
-        traffic_problems(source_name, path, self.speed_m_per_s, self.share, self.speed_range_m_per_s.as_deref(), errors);
+        traffic_problems(
+            source_name,
+            path,
+            self.speed_m_per_s,
+            self.share,
+            self.speed_range_m_per_s.as_deref(),
+            errors,
+        );
     }
 }
 
@@ -282,8 +289,13 @@ impl Fleet {
     }
 
     /// The names [`Fleet::preset`] knows.
-    pub const PRESETS: &'static [&'static str] =
-        &["minor-road", "simplified-case", "tractor-semitrailer-steel", "tractor-semitrailer-air", "tractor-semitrailer-steel-friction"];
+    pub const PRESETS: &'static [&'static str] = &[
+        "minor-road",
+        "simplified-case",
+        "tractor-semitrailer-steel",
+        "tractor-semitrailer-air",
+        "tractor-semitrailer-steel-friction",
+    ];
 
     /// Number of vehicle types (quarter-cars and articulated).
     pub fn len(&self) -> usize {
@@ -373,7 +385,9 @@ impl Fleet {
         }
         let names: Vec<(String, &str)> = (self.vehicles.iter().enumerate())
             .map(|(i, v)| (format!("vehicles[{i}].name"), v.name.as_str()))
-            .chain(self.articulated.iter().enumerate().map(|(i, a)| (format!("articulated[{i}].name"), a.name.as_str())))
+            .chain(
+                self.articulated.iter().enumerate().map(|(i, a)| (format!("articulated[{i}].name"), a.name.as_str())),
+            )
             .collect();
         for (k, (f, name)) in names.iter().enumerate() {
             if names[..k].iter().any(|o| o.1 == *name) {

@@ -406,9 +406,10 @@ impl PitchPlaneVehicle {
                     );
                 }
             }
-            for (n, c) in
-                [("suspension_damping_ns_per_m", g.suspension_damping_ns_per_m), ("tyre_damping_ns_per_m", g.tyre_damping_ns_per_m)]
-            {
+            for (n, c) in [
+                ("suspension_damping_ns_per_m", g.suspension_damping_ns_per_m),
+                ("tyre_damping_ns_per_m", g.tyre_damping_ns_per_m),
+            ] {
                 if !(c.is_finite() && c >= 0.0) {
                     push(gf(n), format!("must be a finite number ≥ 0, got {c}"), None);
                 }
@@ -558,7 +559,11 @@ impl PitchPlaneVehicle {
                 }
             }
             if let Some(law) = g_.friction.filter(|f| f.coulomb_force_n > 0.0) {
-                friction.extend((0..na_g).map(|k| FrictionElement { axle: ai + k, deflection: deflection(k, 1.0), law }));
+                friction.extend((0..na_g).map(|k| FrictionElement {
+                    axle: ai + k,
+                    deflection: deflection(k, 1.0),
+                    law,
+                }));
             }
             for k in 0..na_g {
                 let ax = &axles[ai + k];

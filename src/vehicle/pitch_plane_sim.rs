@@ -246,7 +246,8 @@ impl PitchPlaneSim {
             return self;
         }
         let n = self.n;
-        let rows = |m: &DMatrix<f64>| (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m[(i, j)]).collect();
+        let rows =
+            |m: &DMatrix<f64>| (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).map(|(i, j)| m[(i, j)]).collect();
         let (mut k, mut c) = (self.asm.stiffness.clone(), self.asm.damping.clone());
         for (i, &d) in self.dof.iter().enumerate() {
             k[(d, d)] -= self.kt[i];
@@ -731,7 +732,11 @@ impl PitchPlaneSim {
         for a in 0..self.na {
             let d = self.dof[a];
             let delta = self.tyre_deflection(a, q, yt);
-            g[d] += if delta > 0.0 { self.kt[a] * (yt[a] - q[d]) + self.ct[a] * (s[a] - v[d]) } else { -self.static_load[a] };
+            g[d] += if delta > 0.0 {
+                self.kt[a] * (yt[a] - q[d]) + self.ct[a] * (s[a] - v[d])
+            } else {
+                -self.static_load[a]
+            };
         }
         out[..n].copy_from_slice(v);
         for i in 0..n {
@@ -864,8 +869,11 @@ mod tests {
         // Oracle: `dot` of each row on its own (the order every map application used before
         // rows were interleaved), for lengths with and without a tail.
         for len in [1usize, 3, 4, 7, 16, 27] {
-            let rows: Vec<Vec<f64>> =
-                (0..4).map(|r| (0..len).map(|k| ((k * 7 + r * 3) as f64 * 0.37).sin() * 10f64.powi((k % 5) as i32 - 2)).collect()).collect();
+            let rows: Vec<Vec<f64>> = (0..4)
+                .map(|r| {
+                    (0..len).map(|k| ((k * 7 + r * 3) as f64 * 0.37).sin() * 10f64.powi((k % 5) as i32 - 2)).collect()
+                })
+                .collect();
             let v: Vec<f64> = (0..len).map(|k| (k as f64 * 1.3).cos() - 0.2).collect();
             let interleaved: Vec<[f64; 4]> = (0..len).map(|k| std::array::from_fn(|r| rows[r][k])).collect();
             let got = dot4(&interleaved, &v);
