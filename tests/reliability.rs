@@ -664,6 +664,26 @@ fn every_kind_of_broken_study_is_rejected_with_its_field_path_and_writes_nothing
 }
 
 #[test]
+fn a_missing_study_file_is_named_with_where_studies_are_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let study = tmp.path().join("no-such-study.toml");
+    let out = tmp.path().join("out");
+    for args in [
+        vec!["plan", s(&study)],
+        vec!["run", s(&study), "--out", s(&out), "--no-report"],
+        vec!["simulate", s(&study), "--out", s(&out)],
+        vec!["regress", s(&study), "--baseline", s(tmp.path())],
+    ] {
+        let o = wlppm(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(s(&study)) && e.contains("no such study file"), "{args:?}: {e}");
+        assert!(e.contains("studies/minor_road.toml"), "{args:?}: the fix names a shipped study: {e}");
+        assert!(!out.exists(), "{args:?} wrote something");
+    }
+}
+
+#[test]
 fn bad_flags_and_foreign_directories_write_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("out");

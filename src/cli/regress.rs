@@ -84,7 +84,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
             "only applies with --bless (a comparison uses the baseline's pass points)".to_owned(),
         ));
     }
-    let bytes = std::fs::read(&args.study).with_context(|| format!("reading {}", args.study.display()))?;
+    let bytes = spec::read_study_file(&args.study)?;
     let plan = spec::load(&args.study)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results").join(format!("regress-{}", plan.name)));
     let correction = if args.correction == "bh" { Correction::Bh } else { Correction::Holm };

@@ -54,7 +54,7 @@ pub fn list_factors() -> anyhow::Result<i32> {
 }
 
 fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
-    let bytes = std::fs::read(path).map_err(|e| wlppm::Error::io(path, e))?;
+    let bytes = wlppm::study::spec::read_study_file(path)?;
     let Ok(text) = std::str::from_utf8(&bytes) else { return Ok(None) };
     if !sens::is_sensitivity(text, path) {
         return Ok(None);

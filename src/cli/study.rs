@@ -113,7 +113,7 @@ pub struct MergeArgs {
 /// Reads and validates a study file. Several problems are printed one per line (each names the
 /// file, the field, the problem and the fix) and summarised in the returned error.
 fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
-    let bytes = std::fs::read(path).map_err(|e| wlppm::Error::io(path, e))?;
+    let bytes = spec::read_study_file(path)?;
     study_from_bytes(bytes, path)
 }
 

@@ -647,11 +647,27 @@ fn flatten(e: Error, out: &mut Vec<Error>) {
 /// Reads, parses and validates a study file (TOML, or JSON when the name ends in `.json`),
 /// reporting every structural and semantic problem at once (see the module doc).
 pub fn load(path: &Path) -> Result<StudyPlan> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = read_study_file(path)?;
     let text = String::from_utf8(bytes).map_err(|_| {
         Error::input(path.display().to_string(), "(file)", "is not UTF-8 text", Some("save the study file as UTF-8"))
     })?;
     from_text(&text, path)
+}
+
+/// The bytes of a study file; a missing one is an input error that says where studies are.
+pub fn read_study_file(path: &Path) -> Result<Vec<u8>> {
+    std::fs::read(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            Error::input(
+                path.display().to_string(),
+                "(file)",
+                "no such study file",
+                Some("check the path (relative to the current directory); the shipped studies are in studies/, e.g. studies/minor_road.toml"),
+            )
+        } else {
+            Error::io(path, e)
+        }
+    })
 }
 
 /// Parses and validates study-file text, reporting every problem at once. `path` names the
