@@ -85,7 +85,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         ));
     }
     let bytes = spec::read_study_file(&args.study)?;
-    let plan = spec::load(&args.study)?;
+    let plan = spec::from_bytes(&bytes, &args.study)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("results").join(format!("regress-{}", plan.name)));
     let correction = if args.correction == "bh" { Correction::Bh } else { Correction::Holm };
     let opts = RegressOptions {

@@ -44,7 +44,9 @@ pub struct Args {
 
 /// Runs the subcommand.
 pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
-    let plan = spec::load(&args.study)?;
+    // The bytes are kept for the study copy written beside the outputs: the very file that ran.
+    let study_bytes = spec::read_study_file(&args.study)?;
+    let plan = spec::from_bytes(&study_bytes, &args.study)?;
     let src = args.study.display().to_string();
     let pick = |what: &str, ok: bool, options: String| -> anyhow::Result<()> {
         if ok {
@@ -101,7 +103,6 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
 
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     // A copy of the study, so `wlppm report` knows the thresholds and the case definitions.
-    let study_bytes = std::fs::read(&args.study).with_context(|| format!("reading {}", args.study.display()))?;
     store::write_atomic(&args.out.join(super::study::study_copy_name(&args.study)), &study_bytes)?;
     let meta = TableMeta { study: plan.name.clone(), seed: plan.seed };
     store::write_whole(&args.out, &HistoryRow::from_history(&r.key, &outcome.history), &meta)?;

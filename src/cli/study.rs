@@ -120,15 +120,7 @@ fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
 /// Parses and validates study-file bytes; `path` names them in errors and is the base of their
 /// relative file paths.
 fn study_from_bytes(bytes: Vec<u8>, path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
-    let text = std::str::from_utf8(&bytes).map_err(|_| {
-        wlppm::Error::input(
-            path.display().to_string(),
-            "(file)",
-            "is not UTF-8 text",
-            Some("save the study file as UTF-8"),
-        )
-    })?;
-    match spec::from_text(text, path) {
+    match spec::from_bytes(&bytes, path) {
         Ok(plan) => Ok((plan, bytes)),
         Err(wlppm::Error::Inputs(problems)) => {
             for e in &problems {

@@ -647,11 +647,16 @@ fn flatten(e: Error, out: &mut Vec<Error>) {
 /// Reads, parses and validates a study file (TOML, or JSON when the name ends in `.json`),
 /// reporting every structural and semantic problem at once (see the module doc).
 pub fn load(path: &Path) -> Result<StudyPlan> {
-    let bytes = read_study_file(path)?;
-    let text = String::from_utf8(bytes).map_err(|_| {
+    from_bytes(&read_study_file(path)?, path)
+}
+
+/// [`from_text`] of a study file's bytes, which must be UTF-8 (for callers that keep the bytes,
+/// e.g. to copy the very file that was run).
+pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<StudyPlan> {
+    let text = std::str::from_utf8(bytes).map_err(|_| {
         Error::input(path.display().to_string(), "(file)", "is not UTF-8 text", Some("save the study file as UTF-8"))
     })?;
-    from_text(&text, path)
+    from_text(text, path)
 }
 
 /// The bytes of a study file; a missing one is an input error that says where studies are.
