@@ -86,7 +86,7 @@ pub fn estimate_if_sensitivity(path: &Path, threads: Option<usize>) -> anyhow::R
     println!("calibration of sensitivity study {} at design point 0 (one core):", s.name);
     let c = super::study::calibrate(base)?;
     let points = s.points() as f64;
-    let core_s = c.per_replicate_s * f64::from(base.replicates) * points;
+    let core_s = c.core_s(base.replicates) * points;
     println!(
         "estimate: {} points × {} realizations ≈ {:.3} core-hours; wall ≈ {} on {threads} thread(s), plus up to \
          {} influence-table builds (one per distinct structure, ≈ {:.1} s each)",

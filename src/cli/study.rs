@@ -144,14 +144,15 @@ pub(super) fn threads_from(arg: Option<usize>) -> Option<usize> {
 }
 
 /// `wlppm plan --estimate`: times the influence tables and one replicate of every (law, fleet),
-/// case by case, and scales the per-replicate cost to the study's replicates. Replicates differ
+/// case by case, and scales the per-replicate cost to the study's replicates (a deterministic
+/// case is run once per run, so it counts once). Replicates differ
 /// (a realization that reaches the model-validity stop early is cheaper), so the figure is an
 /// estimate of the order of ±20 %, not a promise; the calibration itself is printed.
 fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow::Result<i32> {
     let threads = threads_from(threads).unwrap_or_else(rayon::current_num_threads).max(1);
     println!("calibration of study {} (one core):", p.name);
     let c = calibrate(p)?;
-    let total_core_s = c.per_replicate_s * f64::from(p.replicates);
+    let total_core_s = c.core_s(p.replicates);
     let realizations = plan::realization_count(p);
     println!(
         "estimate: {realizations} realizations ≈ {:.3} core-hours = {:.0} core-seconds ({:.1} ms per realization \
@@ -164,8 +165,11 @@ fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow
     let shares: Vec<String> = p
         .cases
         .iter()
-        .zip(&c.per_case_s)
-        .map(|(case, s)| format!("case {} {:.0} %", case.name, 100.0 * s / c.per_replicate_s.max(1e-12)))
+        .enumerate()
+        .map(|(k, case)| {
+            let once = if c.once[k] { " (run once)" } else { "" };
+            format!("case {} {:.0} %{once}", case.name, 100.0 * c.case_core_s(k, p.replicates) / total_core_s.max(1e-12))
+        })
         .collect();
     println!("  cost by case: {}", shares.join(", "));
     Ok(EXIT_OK)
@@ -175,10 +179,26 @@ fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow
 pub(super) struct Calibration {
     /// Building the study's influence tables.
     pub tables_s: f64,
-    /// One replicate: its inputs and every case of every law and fleet.
-    pub per_replicate_s: f64,
-    /// The share of each case in `per_replicate_s` (study case order).
+    /// One replicate's random inputs.
+    pub inputs_s: f64,
+    /// Each case of one replicate, every law and fleet (study case order).
     pub per_case_s: Vec<f64>,
+    /// Per case: deterministic, so run once per run whatever the replicates
+    /// (`wlppm::study::run::SharedOutcomes`).
+    pub once: Vec<bool>,
+}
+
+impl Calibration {
+    /// Core-seconds of case `k` in a run of `replicates` replicates.
+    pub fn case_core_s(&self, k: usize, replicates: u32) -> f64 {
+        self.per_case_s[k] * if self.once[k] { 1.0 } else { f64::from(replicates) }
+    }
+
+    /// Core-seconds of a run of `replicates` replicates (the tables excepted).
+    pub fn core_s(&self, replicates: u32) -> f64 {
+        self.inputs_s * f64::from(replicates)
+            + (0..self.per_case_s.len()).map(|k| self.case_core_s(k, replicates)).sum::<f64>()
+    }
 }
 
 /// Times the influence tables and replicate 0 of every (law, fleet), case by case, printing
@@ -197,7 +217,6 @@ pub(super) fn calibrate(p: &wlppm::study::spec::StudyPlan) -> anyhow::Result<Cal
         .map_err(|e| e.to_string());
     let inputs_s = t.elapsed().as_secs_f64();
     let mut per_case = vec![0.0f64; p.cases.len()];
-    let mut per_replicate = inputs_s;
     for law in 0..p.laws.len() {
         for fleet in 0..p.fleets.len() {
             let g = (law * p.fleets.len() + fleet) as u64 * u64::from(p.replicates);
@@ -209,19 +228,19 @@ pub(super) fn calibrate(p: &wlppm::study::spec::StudyPlan) -> anyhow::Result<Cal
             for (c, r) in group.realizations.iter().enumerate() {
                 let one = plan::Group { realizations: vec![r.clone()], ..group.clone() };
                 let t = Instant::now();
-                let out = runner::run_group_with(p, &one, &influences, 0, &inputs);
+                let out = runner::run_group_with(p, &one, &influences, &runner::SharedOutcomes::none(), 0, &inputs);
                 let secs = t.elapsed().as_secs_f64();
                 if let Some((id, msg)) = out.failed.first() {
                     anyhow::bail!("the calibration realization {id} failed: {msg}");
                 }
                 per_case[c] += secs;
-                per_replicate += secs;
                 line.push_str(&format!("{} case {} {:.3} s", if c == 0 { "" } else { "," }, r.key.case, secs));
             }
             println!("{line}");
         }
     }
-    Ok(Calibration { tables_s, per_replicate_s: per_replicate, per_case_s: per_case })
+    let once = p.cases.iter().map(|c| c.is_deterministic()).collect();
+    Ok(Calibration { tables_s, inputs_s, per_case_s: per_case, once })
 }
 
 /// `93 s`, `12.5 min`, `3.2 h`.

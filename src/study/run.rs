@@ -56,7 +56,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 use rayon::prelude::*;
 
@@ -157,27 +157,80 @@ impl GroupOutput {
 /// The rows of one finished realization.
 type RealizationRows = (RealizationRow, Vec<SeriesRow>, Vec<HistoryRow>, Vec<ThicknessRow>, Vec<ProfileRow>);
 
+/// The outcomes of a run's deterministic instances, shared by the replicates.
+///
+/// A case without random input ([`crate::study::spec::CaseDef::is_deterministic`], the paper's
+/// case 0) is the same instance in every replicate of one law and fleet. It is run once per run
+/// (or shard), by whichever worker needs it first, and every replicate builds its rows from that
+/// outcome: the same numbers as running it again, so the same bytes, at a hundredth of the cost
+/// in a 100-replicate study. An instance that fails gives every replicate its message, as
+/// running each would; a panic is not kept, so each replicate reports its own.
+#[derive(Debug, Default)]
+pub struct SharedOutcomes {
+    /// By (law, fleet, case); the outcome has the study's snapshots, whatever the replicate.
+    cells: std::collections::HashMap<(usize, usize, usize), OnceLock<std::result::Result<Outcome, String>>>,
+}
+
+impl SharedOutcomes {
+    /// One empty cell per deterministic (law, fleet, case) of `plan`.
+    pub fn for_plan(plan: &StudyPlan) -> Self {
+        let mut cells = std::collections::HashMap::new();
+        for (c, case) in plan.cases.iter().enumerate() {
+            if case.is_deterministic() {
+                for law in 0..plan.laws.len() {
+                    for fleet in 0..plan.fleets.len() {
+                        cells.insert((law, fleet, c), OnceLock::new());
+                    }
+                }
+            }
+        }
+        SharedOutcomes { cells }
+    }
+
+    /// None: run nothing once for all (every realization computes its own outcome).
+    pub fn none() -> Self {
+        SharedOutcomes::default()
+    }
+
+    fn cell(&self, r: &Realization) -> Option<&OnceLock<std::result::Result<Outcome, String>>> {
+        self.cells.get(&(r.law, r.fleet, r.case))
+    }
+}
+
 /// Runs one realization and builds its rows; a panic anywhere in it becomes its error.
 fn run_one(
     plan: &StudyPlan,
     r: &Realization,
     rep: &plan::ReplicateInputs,
     influences: &dyn InfluenceSource,
+    shared: &SharedOutcomes,
     snapshots: bool,
-) -> Result<RealizationRows> {
+) -> std::result::Result<RealizationRows, String> {
     let id = r.key.id();
-    guarded(
+    let rows = guarded(
         || format!("realization {id}"),
-        || {
+        || -> Result<std::result::Result<RealizationRows, String>> {
             if std::env::var(INJECT_FAILURE_ENV).is_ok_and(|v| v == id) {
                 panic!("failure injected by {INJECT_FAILURE_ENV}");
             }
             let mut config = plan::instance_config(plan, r);
-            if !snapshots {
-                config.snapshot_passes.clear();
-            }
             let inputs = plan::case_inputs(plan, &plan.cases[r.case], rep);
-            let outcome = run_instance(&config, &inputs, influences)?;
+            let computed;
+            let outcome = match shared.cell(r) {
+                Some(cell) => {
+                    match cell.get_or_init(|| run_instance(&config, &inputs, influences).map_err(|e| e.to_string())) {
+                        Ok(o) => o,
+                        Err(msg) => return Ok(Err(msg.clone())),
+                    }
+                }
+                None => {
+                    if !snapshots {
+                        config.snapshot_passes.clear();
+                    }
+                    computed = run_instance(&config, &inputs, influences)?;
+                    &computed
+                }
+            };
             let row = RealizationRow::finished(
                 &r.key,
                 r.surface_seed,
@@ -187,15 +240,16 @@ fn run_one(
                 outcome.repeatability.as_ref(),
             )?;
             let keep = plan.histories.keeps(r.key.replicate);
-            Ok((
+            Ok(Ok((
                 row,
                 SeriesRow::from_history(&r.key, &outcome.history),
                 if keep { HistoryRow::from_history(&r.key, &outcome.history) } else { Vec::new() },
                 if keep { thickness_rows(plan, &r.key, &inputs)? } else { Vec::new() },
-                profile_rows(plan, &r.key, &outcome)?,
-            ))
+                if snapshots { profile_rows(plan, &r.key, outcome)? } else { Vec::new() },
+            )))
         },
-    )
+    );
+    rows.map_err(|e| e.to_string())?
 }
 
 /// Runs every realization of a group (deterministic: depends only on the plan and the group).
@@ -207,7 +261,7 @@ pub fn run_group(
     profile_replicates: u32,
 ) -> GroupOutput {
     let rep = group_inputs(plan, None, group);
-    run_group_with(plan, group, influences, profile_replicates, &rep)
+    run_group_with(plan, group, influences, &SharedOutcomes::for_plan(plan), profile_replicates, &rep)
 }
 
 /// The random inputs of a group's replicate, from the study's [`plan::InputSynthesis`] when
@@ -234,6 +288,7 @@ pub fn run_group_with(
     plan: &StudyPlan,
     group: &Group,
     influences: &dyn InfluenceSource,
+    shared: &SharedOutcomes,
     profile_replicates: u32,
     rep: &std::result::Result<plan::ReplicateInputs, String>,
 ) -> GroupOutput {
@@ -241,7 +296,7 @@ pub fn run_group_with(
     let snapshots = group.replicate < profile_replicates;
     for r in &group.realizations {
         let result = match rep {
-            Ok(rep) => run_one(plan, r, rep, influences, snapshots).map_err(|e| e.to_string()),
+            Ok(rep) => run_one(plan, r, rep, influences, shared, snapshots),
             Err(msg) => Err(msg.clone()),
         };
         match result {
@@ -602,6 +657,7 @@ pub fn run_study(
     // used by every law and fleet. Each chunk is still written on its own. If planning fails,
     // every group generates its own inputs (and records the error as before).
     let synthesis = plan::InputSynthesis::new(plan).ok();
+    let shared = SharedOutcomes::for_plan(plan);
     let mut units: Vec<Vec<Chunk>> = Vec::new();
     {
         let mut by_block: std::collections::BTreeMap<u64, usize> = std::collections::BTreeMap::new();
@@ -623,7 +679,7 @@ pub fn run_study(
                 for (chunk, out) in unit.iter().zip(outputs.iter_mut()) {
                     let group = plan::group(plan, chunk.groups.start + k);
                     let rep = rep.get_or_insert_with(|| group_inputs(plan, synthesis.as_ref(), &group));
-                    out.append(run_group_with(plan, &group, influences, opts.profile_replicates, rep));
+                    out.append(run_group_with(plan, &group, influences, &shared, opts.profile_replicates, rep));
                 }
             }
             for (chunk, out) in unit.iter().zip(outputs) {
@@ -834,6 +890,70 @@ mod tests {
         }
         fn max_len(&self) -> usize {
             self.inner.max_len()
+        }
+    }
+
+    /// Counts the influence functions asked for, and fails for the nominal thickness when told to
+    /// (so the deterministic case 0 fails).
+    struct Counting<'a> {
+        inner: &'a StudyInfluences,
+        calls: std::sync::atomic::AtomicUsize,
+        fail_nominal_m: Option<f64>,
+    }
+
+    impl InfluenceSource for Counting<'_> {
+        fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+            self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if self.fail_nominal_m.is_some_and(|h| (h - h_m).abs() < 1e-12) {
+                return Err(Error::numerical("test influence source", format!("no functions for h = {h_m} m")));
+            }
+            self.inner.influence(tyre, h_m, e_mpa, out)
+        }
+        fn dx_m(&self) -> f64 {
+            self.inner.dx_m()
+        }
+        fn max_len(&self) -> usize {
+            self.inner.max_len()
+        }
+    }
+
+    /// The deterministic case 0 is computed once for all replicates of a law and fleet, and
+    /// every replicate's rows — with snapshots for replicate 0, without for the others, and a
+    /// failure's message — are what computing it for that replicate gives.
+    #[test]
+    fn a_deterministic_case_runs_once_and_every_replicate_gets_the_rows_it_would_compute() {
+        let plan = spec::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/smoke.toml")).unwrap();
+        assert!(plan.cases[0].is_deterministic() && plan.cases[1..].iter().all(|c| !c.is_deterministic()));
+        assert!(plan.replicates >= 3 && !plan.base.snapshot_passes.is_empty());
+        let inner = StudyInfluences::for_plan(&plan).unwrap();
+        let case0 = |g: &Group| Group { realizations: vec![g.realizations[0].clone()], ..g.clone() };
+        let rows = |o: &GroupOutput| {
+            format!("{:?}", (&o.realizations, &o.series, &o.histories, &o.thickness, &o.profiles, &o.failed))
+        };
+        for fail in [None, Some(plan.base.asphalt.thickness_m)] {
+            let source = Counting { inner: &inner, calls: 0.into(), fail_nominal_m: fail };
+            let calls = || source.calls.swap(0, std::sync::atomic::Ordering::Relaxed);
+            let shared = SharedOutcomes::for_plan(&plan);
+            let mut direct_calls = 0;
+            for g in 0..u64::from(plan.replicates) {
+                let group = plan::group(&plan, g);
+                let rep = group_inputs(&plan, None, &group);
+                let one = case0(&group);
+                let alone = run_group_with(&plan, &one, &source, &SharedOutcomes::none(), 1, &rep);
+                direct_calls = calls();
+                assert!(direct_calls > 0);
+                let first = run_group_with(&plan, &one, &source, &shared, 1, &rep);
+                assert_eq!(calls(), if g == 0 { direct_calls } else { 0 }, "replicate {g}: case 0 is computed once");
+                assert_eq!(rows(&first), rows(&alone), "replicate {g}, failing {fail:?}");
+                assert_eq!(alone.profiles.is_empty(), g > 0 || fail.is_some(), "snapshots for replicate 0 only");
+                assert_eq!(alone.failed.len(), usize::from(fail.is_some()));
+                // The whole group: the other cases are computed as before.
+                let all = run_group_with(&plan, &group, &source, &shared, 1, &rep);
+                calls();
+                let all_alone = run_group_with(&plan, &group, &source, &SharedOutcomes::none(), 1, &rep);
+                assert_eq!(rows(&all), rows(&all_alone), "replicate {g}, failing {fail:?}");
+            }
+            assert!(direct_calls > 0);
         }
     }
 

@@ -417,6 +417,12 @@ impl CaseDef {
         };
         Some(CaseDef { name: name.into(), profile, thickness, loads, modulus_feedback: None })
     }
+
+    /// True when the case has no random input (a smooth road and the nominal thickness, as the
+    /// paper's case 0): every replicate of one law and fleet is then the same instance.
+    pub fn is_deterministic(&self) -> bool {
+        self.profile == ProfileKind::Smooth && self.thickness == ThicknessKind::Uniform
+    }
 }
 
 /// `[cases]`: the paper's cases by name and/or custom ones.
