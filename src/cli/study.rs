@@ -168,7 +168,11 @@ fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow
         .enumerate()
         .map(|(k, case)| {
             let once = if c.once[k] { " (run once)" } else { "" };
-            format!("case {} {:.0} %{once}", case.name, 100.0 * c.case_core_s(k, p.replicates) / total_core_s.max(1e-12))
+            format!(
+                "case {} {:.0} %{once}",
+                case.name,
+                100.0 * c.case_core_s(k, p.replicates) / total_core_s.max(1e-12)
+            )
         })
         .collect();
     println!("  cost by case: {}", shares.join(", "));
