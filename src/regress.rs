@@ -153,7 +153,7 @@ use crate::aggregate::{student_t_cdf, value_at_horizon};
 use crate::store::column::table;
 use crate::store::{self, FileRecord, RealizationRow, ReplicateMetricsRow, SeriesRow, TableMeta};
 use crate::study::influences::StudyInfluences;
-use crate::study::run::{open_out_dir, run_study, RunOptions};
+use crate::study::run::{open_out_dir, run_study, with_threads, RunOptions};
 use crate::study::spec::StudyPlan;
 use crate::{Error, Result};
 
@@ -610,7 +610,7 @@ pub fn run_sample(
     threads: Option<usize>,
     pass_points: Vec<f64>,
 ) -> Result<Sample> {
-    let influences = StudyInfluences::for_plan(plan)?;
+    let influences = with_threads(threads, || StudyInfluences::for_plan(plan))??;
     let opts =
         RunOptions { out_dir: out_dir.to_path_buf(), threads, shard: None, resume: false, profile_replicates: 0 };
     let lock = open_out_dir(plan, study_bytes, &opts)?;

@@ -500,7 +500,7 @@ pub fn run(
 ) -> Result<SensitivityReport> {
     check_out(s, out, threads, shard, resume)?;
     let t0 = Instant::now();
-    let (sets, of_point) = build_tables(s)?;
+    let (sets, of_point) = runner::with_threads(threads, || build_tables(s))??;
     let table_s = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let t1 = Instant::now();

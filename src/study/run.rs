@@ -704,14 +704,7 @@ pub fn run_study(
             Ok(())
         })
     };
-    let result = match opts.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| Error::numerical("thread pool", e.to_string()))?
-            .install(work),
-        None => work(),
-    };
+    let result = with_threads(opts.threads, work)?;
     let (mut manifest, dirty, _) = manifest.into_inner().unwrap_or_else(|e| e.into_inner());
     if dirty {
         // Whatever happened, record the chunks that are in place (a resume then keeps them).
@@ -739,6 +732,20 @@ pub fn run_study(
     manifest.updated_unix_s = now_unix_s();
     manifest.save(&manifest_path)?;
     Ok(report)
+}
+
+/// Runs `f` on a pool of `threads` workers (`None`: the current pool, all cores by default).
+/// Every parallel stage of a run goes through it — the influence tables as well as the
+/// realizations — so a job given one core (`--threads 1`, `SLURM_CPUS_PER_TASK=1`) uses one.
+pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+    match threads {
+        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| Error::numerical("thread pool", e.to_string()))?
+            .install(f)),
+        None => Ok(f()),
+    }
 }
 
 /// Streams every finished chunk's `series` and `realizations` parts, in chunk order, through
@@ -891,6 +898,17 @@ mod tests {
         fn max_len(&self) -> usize {
             self.inner.max_len()
         }
+    }
+
+    /// `with_threads` runs its closure on exactly the pool asked for (the influence tables of a
+    /// `--threads 1` run are built on one thread), and on the current pool without a count.
+    #[test]
+    fn with_threads_runs_on_the_pool_asked_for() {
+        for n in [1, 3] {
+            assert_eq!(with_threads(Some(n), rayon::current_num_threads).unwrap(), n);
+        }
+        let current = rayon::current_num_threads();
+        assert_eq!(with_threads(None, rayon::current_num_threads).unwrap(), current);
     }
 
     /// Counts the influence functions asked for, and fails for the nominal thickness when told to
