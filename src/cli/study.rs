@@ -454,8 +454,8 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     warn_if_other_study_file(&p, &bytes, &out, args.resume, v);
 
     let t0 = Instant::now();
-    let influences =
-        runner::with_threads(opts.threads, || StudyInfluences::for_plan(&p))?.context("building the influence tables")?;
+    let influences = runner::with_threads(opts.threads, || StudyInfluences::for_plan(&p))?
+        .context("building the influence tables")?;
     if v == Verbosity::Verbose {
         eprintln!("influence tables built in {:.2} s", t0.elapsed().as_secs_f64());
     }

@@ -873,18 +873,20 @@ mod tests {
     use crate::study::spec;
     use crate::vehicle::Tyre;
 
-    /// Influence functions that go wrong for every thickness but the nominal one (so the cases
-    /// with random thickness hit it and the uniform ones do not): an error, or NaN values.
+    /// The study's influence functions, gone wrong for the thicknesses `faulty(h)` picks (an
+    /// error, or NaN strains), counting the calls.
     struct Faulty<'a> {
         inner: &'a StudyInfluences,
-        nominal_m: f64,
+        faulty: &'a (dyn Fn(f64) -> bool + Sync),
         nan: bool,
+        calls: std::sync::atomic::AtomicUsize,
     }
 
     impl InfluenceSource for Faulty<'_> {
         fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+            self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             self.inner.influence(tyre, h_m, e_mpa, out)?;
-            if (h_m - self.nominal_m).abs() > 1e-12 {
+            if (self.faulty)(h_m) {
                 if !self.nan {
                     return Err(Error::numerical("test influence source", format!("no functions for h = {h_m} m")));
                 }
@@ -911,30 +913,6 @@ mod tests {
         assert_eq!(with_threads(None, rayon::current_num_threads).unwrap(), current);
     }
 
-    /// Counts the influence functions asked for, and fails for the nominal thickness when told to
-    /// (so the deterministic case 0 fails).
-    struct Counting<'a> {
-        inner: &'a StudyInfluences,
-        calls: std::sync::atomic::AtomicUsize,
-        fail_nominal_m: Option<f64>,
-    }
-
-    impl InfluenceSource for Counting<'_> {
-        fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
-            self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            if self.fail_nominal_m.is_some_and(|h| (h - h_m).abs() < 1e-12) {
-                return Err(Error::numerical("test influence source", format!("no functions for h = {h_m} m")));
-            }
-            self.inner.influence(tyre, h_m, e_mpa, out)
-        }
-        fn dx_m(&self) -> f64 {
-            self.inner.dx_m()
-        }
-        fn max_len(&self) -> usize {
-            self.inner.max_len()
-        }
-    }
-
     /// The deterministic case 0 is computed once for all replicates of a law and fleet, and
     /// every replicate's rows — with snapshots for replicate 0, without for the others, and a
     /// failure's message — are what computing it for that replicate gives.
@@ -949,7 +927,9 @@ mod tests {
             format!("{:?}", (&o.realizations, &o.series, &o.histories, &o.thickness, &o.profiles, &o.failed))
         };
         for fail in [None, Some(plan.base.asphalt.thickness_m)] {
-            let source = Counting { inner: &inner, calls: 0.into(), fail_nominal_m: fail };
+            // With `fail`, the nominal thickness fails, so case 0 does.
+            let faulty = |h: f64| fail.is_some_and(|f| (f - h).abs() < 1e-12);
+            let source = Faulty { inner: &inner, faulty: &faulty, nan: false, calls: 0.into() };
             let calls = || source.calls.swap(0, std::sync::atomic::Ordering::Relaxed);
             let shared = SharedOutcomes::for_plan(&plan);
             let mut direct_calls = 0;
@@ -985,7 +965,10 @@ mod tests {
         let clean = run_group(&plan, &group, &inner, 0);
         assert!(clean.failed.is_empty());
         for nan in [false, true] {
-            let source = Faulty { inner: &inner, nominal_m: plan.base.asphalt.thickness_m, nan };
+            // Every thickness but the nominal one: the cases with random thickness fail.
+            let nominal_m = plan.base.asphalt.thickness_m;
+            let faulty = |h: f64| (h - nominal_m).abs() > 1e-12;
+            let source = Faulty { inner: &inner, faulty: &faulty, nan, calls: 0.into() };
             let out = run_group(&plan, &group, &source, 0);
             let status: Vec<(&str, &str)> =
                 out.realizations.iter().map(|r| (r.case.as_str(), r.status.as_str())).collect();
