@@ -982,5 +982,15 @@ fn plan_estimate_prints_core_hours_and_writes_nothing() {
     let line = out.lines().find(|l| l.starts_with("estimate: 24 realizations ≈ ")).unwrap_or_else(|| panic!("{out}"));
     assert!(line.contains("core-hours") && line.contains("on 2 thread(s)"), "{line}");
     assert_eq!(out.lines().filter(|l| l.starts_with("  replicate 0, L2 = ")).count(), 2, "{out}");
+    // The shares of the cases (case 0, without random input, counted once) and of the inputs
+    // add up to the whole (each rounded to 1 %).
+    let costs = out.lines().find(|l| l.starts_with("  cost by case: ")).unwrap_or_else(|| panic!("{out}"));
+    assert!(costs.contains("case 0 ") && costs.contains("% (run once), case 1 "), "{costs}");
+    let shares: f64 = costs
+        .split(|c: char| c == ',' || c == ';')
+        .filter_map(|p| p.trim_end_matches(" (run once)").trim().strip_suffix(" %"))
+        .map(|p| p.rsplit(' ').next().unwrap().parse::<f64>().unwrap())
+        .sum();
+    assert!((shares - 100.0).abs() <= 3.0, "{costs}: {shares}");
     assert!(std::fs::read_dir(tmp.path()).unwrap().next().is_none(), "plan --estimate wrote files");
 }

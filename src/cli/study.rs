@@ -175,7 +175,8 @@ fn estimate(p: &wlppm::study::spec::StudyPlan, threads: Option<usize>) -> anyhow
             )
         })
         .collect();
-    println!("  cost by case: {}", shares.join(", "));
+    let inputs = 100.0 * c.inputs_s * f64::from(p.replicates) / total_core_s.max(1e-12);
+    println!("  cost by case: {}; the replicates' random inputs {inputs:.0} %", shares.join(", "));
     Ok(EXIT_OK)
 }
 
