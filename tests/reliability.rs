@@ -987,7 +987,7 @@ fn plan_estimate_prints_core_hours_and_writes_nothing() {
     let costs = out.lines().find(|l| l.starts_with("  cost by case: ")).unwrap_or_else(|| panic!("{out}"));
     assert!(costs.contains("case 0 ") && costs.contains("% (run once), case 1 "), "{costs}");
     let shares: f64 = costs
-        .split(|c: char| c == ',' || c == ';')
+        .split([',', ';'])
         .filter_map(|p| p.trim_end_matches(" (run once)").trim().strip_suffix(" %"))
         .map(|p| p.rsplit(' ').next().unwrap().parse::<f64>().unwrap())
         .sum();

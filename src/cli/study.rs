@@ -233,7 +233,7 @@ pub(super) fn calibrate(p: &wlppm::study::spec::StudyPlan) -> anyhow::Result<Cal
             for (c, r) in group.realizations.iter().enumerate() {
                 let one = plan::Group { realizations: vec![r.clone()], ..group.clone() };
                 let t = Instant::now();
-                let out = runner::run_group_with(p, &one, &influences, &runner::SharedOutcomes::none(), 0, &inputs);
+                let out = runner::run_group_with(p, &one, &influences, &runner::SharedOutcomes::default(), 0, &inputs);
                 let secs = t.elapsed().as_secs_f64();
                 if let Some((id, msg)) = out.failed.first() {
                     anyhow::bail!("the calibration realization {id} failed: {msg}");

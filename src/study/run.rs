@@ -165,6 +165,7 @@ type RealizationRows = (RealizationRow, Vec<SeriesRow>, Vec<HistoryRow>, Vec<Thi
 /// outcome: the same numbers as running it again, so the same bytes, at a hundredth of the cost
 /// in a 100-replicate study. An instance that fails gives every replicate its message, as
 /// running each would; a panic is not kept, so each replicate reports its own.
+/// `SharedOutcomes::default()` shares nothing: every realization computes its own outcome.
 #[derive(Debug, Default)]
 pub struct SharedOutcomes {
     /// By (law, fleet, case); the outcome has the study's snapshots, whatever the replicate.
@@ -185,11 +186,6 @@ impl SharedOutcomes {
             }
         }
         SharedOutcomes { cells }
-    }
-
-    /// None: run nothing once for all (every realization computes its own outcome).
-    pub fn none() -> Self {
-        SharedOutcomes::default()
     }
 
     fn cell(&self, r: &Realization) -> Option<&OnceLock<std::result::Result<Outcome, String>>> {
@@ -937,7 +933,7 @@ mod tests {
                 let group = plan::group(&plan, g);
                 let rep = group_inputs(&plan, None, &group);
                 let one = case0(&group);
-                let alone = run_group_with(&plan, &one, &source, &SharedOutcomes::none(), 1, &rep);
+                let alone = run_group_with(&plan, &one, &source, &SharedOutcomes::default(), 1, &rep);
                 direct_calls = calls();
                 assert!(direct_calls > 0);
                 let first = run_group_with(&plan, &one, &source, &shared, 1, &rep);
@@ -948,7 +944,7 @@ mod tests {
                 // The whole group: the other cases are computed as before.
                 let all = run_group_with(&plan, &group, &source, &shared, 1, &rep);
                 calls();
-                let all_alone = run_group_with(&plan, &group, &source, &SharedOutcomes::none(), 1, &rep);
+                let all_alone = run_group_with(&plan, &group, &source, &SharedOutcomes::default(), 1, &rep);
                 assert_eq!(rows(&all), rows(&all_alone), "replicate {g}, failing {fail:?}");
             }
             assert!(direct_calls > 0);
