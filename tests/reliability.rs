@@ -701,6 +701,10 @@ fn bad_flags_and_foreign_directories_write_nothing() {
         assert!(stderr(&o).contains(needle), "{}", stderr(&o));
         assert!(!out.exists(), "{flags:?} wrote something");
     }
+    let o = wlppm(&["simulate", s(&study), "--out", s(&out), "--threads", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--threads"), "{}", stderr(&o));
+    assert!(!out.exists(), "simulate --threads 0 wrote something");
     // A directory that is not a results directory is refused and left alone.
     let mine = tmp.path().join("mine");
     std::fs::create_dir_all(mine.join("profiles")).unwrap();
@@ -710,6 +714,24 @@ fn bad_flags_and_foreign_directories_write_nothing() {
     assert!(stderr(&o).contains("no wlppm manifest"), "{}", stderr(&o));
     assert!(mine.join("profiles").is_dir() && mine.join("notes.txt").exists());
     assert_eq!(std::fs::read_dir(&mine).unwrap().count(), 2);
+}
+
+/// `simulate --threads N` builds the tables on N threads and writes the same bytes.
+#[test]
+fn simulate_output_does_not_depend_on_its_threads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let files = |threads: &str| -> BTreeMap<PathBuf, Vec<u8>> {
+        let out = tmp.path().join(format!("t{threads}"));
+        let o = wlppm(&["simulate", s(&smoke()), "--case", "3", "--out", s(&out), "--threads", threads, "-q"]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        walkdir(&out)
+            .into_iter()
+            .map(|p| (p.strip_prefix(&out).unwrap().to_owned(), std::fs::read(&p).unwrap()))
+            .collect()
+    };
+    let (one, two) = (files("1"), files("2"));
+    assert!(one.len() >= 4, "{:?}", one.keys());
+    assert_eq!(one, two);
 }
 
 /// A results directory is protected: another study is refused, and `--resume` with a changed

@@ -40,6 +40,10 @@ pub struct Args {
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+    /// Threads for the influence tables, the only parallel part (default: SLURM_CPUS_PER_TASK
+    /// inside a Slurm job, else all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
 }
 
 /// Runs the subcommand.
@@ -78,6 +82,9 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     pick("fleet", fleet.is_some(), format!("{:?}", plan.fleets.iter().map(|f| &f.0).collect::<Vec<_>>()))?;
     pick("replicate", args.replicate < plan.replicates, format!("0 … {}", plan.replicates - 1))?;
     let (case, law, fleet) = (case.unwrap_or(0), law.unwrap_or(0), fleet.unwrap_or(0));
+    if args.threads == Some(0) {
+        return Err(wlppm::Error::input("command line", "--threads", "must be ≥ 1", None).into());
+    }
 
     let reps = u64::from(plan.replicates);
     let g = (law as u64 * plan.fleets.len() as u64 + fleet as u64) * reps + u64::from(args.replicate);
@@ -88,7 +95,9 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     }
 
     let t0 = std::time::Instant::now();
-    let influences = StudyInfluences::for_plan(&plan).context("building the influence tables")?;
+    let threads = super::study::threads_from(args.threads);
+    let influences =
+        runner::with_threads(threads, || StudyInfluences::for_plan(&plan))?.context("building the influence tables")?;
     if v == Verbosity::Verbose {
         eprintln!("influence tables built in {:.2} s", t0.elapsed().as_secs_f64());
     }
