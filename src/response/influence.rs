@@ -50,7 +50,7 @@
 //! to < 0.1 % of the peak, and peak responses under a dynamic force are unchanged — tested), but
 //! Σ|I| of the strains is *not* converged at 4 m, and nothing downstream should integrate them.
 
-use super::solver::{Base, FieldPoint, Layer, PlacedLoad, Quadrature, Structure, Work};
+use super::solver::{Base, BesselCache, FieldPoint, Layer, PlacedLoad, Quadrature, Structure, Work};
 use crate::vehicle::Tyre;
 use crate::{Error, Result};
 use std::f64::consts::PI;
@@ -184,11 +184,24 @@ impl InfluenceSetup {
     /// The two elastic functions (asphalt strain, subgrade compressive strain) with `na`, `ns`
     /// offsets, untruncated.
     pub fn elastic_raw(&self, h_m: f64, e_mpa: f64, na: usize, ns: usize) -> Result<(Vec<f64>, Vec<f64>, Work)> {
+        self.elastic_raw_cached(h_m, e_mpa, na, ns, None)
+    }
+
+    /// [`Self::elastic_raw`] with the Bessel values of `cache` (see [`BesselCache`]): the same
+    /// numbers; for a series of moduli at one thickness they are computed once.
+    pub fn elastic_raw_cached(
+        &self,
+        h_m: f64,
+        e_mpa: f64,
+        na: usize,
+        ns: usize,
+        cache: Option<&mut BesselCache>,
+    ) -> Result<(Vec<f64>, Vec<f64>, Work)> {
         let s = self.elastic_structure(h_m, e_mpa)?;
         let sub_layer = s.layer_count() - 1;
         let z_sub = s.top_of(sub_layer);
         let pts: Vec<FieldPoint> = self.line(na, h_m, 0).chain(self.line(ns, z_sub, sub_layer)).collect();
-        let sol = s.solve_loads(&self.unit_loads(), &pts, &self.quadrature)?;
+        let sol = s.solve_loads_cached(&self.unit_loads(), &pts, &self.quadrature, cache)?;
         let asphalt = sol.responses[..na].iter().map(|r| r.eps_xx).collect();
         let subgrade = sol.responses[na..].iter().map(|r| -r.eps_zz).collect();
         Ok((asphalt, subgrade, sol.work))

@@ -672,7 +672,12 @@ impl Structure {
     /// until only top-layer points remain in the regime where the top layer is a half-space;
     /// the rest of each of those integrals needs no layer solve, so it is finished per distinct
     /// (a, r) with panels sized for that r alone.
-    pub(crate) fn integrate(&self, items: &[Item], quad: &Quadrature) -> Result<(Vec<Raw>, Work)> {
+    pub(crate) fn integrate(
+        &self,
+        items: &[Item],
+        quad: &Quadrature,
+        mut cache: Option<&mut BesselCache>,
+    ) -> Result<(Vec<Raw>, Work)> {
         let sys = self.system();
         let h0 = self.h0();
         let mut depths: Vec<DepthInfo> = Vec::new();
@@ -710,7 +715,8 @@ impl Structure {
         let mut work = Work::default();
         let all: Vec<usize> = (0..items.len()).collect();
         let mut panels = 0usize;
-        if let Some((start, rest)) = self.sweep(&ctx, &all, 0.0, false, &mut acc, &mut work, &mut panels)? {
+        let first = cache.as_deref_mut().map(|c| c.call(0));
+        if let Some((start, rest)) = self.sweep(&ctx, &all, 0.0, false, &mut acc, &mut work, &mut panels, first)? {
             let mut groups: Vec<((f64, f64), Vec<usize>)> = Vec::new();
             for i in rest {
                 let key = (items[i].radius, items[i].r);
@@ -719,8 +725,9 @@ impl Structure {
                     None => groups.push((key, vec![i])),
                 }
             }
-            for (_, group) in groups {
-                self.sweep(&ctx, &group, start, true, &mut acc, &mut work, &mut panels)?;
+            for (g, (_, group)) in groups.into_iter().enumerate() {
+                let tail = cache.as_deref_mut().map(|c| c.call(1 + g));
+                self.sweep(&ctx, &group, start, true, &mut acc, &mut work, &mut panels, tail)?;
             }
         }
         let unsorted = acc;
@@ -780,6 +787,7 @@ impl Structure {
         acc_out: &mut [[f64; 6]],
         work: &mut Work,
         panels: &mut usize,
+        bessel: Option<&mut SweepBessel>,
     ) -> Result<Option<(f64, Vec<usize>)>> {
         let SweepContext { sys, depths, item_depth, items, quad } = *ctx;
         let h0 = self.h0();
@@ -834,6 +842,9 @@ impl Structure {
         let mut sub_panels: Vec<(f64, f64)> = Vec::new();
         let mut p0 = start;
         let mut stopped = None;
+        // Recorded Bessel values of an earlier sweep over the same distances (`BesselCache`).
+        let mut bessel = bessel.map(|b| b.for_distances(&rs, &radii));
+        let mut node = 0usize;
         loop {
             // Active sets at this panel start (cutoff 0 means "nothing to integrate").
             let active = |c: f64| c > 0.0 && p0 < c;
@@ -919,14 +930,29 @@ impl Structure {
                     for (k, &d) in kern[..n_depths].iter_mut().zip(&dlist[..n_depths]) {
                         *k = self.kernel(sys, &depths[d].kind, depths[d].surface, m, c);
                     }
-                    work.bessel += n_rs;
-                    for (b, &(r, _)) in bes[..n_rs].iter_mut().zip(&rs[..n_rs]) {
-                        let (j0, j1, j1x) = special::j0_j1_j1x(m * r);
-                        *b = [j0, j1, j1x];
+                    match bessel.as_deref_mut().and_then(|b| b.at(node, m, n_rs, n_radii)) {
+                        Some((rec_bes, rec_j1a)) => {
+                            bes[..n_rs].copy_from_slice(&rec_bes[..n_rs]);
+                            for (v, &j1) in ja[..n_radii].iter_mut().zip(rec_j1a) {
+                                *v = wt * j1;
+                            }
+                        }
+                        None => {
+                            work.bessel += n_rs;
+                            for (b, &(r, _)) in bes[..n_rs].iter_mut().zip(&rs[..n_rs]) {
+                                let (j0, j1, j1x) = special::j0_j1_j1x(m * r);
+                                *b = [j0, j1, j1x];
+                            }
+                            let j1a = |a: f64| special::j0_j1(m * a).1;
+                            for (v, &(a, _)) in ja[..n_radii].iter_mut().zip(&radii[..n_radii]) {
+                                *v = wt * j1a(a);
+                            }
+                            if let Some(b) = bessel.as_deref_mut() {
+                                b.record(node, m, &bes[..n_rs], radii[..n_radii].iter().map(|&(a, _)| j1a(a)));
+                            }
+                        }
                     }
-                    for (v, &(a, _)) in ja[..n_radii].iter_mut().zip(&radii[..n_radii]) {
-                        *v = wt * special::j0_j1(m * a).1;
-                    }
+                    node += 1;
                     for (s, &(dk, rk, ak)) in acc[..n_items].iter_mut().zip(&flat[..n_items]) {
                         let k = &kern[dk as usize];
                         let b = &bes[rk as usize];
@@ -979,7 +1005,7 @@ impl Structure {
             let z = self.check_depth(&field, p.z_m, p.layer)?;
             items.push(Item { radius: load.radius_m, r: p.r_m, depth: DepthKind::Field { layer: p.layer, z } });
         }
-        let (raw, work) = self.integrate(&items, quad)?;
+        let (raw, work) = self.integrate(&items, quad, None)?;
         let responses = raw.iter().zip(points).map(|(r, p)| self.axisymmetric(r, load.pressure_mpa, p.layer)).collect();
         Ok(Solution { responses, work })
     }
@@ -1029,6 +1055,18 @@ impl Structure {
         points: &[FieldPoint],
         quad: &Quadrature,
     ) -> Result<Solution<CartesianResponse>> {
+        self.solve_loads_cached(loads, points, quad, None)
+    }
+
+    /// [`Self::solve_loads`] reusing (and adding to) the Bessel values in `cache`: the same
+    /// numbers, computed once for a series of structures with the same layer thicknesses.
+    pub fn solve_loads_cached(
+        &self,
+        loads: &[PlacedLoad],
+        points: &[FieldPoint],
+        quad: &Quadrature,
+        cache: Option<&mut BesselCache>,
+    ) -> Result<Solution<CartesianResponse>> {
         Self::check_loads(loads)?;
         let mut items = Vec::with_capacity(points.len() * loads.len());
         let mut depth_of = Vec::with_capacity(points.len());
@@ -1051,7 +1089,7 @@ impl Structure {
                 items.push(Item { radius: l.radius_m, r, depth: depth_of[i] });
             }
         }
-        let (raw, work) = self.integrate(&items, quad)?;
+        let (raw, work) = self.integrate(&items, quad, cache)?;
         let mut responses = Vec::with_capacity(points.len());
         for (i, p) in points.iter().enumerate() {
             let mut c = CartesianResponse::default();
@@ -1108,11 +1146,72 @@ impl Structure {
                 });
             }
         }
-        let (raw, work) = self.integrate(&items, quad)?;
+        let (raw, work) = self.integrate(&items, quad, None)?;
         let responses = (0..xy.len())
             .map(|i| loads.iter().enumerate().map(|(j, l)| l.pressure_mpa * raw[i * loads.len() + j].uz).sum())
             .collect();
         Ok(Solution { responses, work })
+    }
+}
+
+/// Bessel values J0(m·r), J1(m·r), J1(m·r)/(m·r) and J1(m·a) of earlier integrations, for
+/// reuse by later ones over the same wavenumbers and distances.
+///
+/// They are ≈ 60 % of a layered-elastic solve. The wavenumbers of an integration (its panels,
+/// their widths and where each item drops out) depend only on the geometry — the distances,
+/// the load radii and the layer thicknesses — not on the moduli, so an influence table's
+/// nodes of one thickness share them across every modulus. A value is reused only where the
+/// wavenumber has the same bits and the distances are the same list, so a solve with the cache
+/// gives the same numbers as one without; anything else is computed (and recorded if new).
+#[derive(Debug, Default)]
+pub struct BesselCache {
+    sweeps: Vec<SweepBessel>,
+}
+
+impl BesselCache {
+    /// The record of sweep `call` of an integration (0 the shared sweep, then the tails).
+    fn call(&mut self, call: usize) -> &mut SweepBessel {
+        if self.sweeps.len() <= call {
+            self.sweeps.resize_with(call + 1, SweepBessel::default);
+        }
+        &mut self.sweeps[call]
+    }
+}
+
+/// One sweep's recorded values, node by node, for its distances `rs` and load radii `radii`.
+#[derive(Debug, Default)]
+struct SweepBessel {
+    rs: Vec<u64>,
+    radii: Vec<u64>,
+    /// Per quadrature node: m's bits, the values at `rs[..n]` and J1(m·a) at `radii[..k]`.
+    nodes: Vec<(u64, Vec<[f64; 3]>, Vec<f64>)>,
+}
+
+impl SweepBessel {
+    /// This record if it is for these distances; otherwise a fresh one for them.
+    fn for_distances(&mut self, rs: &[(f64, f64)], radii: &[(f64, f64)]) -> &mut Self {
+        let same = |rec: &[u64], list: &[(f64, f64)]| rec.iter().copied().eq(list.iter().map(|x| x.0.to_bits()));
+        if !(same(&self.rs, rs) && same(&self.radii, radii)) {
+            self.rs = rs.iter().map(|x| x.0.to_bits()).collect();
+            self.radii = radii.iter().map(|x| x.0.to_bits()).collect();
+            self.nodes.clear();
+        }
+        self
+    }
+
+    /// The values at node `node` if it was recorded at wavenumber `m` for at least the first
+    /// `n_rs` distances and `n_radii` radii.
+    fn at(&self, node: usize, m: f64, n_rs: usize, n_radii: usize) -> Option<(&[[f64; 3]], &[f64])> {
+        let (bits, bes, j1a) = self.nodes.get(node)?;
+        (*bits == m.to_bits() && bes.len() >= n_rs && j1a.len() >= n_radii).then(|| (&bes[..], &j1a[..n_radii]))
+    }
+
+    /// Records node `node` (kept only as the next node of a record that matched so far).
+    fn record(&mut self, node: usize, m: f64, bes: &[[f64; 3]], j1a: impl Iterator<Item = f64>) {
+        self.nodes.truncate(node);
+        if self.nodes.len() == node {
+            self.nodes.push((m.to_bits(), bes.to_vec(), j1a.collect()));
+        }
     }
 }
 
@@ -1148,6 +1247,55 @@ mod tests {
         let l = Layer { thickness_m: 0.15, modulus_mpa: e, poisson: nu };
         Structure::new(vec![l, Layer { thickness_m: 0.6, ..l }], Base::HalfSpace { modulus_mpa: e, poisson: nu })
             .unwrap()
+    }
+
+    /// The Bessel cache changes no bit: a series of moduli at one geometry, then another
+    /// thickness, then the first again (the record is replaced each time the distances or the
+    /// wavenumbers differ), each against the solve without a cache — dual loads, points in
+    /// three layers, a surface point (its own tail sweeps).
+    #[test]
+    fn bessel_cache_gives_the_bits_of_an_uncached_solve_and_evaluates_less() {
+        let structure = |h: f64, e: f64| {
+            Structure::new(
+                vec![
+                    Layer { thickness_m: h, modulus_mpa: e, poisson: 0.4 },
+                    Layer { thickness_m: 0.2, modulus_mpa: 100.0, poisson: 0.3 },
+                ],
+                Base::HalfSpace { modulus_mpa: 40.0, poisson: 0.4 },
+            )
+            .unwrap()
+        };
+        let loads: Vec<PlacedLoad> =
+            [-0.17, 0.17].iter().map(|&y| PlacedLoad { x_m: 0.0, y_m: y, radius_m: 0.11, pressure_mpa: 0.7 }).collect();
+        let points = |h: f64| -> Vec<FieldPoint> {
+            let mut p: Vec<FieldPoint> =
+                (0..12).map(|k| FieldPoint { x_m: 0.1 * k as f64, y_m: 0.0, z_m: h, layer: 0 }).collect();
+            p.extend((0..8).map(|k| FieldPoint { x_m: 0.15 * k as f64, y_m: 0.0, z_m: h + 0.2, layer: 2 }));
+            p.push(FieldPoint { x_m: 0.3, y_m: 0.0, z_m: 0.0, layer: 0 });
+            p
+        };
+        let quad = Quadrature::default();
+        let mut cache = BesselCache::default();
+        let mut evaluations = Vec::new();
+        for (h, e) in [(0.125, 3000.0), (0.125, 9000.0), (0.125, 600.0), (0.16, 3000.0), (0.125, 5000.0)] {
+            let s = structure(h, e);
+            let plain = s.solve_loads(&loads, &points(h), &quad).unwrap();
+            let cached = s.solve_loads_cached(&loads, &points(h), &quad, Some(&mut cache)).unwrap();
+            for (a, b) in plain.responses.iter().zip(&cached.responses) {
+                for (x, y) in [(a.eps_xx, b.eps_xx), (a.eps_zz, b.eps_zz), (a.u_z, b.u_z), (a.sigma_xz, b.sigma_xz)] {
+                    assert_eq!(x.to_bits(), y.to_bits(), "h {h} E {e}: {x} vs {y}");
+                }
+            }
+            assert_eq!(plain.work.wavenumbers, cached.work.wavenumbers);
+            evaluations.push((plain.work.bessel, cached.work.bessel));
+        }
+        // First solve and a new thickness evaluate everything; the same geometry again nothing.
+        let (all, _) = evaluations[0];
+        assert!(all > 0);
+        assert_eq!(evaluations[0].1, all);
+        assert_eq!((evaluations[1].1, evaluations[2].1), (0, 0), "{evaluations:?}");
+        assert_eq!(evaluations[3].1, evaluations[3].0, "{evaluations:?}");
+        assert_eq!(evaluations[4].1, all, "back at 0.125 m after 0.16 m: recorded anew");
     }
 
     /// Foster–Ahlvin / Boussinesq closed forms on the axis of a uniform circular load.

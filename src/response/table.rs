@@ -20,7 +20,7 @@
 //!   Points outside the grid are an error (widen the grid), never extrapolated.
 
 use super::influence::{decay_length, InfluenceFunctions, InfluenceSetup, ViscousMethod};
-use super::solver::Work;
+use super::solver::{BesselCache, Work};
 use crate::{Error, Result};
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -263,22 +263,29 @@ impl InfluenceTable {
             nv = nv.max(v);
             work += w;
         }
-        // Pass 2: every node at the common lengths.
+        // Pass 2: every node at the common lengths; parallel over thicknesses, each thickness's
+        // moduli in turn with one Bessel cache (their wavenumbers are the same; see
+        // `BesselCache`), so the Bessel functions are evaluated once per thickness.
         let nodes: Vec<(usize, usize)> = (0..nh).flat_map(|i| (0..ne).map(move |j| (i, j))).collect();
         type Node = (Vec<f64>, Vec<f64>, Option<Vec<f64>>, Work);
-        let results: Vec<Result<Node>> = nodes
-            .par_iter()
-            .map(|&(i, j)| {
-                let e = 10f64.powf(le[j]);
-                let (a, s, mut w) = setup.elastic_raw(h[i], e, na, ns)?;
-                let v = if by_h {
-                    None
-                } else {
-                    let (v, wv) = setup.viscous_raw(h[i], e, nv)?;
-                    w += wv;
-                    Some(v)
-                };
-                Ok((a, s, v, w))
+        let results: Vec<Result<Node>> = (0..nh)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let mut cache = BesselCache::default();
+                (0..ne)
+                    .map(|j| {
+                        let e = 10f64.powf(le[j]);
+                        let (a, s, mut w) = setup.elastic_raw_cached(h[i], e, na, ns, Some(&mut cache))?;
+                        let v = if by_h {
+                            None
+                        } else {
+                            let (v, wv) = setup.viscous_raw(h[i], e, nv)?;
+                            w += wv;
+                            Some(v)
+                        };
+                        Ok((a, s, v, w))
+                    })
+                    .collect::<Vec<_>>()
             })
             .collect();
         let viscous_by_h: Vec<Result<(Vec<f64>, Work)>> =
