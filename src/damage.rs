@@ -357,20 +357,16 @@ pub fn convolve_pair_at(force: &[f64], a: &[f64], b: &[f64], j: usize) -> (f64, 
 /// (for rainflow counting).
 pub fn response_history(force: &[f64], half: &[f64], j: usize, out: &mut Vec<f64>) {
     out.clear();
+    out.extend(response_samples(force, half, j));
+}
+
+/// The values of [`response_history`] one by one, without storing them.
+pub fn response_samples<'a>(force: &'a [f64], half: &'a [f64], j: usize) -> impl Iterator<Item = f64> + 'a {
     let n = half.len();
-    for k in (1..n).rev() {
-        if k <= j {
-            out.push(force[j - k] * half[k]);
-        }
-    }
-    if let Some(&f) = force.get(j) {
-        out.push(f * half[0]);
-    }
-    for (k, &w) in half.iter().enumerate().skip(1) {
-        if let Some(&f) = force.get(j + k) {
-            out.push(f * w);
-        }
-    }
+    let behind = (1..n).rev().filter(move |&k| k <= j).map(move |k| force[j - k] * half[k]);
+    let here = force.get(j).map(|&f| f * half[0]);
+    let ahead = half.iter().enumerate().skip(1).filter_map(move |(k, &w)| force.get(j + k).map(|&f| f * w));
+    behind.chain(here).chain(ahead)
 }
 
 /// One rainflow cycle: its range (peak − valley) and count (1 for a full, 0.5 for a half cycle).
@@ -387,12 +383,90 @@ pub struct RainflowCycle {
 /// Rainflow counting by the ASTM E1049-85 §5.4.4 four-point rule on the turning points of
 /// `history`; the residue is counted as half cycles.
 pub fn rainflow(history: &[f64], cycles: &mut Vec<RainflowCycle>) {
-    cycles.clear();
-    let mut stack: Vec<f64> = Vec::with_capacity(16);
-    let push_cycle = |cycles: &mut Vec<RainflowCycle>, a: f64, b: f64, count: f64| {
-        cycles.push(RainflowCycle { range: (a - b).abs(), mean: 0.5 * (a + b), count });
-    };
-    for p in turning_points(history) {
+    let mut r = Rainflow { cycles: std::mem::take(cycles), stack: Vec::new() };
+    r.count(history.iter().copied());
+    *cycles = r.cycles;
+}
+
+/// [`rainflow`] with its buffers kept between calls: it runs once per point, vehicle and
+/// increment under rainflow counting, so it allocates nothing, and it takes the history as a
+/// stream (see [`response_samples`]) of which it keeps only the turning points still open.
+#[derive(Debug, Clone, Default)]
+pub struct Rainflow {
+    /// The cycles of the last [`Rainflow::count`], in the order they were closed.
+    pub cycles: Vec<RainflowCycle>,
+    stack: Vec<f64>,
+}
+
+impl Rainflow {
+    /// Counts the cycles of `history` into `self.cycles`.
+    pub fn count(&mut self, history: impl IntoIterator<Item = f64>) {
+        let mut t = self.start();
+        for v in history {
+            self.push(&mut t, v);
+        }
+        self.finish(t);
+    }
+
+    /// [`Self::count`] of the response history at sample `j` ([`response_history`]): the same
+    /// values in the same order, read straight from the forces and the function.
+    pub fn count_response(&mut self, force: &[f64], half: &[f64], j: usize) {
+        let n = half.len();
+        if n == 0 || !(j + 1 >= n && j + n <= force.len()) {
+            return self.count(response_samples(force, half, j));
+        }
+        let mut t = self.start();
+        for (&f, &h) in force[j + 1 - n..j].iter().zip(half[1..].iter().rev()) {
+            self.push(&mut t, f * h);
+        }
+        for (&f, &h) in force[j..j + n].iter().zip(half) {
+            self.push(&mut t, f * h);
+        }
+        self.finish(t);
+    }
+
+    fn start(&mut self) -> Turning {
+        self.cycles.clear();
+        self.stack.clear();
+        Turning::default()
+    }
+
+    /// The next history value. The turning points (local extrema, end points included,
+    /// plateaus collapsed) go to the four-point rule as they become final: `last` may still
+    /// move on in the same direction, `before` may not.
+    #[inline(always)]
+    fn push(&mut self, t: &mut Turning, v: f64) {
+        match t.n {
+            0 => {
+                t.last = v;
+                t.n = 1;
+            }
+            1 if v != t.last => {
+                self.turning_point(t.last);
+                (t.before, t.last, t.n) = (t.last, v, 2);
+            }
+            1 => {}
+            _ if v == t.last => {}
+            _ if (t.last - t.before) * (v - t.last) > 0.0 => t.last = v, // still moving the same way
+            _ => {
+                self.turning_point(t.last);
+                (t.before, t.last) = (t.last, v);
+            }
+        }
+    }
+
+    fn finish(&mut self, t: Turning) {
+        if t.n > 0 {
+            self.turning_point(t.last);
+        }
+        for w in self.stack.windows(2) {
+            self.cycles.push(RainflowCycle::of(w[0], w[1], 0.5));
+        }
+    }
+
+    /// The four-point rule for one more turning point.
+    fn turning_point(&mut self, p: f64) {
+        let stack = &mut self.stack;
         stack.push(p);
         while stack.len() >= 3 {
             let n = stack.len();
@@ -403,46 +477,36 @@ pub fn rainflow(history: &[f64], cycles: &mut Vec<RainflowCycle>) {
             }
             if n == 3 {
                 // Y contains the starting point: half cycle, drop the first point.
-                push_cycle(cycles, stack[0], stack[1], 0.5);
+                self.cycles.push(RainflowCycle::of(stack[0], stack[1], 0.5));
                 stack.remove(0);
             } else {
-                push_cycle(cycles, stack[n - 3], stack[n - 2], 1.0);
+                self.cycles.push(RainflowCycle::of(stack[n - 3], stack[n - 2], 1.0));
                 let last = stack[n - 1];
                 stack.truncate(n - 3);
                 stack.push(last);
             }
         }
     }
-    for w in stack.windows(2) {
-        push_cycle(cycles, w[0], w[1], 0.5);
+
+    /// Σ count · `damage_per_cycle(range)` over the cycles of the last count (Eq 12).
+    pub fn damage(&self, damage_per_cycle: impl Fn(f64) -> f64) -> f64 {
+        self.cycles.iter().map(|c| c.count * damage_per_cycle(c.range)).sum()
     }
 }
 
-/// The local extrema of `x` including its end points (plateaus collapsed).
-fn turning_points(x: &[f64]) -> Vec<f64> {
-    let mut out: Vec<f64> = Vec::with_capacity(8);
-    for &v in x {
-        match out.len() {
-            0 => out.push(v),
-            1 => {
-                if v != out[0] {
-                    out.push(v)
-                }
-            }
-            n => {
-                let (a, b) = (out[n - 2], out[n - 1]);
-                if v == b {
-                    continue;
-                }
-                if (b - a) * (v - b) > 0.0 {
-                    out[n - 1] = v; // still moving the same way
-                } else {
-                    out.push(v);
-                }
-            }
-        }
+/// The state of the turning-point search of [`Rainflow`]: `n` points seen so far (0, 1 or
+/// more), the last final one and the one that may still move.
+#[derive(Debug, Clone, Copy, Default)]
+struct Turning {
+    n: u8,
+    before: f64,
+    last: f64,
+}
+
+impl RainflowCycle {
+    fn of(a: f64, b: f64, count: f64) -> Self {
+        RainflowCycle { range: (a - b).abs(), mean: 0.5 * (a + b), count }
     }
-    out
 }
 
 /// Miner damage (Eq 12) of one pass from a history under the chosen cycle counting.
@@ -452,7 +516,7 @@ pub fn miner_damage_of_history(
     history: &[f64],
     counting: CycleCounting,
     damage_per_cycle: impl Fn(f64) -> f64,
-    scratch: &mut Vec<RainflowCycle>,
+    scratch: &mut Rainflow,
 ) -> f64 {
     match counting {
         CycleCounting::Peak => {
@@ -464,8 +528,8 @@ pub fn miner_damage_of_history(
             }
         }
         CycleCounting::Rainflow => {
-            rainflow(history, scratch);
-            scratch.iter().map(|c| c.count * damage_per_cycle(c.range)).sum()
+            scratch.count(history.iter().copied());
+            scratch.damage(damage_per_cycle)
         }
     }
 }
@@ -639,6 +703,87 @@ mod tests {
         }
     }
 
+    /// The two-pass counter the streaming one replaced: turning points first, then the
+    /// four-point rule over them (the oracle of the next test).
+    fn reference_rainflow(history: &[f64]) -> Vec<RainflowCycle> {
+        let mut tp: Vec<f64> = Vec::new();
+        for &v in history {
+            match tp.len() {
+                0 => tp.push(v),
+                1 => {
+                    if v != tp[0] {
+                        tp.push(v)
+                    }
+                }
+                n => {
+                    let (a, b) = (tp[n - 2], tp[n - 1]);
+                    if v == b {
+                        continue;
+                    }
+                    if (b - a) * (v - b) > 0.0 {
+                        tp[n - 1] = v;
+                    } else {
+                        tp.push(v);
+                    }
+                }
+            }
+        }
+        let (mut cycles, mut stack) = (Vec::new(), Vec::<f64>::new());
+        let cycle = |a: f64, b: f64, count: f64| RainflowCycle { range: (a - b).abs(), mean: 0.5 * (a + b), count };
+        for p in tp {
+            stack.push(p);
+            while stack.len() >= 3 {
+                let n = stack.len();
+                if (stack[n - 1] - stack[n - 2]).abs() < (stack[n - 2] - stack[n - 3]).abs() {
+                    break;
+                }
+                if n == 3 {
+                    cycles.push(cycle(stack[0], stack[1], 0.5));
+                    stack.remove(0);
+                } else {
+                    cycles.push(cycle(stack[n - 3], stack[n - 2], 1.0));
+                    let last = stack[n - 1];
+                    stack.truncate(n - 3);
+                    stack.push(last);
+                }
+            }
+        }
+        cycles.extend(stack.windows(2).map(|w| cycle(w[0], w[1], 0.5)));
+        cycles
+    }
+
+    #[test]
+    fn streaming_rainflow_gives_the_cycles_of_the_two_pass_count() {
+        // Random histories with plateaus and repeated values; and response histories of a
+        // function with a negative tail under varying forces, at interior and end points (the
+        // direct read of `count_response` against `response_history`), cycle for cycle.
+        use rand_core::{RngCore, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
+        let mut u = move || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let mut counter = Rainflow::default();
+        let bits =
+            |c: &[RainflowCycle]| c.iter().map(|c| (c.range.to_bits(), c.mean.to_bits(), c.count)).collect::<Vec<_>>();
+        for len in [0, 1, 2, 3, 5, 40, 200] {
+            for _ in 0..20 {
+                let h: Vec<f64> = (0..len).map(|_| (8.0 * u()).floor() - 3.0).collect();
+                counter.count(h.iter().copied());
+                assert_eq!(bits(&counter.cycles), bits(&reference_rainflow(&h)), "{h:?}");
+            }
+        }
+        let half: Vec<f64> =
+            (0..25).map(|k| (-(k as f64 / 6.0).powi(2)).exp() - 0.15 * (-(k as f64) / 12.0).exp()).collect();
+        let force: Vec<f64> = (0..90).map(|i| 4e4 * (1.0 + 0.3 * (i as f64 * 0.7).sin()) * u().max(0.5)).collect();
+        let mut hist = Vec::new();
+        for j in [0, 3, 24, 25, 40, 65, 66, 89] {
+            response_history(&force, &half, j, &mut hist);
+            counter.count_response(&force, &half, j);
+            assert_eq!(bits(&counter.cycles), bits(&reference_rainflow(&hist)), "j {j}");
+            let damage = counter.damage(|e| e * e);
+            let want: f64 = reference_rainflow(&hist).iter().map(|c| c.count * (c.range * c.range)).sum();
+            assert_eq!(damage.to_bits(), want.to_bits());
+        }
+    }
+
     #[test]
     fn rainflow_matches_astm_e1049_example() {
         // ASTM E1049-85 Fig. 6 example: -2, 1, -3, 5, -1, 3, -4, 4, -2.
@@ -660,7 +805,7 @@ mod tests {
         // A zero-to-peak-to-zero pulse is two half cycles of range = peak: one full cycle.
         let hist = [0.0, 0.5, 1.0, 0.5, 0.0];
         let law = |e: f64| e * e;
-        let mut s = Vec::new();
+        let mut s = Rainflow::default();
         let peak = miner_damage_of_history(&hist, CycleCounting::Peak, law, &mut s);
         let rain = miner_damage_of_history(&hist, CycleCounting::Rainflow, law, &mut s);
         assert_relative_eq!(peak, 1.0);

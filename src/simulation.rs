@@ -50,7 +50,7 @@ use serde::{Deserialize, Serialize};
 use crate::axle_loading::{self, AxleFunction, AxleOwners};
 use crate::climate::{Climate, IncrementTemperature, HOURS_PER_MONTH};
 use crate::damage::{
-    self, CycleCounting, LevelPosition, ModulusDegradation, ModulusStepping, RainflowCycle, SubgradeRutLaw,
+    self, CycleCounting, LevelPosition, ModulusDegradation, ModulusStepping, Rainflow, SubgradeRutLaw,
 };
 use crate::history::{percentile_select, Criteria};
 use crate::materials::{Asphalt, FatigueLaw, MixDesign};
@@ -1077,7 +1077,7 @@ fn accumulate_axles(
                 &scratch.hist,
                 CycleCounting::Rainflow,
                 |e| fatigue_law.damage_per_cycle(e),
-                &mut scratch.cycles,
+                &mut scratch.rainflow,
             )
         } else {
             axle_loading::peaks_bounded(
@@ -1189,7 +1189,7 @@ type PointResponses = (f64, f64, f64);
 struct Scratch {
     a: Vec<f64>,
     hist: Vec<f64>,
-    cycles: Vec<RainflowCycle>,
+    rainflow: Rainflow,
     work: Vec<f64>,
     /// An articulated point's blended strain functions, two per tyre (see `accumulate_axles`).
     blended: Vec<Vec<f64>>,
@@ -1251,13 +1251,8 @@ fn accumulate(
                 blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own, nb);
                 &scratch.a
             };
-            damage::response_history(forces, bottom, i, &mut scratch.hist);
-            damage::miner_damage_of_history(
-                &scratch.hist,
-                CycleCounting::Rainflow,
-                |e| fatigue_law.damage_per_cycle(e),
-                &mut scratch.cycles,
-            )
+            scratch.rainflow.count_response(forces, bottom, i);
+            scratch.rainflow.damage(|e| fatigue_law.damage_per_cycle(e))
         } else {
             let nb = p_own.0.max(p_other.0);
             fatigue_law.damage_per_cycle(peak(
