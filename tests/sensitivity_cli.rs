@@ -86,6 +86,32 @@ fn bad_sensitivity_tables_are_refused_with_the_field_named_and_nothing_written()
     );
 }
 
+/// `plan --estimate` counts the table builds a run will make: one per distinct structure (here
+/// the distinct asphalt thicknesses of the design, read from `plan --json`), not one per point.
+#[test]
+fn estimate_counts_one_table_build_per_distinct_structure() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path(), MORRIS);
+    let o = wlppm(&["plan", s.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let lines = String::from_utf8_lossy(&o.stdout).into_owned();
+    let points = lines.lines().count();
+    let mut thicknesses: Vec<String> = lines
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["values"]["pavement.asphalt.thickness_mm"].to_string()
+        })
+        .collect();
+    thicknesses.sort();
+    thicknesses.dedup();
+    assert!(thicknesses.len() > 1 && thicknesses.len() < points, "{lines}");
+    let o = wlppm(&["plan", s.to_str().unwrap(), "--estimate", "--threads", "1"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains(&format!("plus {} influence-table builds", thicknesses.len())), "{text}");
+}
+
 #[test]
 fn plan_lists_factor_paths_with_unit_and_default() {
     let o = wlppm(&["plan", "--factors"]);

@@ -88,13 +88,13 @@ pub fn estimate_if_sensitivity(path: &Path, threads: Option<usize>) -> anyhow::R
     let points = s.points() as f64;
     let core_s = c.core_s(base.replicates) * points;
     println!(
-        "estimate: {} points × {} realizations ≈ {:.3} core-hours; wall ≈ {} on {threads} thread(s), plus up to \
+        "estimate: {} points × {} realizations ≈ {:.3} core-hours; wall ≈ {} on {threads} thread(s), plus \
          {} influence-table builds (one per distinct structure, ≈ {:.1} s each)",
         s.points(),
         wlppm::study::plan::realization_count(base),
         core_s / 3600.0,
         super::study::human_duration(core_s / threads as f64),
-        s.points(),
+        sens::table_sets(&s),
         c.tables_s
     );
     Ok(Some(EXIT_OK))

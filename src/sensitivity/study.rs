@@ -382,6 +382,12 @@ fn structure_key(p: &StudyPlan) -> String {
     )
 }
 
+/// How many table sets [`build_tables`] builds: the design's distinct structures.
+pub fn table_sets(s: &SensitivityStudy) -> usize {
+    let keys: std::collections::HashSet<String> = s.plans.iter().map(structure_key).collect();
+    keys.len()
+}
+
 /// Builds one table set per distinct structure of the design (union of modulus ranges and
 /// tyres); returns the sets and each point's set index.
 pub fn build_tables(s: &SensitivityStudy) -> Result<(Vec<StudyInfluences>, Vec<usize>)> {
