@@ -833,6 +833,7 @@ impl Structure {
         let mut kern = vec![[0.0f64; 7]; nd];
         let mut bes = vec![[0.0f64; 3]; rs.len()];
         let mut ja = vec![0.0f64; radii.len()];
+        let mut j1a = vec![0.0f64; radii.len()];
         let mut coef = vec![0.0f64; sys.n.max(4)];
         let mut scratch = Vec::with_capacity(sys.n * sys.n);
         let mut hs_coef = vec![0.0; sys.n.max(4)];
@@ -932,10 +933,8 @@ impl Structure {
                     }
                     match bessel.as_deref_mut().and_then(|b| b.at(node, m, n_rs, n_radii)) {
                         Some((rec_bes, rec_j1a)) => {
-                            bes[..n_rs].copy_from_slice(&rec_bes[..n_rs]);
-                            for (v, &j1) in ja[..n_radii].iter_mut().zip(rec_j1a) {
-                                *v = wt * j1;
-                            }
+                            bes[..n_rs].copy_from_slice(rec_bes);
+                            j1a[..n_radii].copy_from_slice(rec_j1a);
                         }
                         None => {
                             work.bessel += n_rs;
@@ -943,16 +942,18 @@ impl Structure {
                                 let (j0, j1, j1x) = special::j0_j1_j1x(m * r);
                                 *b = [j0, j1, j1x];
                             }
-                            let j1a = |a: f64| special::j0_j1(m * a).1;
-                            for (v, &(a, _)) in ja[..n_radii].iter_mut().zip(&radii[..n_radii]) {
-                                *v = wt * j1a(a);
+                            for (v, &(a, _)) in j1a[..n_radii].iter_mut().zip(&radii[..n_radii]) {
+                                *v = special::j0_j1(m * a).1;
                             }
                             if let Some(b) = bessel.as_deref_mut() {
-                                b.record(node, m, &bes[..n_rs], radii[..n_radii].iter().map(|&(a, _)| j1a(a)));
+                                b.record(node, m, &bes[..n_rs], &j1a[..n_radii]);
                             }
                         }
                     }
                     node += 1;
+                    for (v, &j1) in ja[..n_radii].iter_mut().zip(&j1a[..n_radii]) {
+                        *v = wt * j1;
+                    }
                     for (s, &(dk, rk, ak)) in acc[..n_items].iter_mut().zip(&flat[..n_items]) {
                         let k = &kern[dk as usize];
                         let b = &bes[rk as usize];
@@ -1203,14 +1204,14 @@ impl SweepBessel {
     /// `n_rs` distances and `n_radii` radii.
     fn at(&self, node: usize, m: f64, n_rs: usize, n_radii: usize) -> Option<(&[[f64; 3]], &[f64])> {
         let (bits, bes, j1a) = self.nodes.get(node)?;
-        (*bits == m.to_bits() && bes.len() >= n_rs && j1a.len() >= n_radii).then(|| (&bes[..], &j1a[..n_radii]))
+        (*bits == m.to_bits() && bes.len() >= n_rs && j1a.len() >= n_radii).then(|| (&bes[..n_rs], &j1a[..n_radii]))
     }
 
     /// Records node `node` (kept only as the next node of a record that matched so far).
-    fn record(&mut self, node: usize, m: f64, bes: &[[f64; 3]], j1a: impl Iterator<Item = f64>) {
+    fn record(&mut self, node: usize, m: f64, bes: &[[f64; 3]], j1a: &[f64]) {
         self.nodes.truncate(node);
         if self.nodes.len() == node {
-            self.nodes.push((m.to_bits(), bes.to_vec(), j1a.collect()));
+            self.nodes.push((m.to_bits(), bes.to_vec(), j1a.to_vec()));
         }
     }
 }
