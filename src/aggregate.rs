@@ -479,6 +479,10 @@ pub struct GroupSummary {
     pub replicates: u32,
     /// Number of realizations of this group that ended in an error (no history).
     pub failed_realizations: u32,
+    /// Number of its realizations that reached the model-validity stop
+    /// ([`Criteria::stop_rut_mm`]; the realizations table says when, which limit, how far past).
+    #[serde(default)]
+    pub validity_stops: u32,
     /// The mode by which most replicates fail; `None` if none fails within the horizon. A tie
     /// between rut and fatigue goes to rut (the same rule as [`CriterionPasses::first`]).
     pub failure_mode: Option<FailureMode>,
@@ -634,6 +638,8 @@ pub struct StudyAggregator {
     /// Series kept for the curves (replicates below [`CURVE_REPLICATES`]).
     curve_series: BTreeMap<Slot, Stored>,
     failed: BTreeSet<Slot>,
+    /// Realizations that reached the model-validity stop.
+    validity_stops: BTreeSet<Slot>,
 }
 
 impl StudyAggregator {
@@ -670,6 +676,7 @@ impl StudyAggregator {
             scalars: BTreeMap::new(),
             curve_series: BTreeMap::new(),
             failed: BTreeSet::new(),
+            validity_stops: BTreeSet::new(),
         })
     }
 
@@ -762,6 +769,16 @@ impl StudyAggregator {
         Ok(())
     }
 
+    /// Records that a realization (added with its history) reached the model-validity stop;
+    /// counted in the group's `validity_stops`.
+    pub fn add_validity_stop(&mut self, key: &RealizationKey) -> Result<()> {
+        let slot = self.slot(key)?;
+        if !self.validity_stops.insert(slot) {
+            return Err(Error::numerical("aggregate", format!("validity stop of {} added twice", key.id())));
+        }
+        Ok(())
+    }
+
     /// Records a realization that ended in an error (it has no history; it is counted in
     /// `failed_realizations` and excluded from every statistic).
     pub fn add_failed(&mut self, key: &RealizationKey) -> Result<()> {
@@ -850,6 +867,11 @@ impl StudyAggregator {
                         .range((li, fi, 0, 0)..=(li, fi, u32::MAX, usize::MAX))
                         .filter(|s| s.3 == ci)
                         .count() as u32;
+                    let validity_stops = self
+                        .validity_stops
+                        .range((li, fi, 0, 0)..=(li, fi, u32::MAX, usize::MAX))
+                        .filter(|s| s.3 == ci)
+                        .count() as u32;
                     let (mut n_rut, mut n_fat) = (0u32, 0u32);
                     for (_, m) in &members {
                         match m.lives.failure.first() {
@@ -873,6 +895,7 @@ impl StudyAggregator {
                         case: case.clone(),
                         replicates: members.len() as u32,
                         failed_realizations: failed,
+                        validity_stops,
                         failure_mode,
                         critical_passes: SummaryStats::from_options(
                             members.iter().map(|(_, m)| first(&m.lives.critical)),
@@ -1231,6 +1254,30 @@ mod tests {
             }
         }
         agg.finish("hand", 7, 12).unwrap()
+    }
+
+    #[test]
+    fn validity_stops_are_counted_per_group_once() {
+        let mut agg = StudyAggregator::new(
+            Criteria::default(),
+            vec![(3.5, 4.63e6)],
+            vec!["minor-road".into()],
+            vec!["0".into(), "1".into(), "2".into(), "3".into()],
+        )
+        .unwrap();
+        for (k, h) in example() {
+            match h {
+                Some(h) => agg.add_history(&k, &h).unwrap(),
+                None => agg.add_failed(&k).unwrap(),
+            }
+        }
+        agg.add_validity_stop(&key("3", 0)).unwrap();
+        agg.add_validity_stop(&key("3", 2)).unwrap();
+        agg.add_validity_stop(&key("1", 1)).unwrap();
+        assert!(agg.add_validity_stop(&key("3", 0)).is_err(), "a duplicate is an error");
+        let out = agg.finish("hand", 7, 12).unwrap();
+        let stops: Vec<u32> = out.summary.groups.iter().map(|g| g.validity_stops).collect();
+        assert_eq!(stops, vec![0, 1, 0, 2]);
     }
 
     #[test]

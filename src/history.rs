@@ -321,6 +321,93 @@ impl Default for Criteria {
     }
 }
 
+/// The rut measure a model-validity limit applies to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopMeasure {
+    /// The 95th-percentile rut over the section's points ([`Criteria::stop_rut_mm`]).
+    #[serde(rename = "rut_p95_mm")]
+    RutP95,
+    /// The largest rut at any point ([`STOP_RUT_MAX_MM`]).
+    #[serde(rename = "rut_max_mm")]
+    RutMax,
+}
+
+impl StopMeasure {
+    /// The history column it reads: "rut_p95_mm" or "rut_max_mm".
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            StopMeasure::RutP95 => "rut_p95_mm",
+            StopMeasure::RutMax => "rut_max_mm",
+        }
+    }
+}
+
+/// One model-validity limit that a history row reached.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StopReason {
+    /// The measure and its limit.
+    pub measure: StopMeasure,
+    /// The limit (mm).
+    pub limit_mm: f64,
+    /// The measure at the row where the stop fired (mm); the state is held from there on.
+    pub value_mm: f64,
+    /// The measure one increment before (mm): `value_mm − previous_mm` is the growth of the
+    /// increment that crossed the limit, the most the state can overshoot it by.
+    pub previous_mm: f64,
+    /// How far the state went past the limit (mm): `value_mm − limit_mm`.
+    pub past_limit_mm: f64,
+    /// Where the limit was reached within that increment, its growth taken as uniform in passes
+    /// (`None` for a non-finite value).
+    pub crossing_passes: Option<f64>,
+}
+
+/// When and why a realization reached the model-validity stop ([`Criteria::stop_rut_mm`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidityStop {
+    /// The increment after which it fired.
+    pub increment: u32,
+    /// Cumulative passes at the end of that increment.
+    pub passes: f64,
+    /// Cumulative passes at its start.
+    pub previous_passes: f64,
+    /// Every limit that row reached, 95th-percentile first.
+    pub reasons: Vec<StopReason>,
+}
+
+impl ValidityStop {
+    /// The limits that fired, e.g. "rut_p95_mm" or "rut_p95_mm+rut_max_mm".
+    pub fn limits(&self) -> String {
+        self.reasons.iter().map(|r| r.measure.as_str()).collect::<Vec<_>>().join("+")
+    }
+
+    /// One sentence for a warning or a log line.
+    pub fn describe(&self) -> String {
+        let parts: Vec<String> = self
+            .reasons
+            .iter()
+            .map(|r| {
+                let what = match r.measure {
+                    StopMeasure::RutP95 => "95th-percentile rut",
+                    StopMeasure::RutMax => "largest rut",
+                };
+                let crossing =
+                    r.crossing_passes.map(|p| format!(", reached at ≈ {:.4} M passes", p / 1e6)).unwrap_or_default();
+                format!(
+                    "{what} {:.2} mm ≥ {:.0} mm (past it by {:.2} mm; the increment grew it from {:.2} mm{crossing})",
+                    r.value_mm, r.limit_mm, r.past_limit_mm, r.previous_mm
+                )
+            })
+            .collect();
+        format!(
+            "model-validity stop after increment {} ({:.4} M passes): {}; later history rows hold the state at the stop",
+            self.increment,
+            self.passes / 1e6,
+            parts.join(" and ")
+        )
+    }
+}
+
 /// Critical and failure pass counts of one realization.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Lives {
@@ -425,6 +512,37 @@ impl Criteria {
     /// The pass count of the first history row that reached the stop, if any.
     pub fn stop_passes(&self, history: &[IncrementRecord]) -> Option<f64> {
         history.iter().find(|r| self.stops(r)).map(|r| r.passes)
+    }
+
+    /// When and why the model-validity stop fired in `history` (its first row that reaches it,
+    /// with the row before), if it did.
+    pub fn validity_stop(&self, history: &[IncrementRecord]) -> Option<ValidityStop> {
+        let i = history.iter().position(|r| self.stops(r))?;
+        let row = &history[i];
+        let prev = &history[i.saturating_sub(1)];
+        let limits = [
+            (StopMeasure::RutP95, self.stop_rut_mm, row.rut_p95_mm, prev.rut_p95_mm),
+            (StopMeasure::RutMax, STOP_RUT_MAX_MM, row.rut_max_mm, prev.rut_max_mm),
+        ];
+        let reasons = limits
+            .into_iter()
+            .filter(|&(_, limit, value, _)| value >= limit || !value.is_finite())
+            .map(|(measure, limit_mm, value_mm, previous_mm)| {
+                // Where the limit was reached, the increment's growth taken as uniform in passes.
+                let t = (limit_mm - previous_mm) / (value_mm - previous_mm);
+                let crossing = (value_mm.is_finite() && previous_mm < limit_mm)
+                    .then_some(prev.passes + t * (row.passes - prev.passes));
+                StopReason {
+                    measure,
+                    limit_mm,
+                    value_mm,
+                    previous_mm,
+                    past_limit_mm: value_mm - limit_mm,
+                    crossing_passes: crossing,
+                }
+            })
+            .collect();
+        Some(ValidityStop { increment: row.increment, passes: row.passes, previous_passes: prev.passes, reasons })
     }
 
     /// Critical and failure pass counts of a history (rows in increment order, row 0 the

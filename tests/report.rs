@@ -560,6 +560,24 @@ fn simulate_directory_report_has_single_history_figures() {
         dir.to_str().unwrap(),
         "--quiet",
     ]));
+    // Issue 28: its summary.json names the model-validity stop (which limits, when, how far past).
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let stop = &summary["validity_stop"];
+    let limits: Vec<&str> =
+        stop["reasons"].as_array().unwrap().iter().map(|r| r["measure"].as_str().unwrap()).collect();
+    assert_eq!(limits, ["rut_p95_mm", "rut_max_mm"], "{stop}");
+    for r in stop["reasons"].as_array().unwrap() {
+        let (v, prev, past) =
+            (r["value_mm"].as_f64().unwrap(), r["previous_mm"].as_f64().unwrap(), r["past_limit_mm"].as_f64().unwrap());
+        assert!(past >= 0.0 && past <= v - prev, "overshoot within the stopping increment's growth: {r}");
+    }
+    assert!(stop["passes"].as_f64().unwrap() < 20.75e6);
+    assert!(summary["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w.as_str().unwrap().contains("model-validity stop")));
     ok(&report(&dir));
     let stems: Vec<String> = ["fig05_thickness", "fig06_07_profiles_l2-4", "fig08_rut95_l2-4", "fig10_fatigue95_l2-4"]
         .iter()

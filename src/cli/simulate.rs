@@ -144,6 +144,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         failure_mode: first.map(|(_, m)| m.as_str().to_owned()),
         force_correlation: outcome.repeatability.and_then(|r| r.force_correlation),
         force_concentration: outcome.repeatability.map(|r| r.force_concentration),
+        validity_stop: outcome.validity_stop.clone(),
         warnings: outcome.warnings.clone(),
     };
     let mut text = serde_json::to_string_pretty(&summary)?;
@@ -162,6 +163,9 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
             last.fatigue_p95,
             last.iri_mm_per_m
         );
+        if let Some(stop) = &outcome.validity_stop {
+            println!("{}: {}", r.key.id(), stop.describe());
+        }
         println!("wrote {}", args.out.display());
     }
     Ok(EXIT_OK)

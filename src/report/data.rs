@@ -629,6 +629,7 @@ fn load_instance(dir: &Path) -> Result<ReportData> {
         case: s.case.clone(),
         replicates: 1,
         failed_realizations: 0,
+        validity_stops: u32::from(s.validity_stop.is_some()),
         failure_mode,
         critical_passes: single(s.critical_passes)?,
         failure_passes: single(s.failure_passes)?,

@@ -74,7 +74,9 @@ pub use config::{
     ViscousMethod,
 };
 pub use functions::{InfluenceSet, InfluenceSource};
-pub use records::{CriterionPasses, FailureMode, IncrementRecord, Outcome, Snapshot};
+pub use records::{
+    CriterionPasses, FailureMode, IncrementRecord, Outcome, Snapshot, StopMeasure, StopReason, ValidityStop,
+};
 pub use repeatability::{FleetRepeatability, REPEATABILITY_EXPONENT};
 
 use crate::damage::{LevelPosition, ModulusStepping};
@@ -245,7 +247,17 @@ pub fn run_instance(
     }
     let (history, snapshots) = records.finish();
     let lives = config.criteria.lives(&history);
-    Ok(Outcome { history, critical: lives.critical, failure: lives.failure, snapshots, warnings, repeatability })
+    let validity_stop = config.criteria.validity_stop(&history);
+    warnings.extend(validity_stop.as_ref().map(|s| s.describe()));
+    Ok(Outcome {
+        history,
+        critical: lives.critical,
+        failure: lives.failure,
+        snapshots,
+        warnings,
+        repeatability,
+        validity_stop,
+    })
 }
 
 #[cfg(test)]

@@ -13,7 +13,7 @@ use super::functions::Blend;
 use super::repeatability::FleetRepeatability;
 use super::state::SectionState;
 
-pub use crate::history::{CriterionPasses, FailureMode, IncrementRecord};
+pub use crate::history::{CriterionPasses, FailureMode, IncrementRecord, StopMeasure, StopReason, ValidityStop};
 
 /// The section's state per point at one pass count.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,6 +50,8 @@ pub struct Outcome {
     /// Spatial repeatability of the fleet's tyre forces over the section on the initial road
     /// (dynamic loads only; [`FleetRepeatability`]).
     pub repeatability: Option<FleetRepeatability>,
+    /// When and why the model-validity stop fired, if it did ([`Criteria::stop_rut_mm`]).
+    pub validity_stop: Option<ValidityStop>,
 }
 
 impl Outcome {

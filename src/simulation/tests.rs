@@ -375,3 +375,40 @@ fn continuous_stepping_interpolates_the_influence_functions_of_adjacent_levels()
     // The recorded modulus ratio is Eq 16's.
     assert!((out.history[1].modulus_ratio_mean - deg.ratio(out.history[1].fatigue_mean)).abs() < 1e-12);
 }
+
+#[test]
+fn validity_stop_holds_the_state_and_says_which_limit_fired_and_how_far_past() {
+    // Static loads on a uniform section: the rut grows by the same amount every increment, so
+    // the stop fires at the first row whose 95th-percentile rut reaches the limit, and the
+    // overshoot is at most that increment's growth.
+    let mut c = config(LoadMode::Static, 40, 4e7, false);
+    let out = run_instance(&c, &uniform_inputs(&c, 0.25), &Bells { dx: 0.1 }).unwrap();
+    let growth = out.history[1].rut_p95_mm;
+    assert!(out.last().rut_p95_mm > 3.0 * growth, "the unstopped run must grow well past one increment");
+    c.criteria.stop_rut_mm = 20.0;
+    c.criteria.failure_rut_mm = 20.0;
+    let out = run_instance(&c, &uniform_inputs(&c, 0.25), &Bells { dx: 0.1 }).unwrap();
+    let stop = out.validity_stop.clone().expect("the stop fires");
+    let k = stop.increment as usize;
+    let (row, prev) = (&out.history[k], &out.history[k - 1]);
+    assert!(prev.rut_p95_mm < 20.0 && row.rut_p95_mm >= 20.0);
+    assert_eq!(stop.passes, row.passes);
+    assert_eq!(stop.previous_passes, prev.passes);
+    assert_eq!(stop.reasons.len(), 1, "{stop:?}");
+    let r = stop.reasons[0];
+    assert_eq!(r.measure, StopMeasure::RutP95);
+    assert_eq!((r.limit_mm, r.value_mm, r.previous_mm), (20.0, row.rut_p95_mm, prev.rut_p95_mm));
+    assert!(r.past_limit_mm >= 0.0 && r.past_limit_mm <= r.value_mm - r.previous_mm);
+    // Linear growth: the crossing is where the straight line between the two rows reaches 20 mm.
+    let want = prev.passes + (20.0 - prev.rut_p95_mm) / (row.rut_p95_mm - prev.rut_p95_mm) * (row.passes - prev.passes);
+    assert!((r.crossing_passes.unwrap() - want).abs() <= 1e-9 * want);
+    // Every later row holds the state at the stop.
+    for later in &out.history[k + 1..] {
+        assert_eq!(
+            (later.rut_p95_mm, later.rut_max_mm, later.fatigue_p95),
+            (row.rut_p95_mm, row.rut_max_mm, row.fatigue_p95)
+        );
+    }
+    assert!(out.warnings.iter().any(|w| w.contains("model-validity stop") && w.contains("95th-percentile rut")));
+    assert_eq!(c.criteria.stop_passes(&out.history), Some(row.passes));
+}

@@ -49,6 +49,11 @@ pub trait ColumnValue: Sized {
         Self: 'a;
     /// Reads the column back; `Err` describes a type mismatch or an unexpected null.
     fn from_array(array: &dyn Array) -> Result<Vec<Self>, String>;
+    /// The values of a column a file of an older schema does not have (see
+    /// [`super::READABLE_SCHEMA_VERSIONS`]): all null for a nullable column, else `None`.
+    fn absent(_rows: usize) -> Option<Vec<Self>> {
+        None
+    }
 }
 
 fn downcast<'a, A: 'static>(array: &'a dyn Array, want: &str) -> Result<&'a A, String> {
@@ -89,6 +94,9 @@ macro_rules! primitive_column {
             fn from_array(array: &dyn Array) -> Result<Vec<Self>, String> {
                 Ok(downcast::<$array>(array, $name)?.iter().collect())
             }
+            fn absent(rows: usize) -> Option<Vec<Self>> {
+                Some(vec![None; rows])
+            }
         }
     };
 }
@@ -119,6 +127,9 @@ impl ColumnValue for Option<String> {
     const NULLABLE: bool = true;
     fn to_array<'a, I: Iterator<Item = &'a Self>>(values: I) -> ArrayRef {
         Arc::new(values.map(|v| v.as_deref()).collect::<StringArray>())
+    }
+    fn absent(rows: usize) -> Option<Vec<Self>> {
+        Some(vec![None; rows])
     }
     fn from_array(array: &dyn Array) -> Result<Vec<Self>, String> {
         Ok(downcast::<StringArray>(array, "Utf8")?.iter().map(|s| s.map(str::to_owned)).collect())
@@ -181,14 +192,14 @@ macro_rules! table {
 
             fn from_batch(batch: &arrow_array::RecordBatch) -> Result<Vec<Self>, String> {
                 $(
-                    let $field = {
-                        let col = batch
-                            .column_by_name(stringify!($field))
-                            .ok_or_else(|| format!("column `{}` missing", stringify!($field)))?;
-                        <$ty as $crate::store::column::ColumnValue>::from_array(col.as_ref())
-                            .map_err(|e| format!("column `{}`: {e}", stringify!($field)))?
-                            .into_iter()
-                    };
+                    let $field = match batch.column_by_name(stringify!($field)) {
+                        Some(col) => <$ty as $crate::store::column::ColumnValue>::from_array(col.as_ref())
+                            .map_err(|e| format!("column `{}`: {e}", stringify!($field)))?,
+                        // A trailing nullable column added since the file's schema version.
+                        None => <$ty as $crate::store::column::ColumnValue>::absent(batch.num_rows())
+                            .ok_or_else(|| format!("column `{}` missing", stringify!($field)))?,
+                    }
+                    .into_iter();
                 )*
                 $( let mut $field = $field; )*
                 let mut rows = Vec::with_capacity(batch.num_rows());

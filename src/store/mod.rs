@@ -86,6 +86,8 @@
 //! | `stopped_passes` | Float64 | yes | passes | Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon. |
 //! | `force_correlation` | Float64 | yes | – | Spatial repeatability: share-weighted mean correlation of the tyre forces along the section of axles of different vehicle types, on the initial road; null for static loads or one vehicle type. |
 //! | `force_concentration` | Float64 | yes | – | Spatial repeatability: 95th percentile over mean of the weighted aggregate force Σ w·F⁴ along the section, on the initial road; null for static loads. |
+//! | `stop_limit` | Utf8 | yes | – | The model-validity limits that fired at `stopped_passes`: "rut_p95_mm" (criteria.stop_rut_mm), "rut_max_mm" (500 mm at any point) or both joined by "+"; null if none. |
+//! | `stop_past_limit_mm` | Float64 | yes | mm | How far the first of those measures went past its limit at the stop (at most the growth of the increment that crossed it); null if none. |
 //!
 //! ### `series` — `DIR/series/part-NNNNNN.parquet`
 //!
@@ -193,6 +195,7 @@
 //! | `case` | Utf8 | no | – | Case name. |
 //! | `replicates` | UInt32 | no | – | Replicates with a history. |
 //! | `failed_realizations` | UInt32 | no | – | Realizations that ended in an error. |
+//! | `validity_stops` | UInt32 | no | – | Realizations that reached the model-validity stop (realizations.stopped_passes set). |
 //! | `failure_mode` | Utf8 | yes | – | "rut" or "fatigue": the mode by which most replicates fail (tie → rut); null if none. |
 //! | `critical_passes_mean` | Float64 | yes | passes | Mean passes to critical conditions. |
 //! | `critical_passes_median` | Float64 | yes | passes | Median passes to critical conditions. |
@@ -281,7 +284,13 @@ use crate::{Error, Result};
 
 /// Version of the table schemas, `wlppm.schema_version` in every file. Bump on any change to
 /// a column (name, type, nullability, meaning).
-pub const SCHEMA_VERSION: &str = "4";
+pub const SCHEMA_VERSION: &str = "5";
+
+/// Older schema versions this wlppm still reads: their tables are this version's minus trailing
+/// nullable columns added since (schema 5 appended `realizations.stop_limit` and
+/// `stop_past_limit_mm`, which read as null), so a committed baseline stays readable. Results
+/// are always written in [`SCHEMA_VERSION`].
+pub const READABLE_SCHEMA_VERSIONS: [&str; 1] = ["4"];
 
 /// File name of the summary document.
 pub const SUMMARY_FILE: &str = "summary.json";
@@ -341,7 +350,11 @@ pub struct InstanceSummary {
     /// As `realizations.force_concentration`; null for static loads.
     #[serde(default)]
     pub force_concentration: Option<f64>,
-    /// Distinct material-range warnings of the run.
+    /// When and why the model-validity stop fired (which limits, at which passes, how far past
+    /// them); null if it did not.
+    #[serde(default)]
+    pub validity_stop: Option<crate::history::ValidityStop>,
+    /// Distinct material-range warnings of the run, and the model-validity stop if it fired.
     #[serde(default)]
     pub warnings: Vec<String>,
 }
@@ -574,14 +587,15 @@ pub fn read_table_with_meta<T: Table>(path: &Path) -> Result<(Vec<T>, FileMeta)>
     if meta.table != T::NAME {
         return Err(mismatch(path, "wlppm.table", format!("is {:?}, expected {:?}", meta.table, T::NAME)));
     }
-    if meta.schema_version != SCHEMA_VERSION {
+    let older = READABLE_SCHEMA_VERSIONS.contains(&meta.schema_version.as_str());
+    if meta.schema_version != SCHEMA_VERSION && !older {
         return Err(mismatch(
             path,
             "wlppm.schema_version",
             format!("is {:?}, this wlppm reads {:?}", meta.schema_version, SCHEMA_VERSION),
         ));
     }
-    check_schema::<T>(path, builder.schema())?;
+    check_schema::<T>(path, builder.schema(), older)?;
     let reader = builder.with_batch_size(65_536).build().map_err(|e| corrupt(path, e))?;
     let mut rows = Vec::new();
     for batch in reader {
@@ -592,11 +606,15 @@ pub fn read_table_with_meta<T: Table>(path: &Path) -> Result<(Vec<T>, FileMeta)>
     Ok((rows, meta))
 }
 
-fn check_schema<T: Table>(path: &Path, found: &arrow_schema::Schema) -> Result<()> {
+fn check_schema<T: Table>(path: &Path, found: &arrow_schema::Schema, older: bool) -> Result<()> {
     let want = T::columns();
     let names: Vec<&str> = found.fields().iter().map(|f| f.name().as_str()).collect();
     for (i, c) in want.iter().enumerate() {
         let Some(f) = found.fields().get(i) else {
+            // An older schema's file may lack trailing nullable columns (read as null).
+            if older && want[i..].iter().all(|c| c.nullable) {
+                break;
+            }
             return Err(mismatch(path, c.name, format!("column missing (the file has {names:?})")));
         };
         if f.name() != c.name {

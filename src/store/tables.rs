@@ -5,7 +5,7 @@
 
 use crate::aggregate::{Criteria, Curve, GroupSummary, ReplicateMetrics, SummaryStats};
 use crate::profile::sections::Levels;
-use crate::simulation::{FailureMode, IncrementRecord, Snapshot};
+use crate::simulation::{FailureMode, IncrementRecord, Snapshot, ValidityStop};
 use crate::study::RealizationKey;
 use crate::{Error, Result};
 
@@ -72,6 +72,10 @@ table! {
         force_correlation: Option<f64> [""],
         /// Spatial repeatability: 95th percentile over mean of the weighted aggregate force Σ w·F⁴ along the section, on the initial road; null for static loads.
         force_concentration: Option<f64> [""],
+        /// The model-validity limits that fired at `stopped_passes`: "rut_p95_mm" (criteria.stop_rut_mm), "rut_max_mm" (500 mm at any point) or both joined by "+"; null if none.
+        stop_limit: Option<String> [""],
+        /// How far the first of those measures went past its limit at the stop (at most the growth of the increment that crossed it); null if none.
+        stop_past_limit_mm: Option<f64> ["mm"],
     }
 }
 
@@ -182,6 +186,8 @@ table! {
         replicates: u32 [""],
         /// Realizations that ended in an error.
         failed_realizations: u32 [""],
+        /// Realizations that reached the model-validity stop (realizations.stopped_passes set).
+        validity_stops: u32 [""],
         /// "rut" or "fatigue": the mode by which most replicates fail (tie → rut); null if none.
         failure_mode: Option<String> [""],
         /// Mean passes to critical conditions.
@@ -404,6 +410,7 @@ impl RealizationRow {
             .ok_or_else(|| Error::numerical("realizations table", format!("{}: empty history", key.id())))?;
         let lives = criteria.lives(history);
         let first = lives.failure.first();
+        let stop = criteria.validity_stop(history);
         Ok(RealizationRow {
             case: key.case.clone(),
             l2: key.l2,
@@ -431,7 +438,9 @@ impl RealizationRow {
             fatigue_max: Some(last.fatigue_max),
             iri_mm_per_m: Some(last.iri_mm_per_m),
             liftoff_events: Some(history.iter().map(|r| r.liftoff_events).sum()),
-            stopped_passes: criteria.stop_passes(history),
+            stopped_passes: stop.as_ref().map(|s| s.passes),
+            stop_limit: stop.as_ref().map(ValidityStop::limits),
+            stop_past_limit_mm: stop.as_ref().and_then(|s| s.reasons.first()).map(|r| r.past_limit_mm),
             force_correlation: repeatability.and_then(|r| r.force_correlation),
             force_concentration: repeatability.map(|r| r.force_concentration),
         })
@@ -468,6 +477,8 @@ impl RealizationRow {
             iri_mm_per_m: None,
             liftoff_events: None,
             stopped_passes: None,
+            stop_limit: None,
+            stop_past_limit_mm: None,
             force_correlation: None,
             force_concentration: None,
         }
@@ -662,6 +673,7 @@ impl GroupSummaryRow {
             case: g.case.clone(),
             replicates: g.replicates,
             failed_realizations: g.failed_realizations,
+            validity_stops: g.validity_stops,
             failure_mode: g.failure_mode.map(|m| m.as_str().to_owned()),
             critical_passes_mean: c.mean,
             critical_passes_median: c.median,
@@ -711,6 +723,7 @@ impl GroupSummaryRow {
             case: self.case.clone(),
             replicates: self.replicates,
             failed_realizations: self.failed_realizations,
+            validity_stops: self.validity_stops,
             failure_mode: parse_mode(&self.failure_mode)?,
             critical_passes: stats(
                 self.critical_passes_mean,

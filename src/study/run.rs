@@ -764,6 +764,9 @@ pub fn aggregate_dir(plan: &StudyPlan, dir: &Path) -> Result<Vec<FileRecord>> {
         for r in reals.iter().filter(|r| !r.is_ok()) {
             agg.add_failed(&r.key())?;
         }
+        for r in reals.iter().filter(|r| r.stopped_passes.is_some()) {
+            agg.add_validity_stop(&r.key())?;
+        }
     }
     let result = agg.finish(&plan.name, plan.seed, plan::realization_count(plan))?;
     let meta = table_meta(plan);
