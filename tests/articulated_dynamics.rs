@@ -87,6 +87,17 @@ fn eq3_road(iri: f64, seed: u64, tag: &str) -> (Vec<f64>, Vec<f64>) {
     (p.elevation_m, plan.amplitudes().iter().map(|a| a * factor).collect())
 }
 
+/// The vehicle with its tyre dampers removed: the oracles below whose sampled form assumes a
+/// pure tyre spring (the sampled-H alias sum, the RK4 lift-off reference, the undamped free
+/// response) use it; tyre damping is checked through the quarter-car equivalence and the
+/// continuous frequency-domain prediction.
+fn without_tyre_damping(mut v: PitchPlaneVehicle) -> PitchPlaneVehicle {
+    for g in &mut v.axle_groups {
+        g.tyre_damping_ns_per_m = 0.0;
+    }
+    v
+}
+
 /// The periodic road repeated to `len` samples.
 fn periodic(one: &[f64], len: usize) -> Vec<f64> {
     (0..len).map(|i| one[i % one.len()]).collect()
@@ -152,6 +163,7 @@ fn free_response_oscillates_at_the_eigenfrequencies() {
     ] {
         for g in &mut v.axle_groups {
             g.suspension_damping_ns_per_m = 0.0;
+            g.tyre_damping_ns_per_m = 0.0;
         }
         let sim = PitchPlaneSim::new(&v, V80, DX).unwrap();
         let asm = sim.assembly();
@@ -196,12 +208,16 @@ fn h_continuous(sim: &PitchPlaneSim, omega: f64) -> Vec<Complex<f64>> {
     });
     let inputs: Vec<Complex<f64>> =
         sim.offsets().iter().map(|&o| Complex::new(0.0, -omega * o as f64 * sim.dt_s()).exp()).collect();
+    // The tyre's impedance k_t + iω c_t (its damper is in C already).
+    let zt = |ax: &wlppm::vehicle::pitch_plane::AxleInfo| {
+        Complex::new(ax.tyre_stiffness_n_per_m, omega * ax.tyre_damping_ns_per_m)
+    };
     let mut rhs = DVector::from_element(n, Complex::new(0.0, 0.0));
     for (ax, y) in asm.axles.iter().zip(&inputs) {
-        rhs[ax.dof] += y * ax.tyre_stiffness_n_per_m;
+        rhs[ax.dof] += y * zt(ax);
     }
     let q = a.lu().solve(&rhs).unwrap();
-    asm.axles.iter().zip(&inputs).map(|(ax, y)| (y - q[ax.dof]) * ax.tyre_stiffness_n_per_m).collect()
+    asm.axles.iter().zip(&inputs).map(|(ax, y)| (y - q[ax.dof]) * zt(ax)).collect()
 }
 
 fn sinc2(theta: f64) -> f64 {
@@ -237,12 +253,22 @@ fn h_sampled(sim: &PitchPlaneSim, omega: f64) -> Vec<Complex<f64>> {
 #[test]
 fn rms_dynamic_force_on_a_random_road_matches_the_frequency_domain() {
     let mut lines = Vec::new();
-    for (name, v) in [("steel", tractor_semitrailer_steel()), ("air", tractor_semitrailer_air())] {
+    // The presets (tyre dampers on) against the continuous frequency-domain prediction, and the
+    // air set without tyre dampers also against the exact sampled response (the steel set
+    // without them has undamped tridem relative modes, which this periodic road's lines excite
+    // until a wheel lifts).
+    for (name, v, exact_oracle) in [
+        ("steel", tractor_semitrailer_steel(), false),
+        ("air", tractor_semitrailer_air(), false),
+        ("air, c_t = 0", without_tyre_damping(tractor_semitrailer_air()), true),
+    ] {
         let sim = PitchPlaneSim::new(&v, V80, DX).unwrap();
         let na = sim.offsets().len();
         let n_max = *sim.offsets().iter().max().unwrap();
         let mut out = AxleForces::default();
-        for iri in [2.0, 4.0] {
+        // IRI 1 and 2 (the steel tridem's tyres leave this periodic road scaled to IRI 3: a linear
+        // oracle needs contact throughout).
+        for iri in [1.0, 2.0] {
             let (one, amps) = eq3_road(iri, 3, "rms");
             let road = periodic(&one, 2 * N + n_max + 1);
             let st = sim.tyre_forces(&road, &mut out).unwrap();
@@ -252,7 +278,7 @@ fn rms_dynamic_force_on_a_random_road_matches_the_frequency_domain() {
                 (0..amps.len()).map(|k| h_continuous(&sim, TAU * k as f64 / (N as f64 * DX) * V80)).collect();
             let hs: Vec<Vec<Complex<f64>>> = (0..amps.len())
                 .map(|k| {
-                    if k == 0 {
+                    if k == 0 || !exact_oracle {
                         vec![Complex::new(0.0, 0.0); na]
                     } else {
                         h_sampled(&sim, TAU * k as f64 / (N as f64 * DX) * V80)
@@ -268,9 +294,10 @@ fn rms_dynamic_force_on_a_random_road_matches_the_frequency_domain() {
                 let var_c: f64 = amps.iter().zip(&hc).skip(1).map(|(a, h)| 0.5 * a * a * h[i].norm_sqr()).sum();
                 let var_s: f64 = amps.iter().zip(&hs).map(|(a, h)| 0.5 * a * a * h[i].norm_sqr()).sum();
                 let (ec, es) = (rms / var_c.sqrt() - 1.0, rms / var_s.sqrt() - 1.0);
-                assert!(es.abs() < 1e-6, "{name} IRI {iri} axle {i}: sampled-H oracle off by {es:e}");
+                assert!(!exact_oracle || es.abs() < 1e-6, "{name} IRI {iri} axle {i}: sampled-H oracle off by {es:e}");
                 assert!(ec.abs() < 0.02, "{name} IRI {iri} axle {i}: frequency-domain prediction off by {ec:.4}");
-                dlc.push(format!("{:.3} (|H|²·PSD {ec:+.2e}, sampled {es:+.0e})", rms / w));
+                let sampled = if exact_oracle { format!(", sampled {es:+.0e}") } else { String::new() };
+                dlc.push(format!("{:.3} (|H|²·PSD {ec:+.2e}{sampled})", rms / w));
             }
             lines.push(format!("{name} IRI {iri} at 80 km/h: DLC per axle {}", dlc.join(", ")));
         }
@@ -351,7 +378,7 @@ fn rk4_forces(sim: &PitchPlaneSim, road: &[f64], sub: usize) -> Vec<Vec<f64>> {
 #[test]
 fn lift_off_per_axle_matches_rk4() {
     // A 50 mm ramped step up and back down: every axle leaves the road in turn.
-    let v = tractor_semitrailer_steel();
+    let v = without_tyre_damping(tractor_semitrailer_steel());
     let speed = 25.0;
     let sim = PitchPlaneSim::new(&v, speed, DX).unwrap();
     let n_max = *sim.offsets().iter().max().unwrap();
@@ -446,9 +473,14 @@ fn a_run_resumed_from_a_saved_state_continues_the_trajectory() {
         let mut part = AxleForces::default();
         sim.tyre_forces_resumable(Some(&state), &road[m..], None, &mut part).unwrap();
         let w = sim.static_loads_n().iter().copied().fold(0.0, f64::max);
+        // The rearmost axle's first sample of the resumed run is left out where the tyres are
+        // damped: its ẏ is the centred difference of the road there, which the resumed run
+        // (starting at that sample) can only take one-sided. The whole-life loop never uses it
+        // (it lies more than the influence functions' reach before the section).
+        let skip = |a: usize| usize::from(part.first_index[a] == 0);
         for (a, (f, p)) in full.forces_n.iter().zip(&part.forces_n).enumerate() {
             assert_eq!(p.len(), f.len() - m);
-            let err = f[m..].iter().zip(p).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let err = f[m + skip(a)..].iter().zip(&p[skip(a)..]).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
             assert!(err < 1e-9 * w, "axle {a}: resumed run differs by {err} N");
         }
         // The road lowered by 30 mm up to sample m + front offset (everything under the vehicle
@@ -461,7 +493,7 @@ fn a_run_resumed_from_a_saved_state_continues_the_trajectory() {
         let mut again = AxleForces::default();
         sim.tyre_forces_resumable(Some(&state), &lowered[m..], None, &mut again).unwrap();
         for (a, (f, p)) in full.forces_n.iter().zip(&again.forces_n).enumerate() {
-            let err = f[m..].iter().zip(p).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            let err = f[m + skip(a)..].iter().zip(&p[skip(a)..]).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
             assert!(err < 1e-9 * w, "axle {a}: offset lead-in differs by {err} N");
         }
     }

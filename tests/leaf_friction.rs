@@ -141,3 +141,44 @@ fn a_deep_pothole_stays_finite_and_its_impact_peaks_converge() {
         assert!((pc / pf - 1.0).abs() < 5e-3, "axle {a}: {pc} vs {pf}");
     }
 }
+
+#[test]
+fn small_motions_of_a_leaf_tridem_lock_only_its_mean_deflection() {
+    // Oracle: the equalising rockers make every leaf of the tridem deflect by the group's mean
+    // ū, so a stuck leaf stiffens ū only: for motions ≪ β the friction set is the linear set
+    // with each leaf's stiffness raised by F_c/β (integrated exactly), the tridem's relative
+    // modes untouched at √(k_t/m_u). Friction on each axle's own deflection would stiffen those
+    // modes too (3.2 MN/m per axle for the preset) and miss this oracle by far.
+    let v = tractor_semitrailer_steel_friction();
+    let mut locked = v.clone();
+    let mut per_axle = v.clone();
+    for (l, p) in locked.axle_groups.iter_mut().zip(&mut per_axle.axle_groups) {
+        let f = l.friction.take().unwrap();
+        l.suspension_stiffness_n_per_m += f.coulomb_force_n / f.deflection_m;
+        // The same stiffening put on every axle's own deflection instead (independent axles).
+        p.friction = None;
+        p.arrangement = wlppm::vehicle::Arrangement::Independent;
+        p.suspension_stiffness_n_per_m = l.suspension_stiffness_n_per_m;
+    }
+    let road = eq3_road(1e-4, 13, 3000);
+    // Dynamic forces F − W of each vehicle about its own static loads (the independent variant
+    // splits the trailer's load by its springs, not equally).
+    let dynamic = |v: &PitchPlaneVehicle| {
+        let w = v.assemble().unwrap().static_loads_n();
+        let f = forces(v, &road, None);
+        f.forces_n.iter().zip(&w).map(|(f, w)| f.iter().map(|x| x - w).collect::<Vec<f64>>()).collect::<Vec<_>>()
+    };
+    let diff = |a: &[Vec<f64>], b: &[Vec<f64>]| {
+        a.iter().flatten().zip(b.iter().flatten()).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    };
+    let (nonlinear, linear) = (dynamic(&v), dynamic(&locked));
+    let amplitude = linear.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    let d = diff(&linear, &nonlinear) / amplitude;
+    let other = diff(&dynamic(&per_axle), &nonlinear) / amplitude;
+    println!(
+        "locked tridem: max |ΔF| = {d:.3e} of the largest dynamic force ({amplitude:.1} N); \
+         with the friction locked on each axle instead: {other:.3e}"
+    );
+    assert!(d < 1e-2, "{d}");
+    assert!(other > 10.0 * d, "{other} vs {d}");
+}

@@ -11,6 +11,7 @@ mod response;
 mod sensitivity;
 mod simulate;
 mod study;
+mod vehicle;
 
 /// Exit code: success.
 pub const EXIT_OK: i32 = 0;
@@ -45,6 +46,7 @@ enum Command {
     Merge(study::MergeArgs),
     Report(report::Args),
     Regress(regress::Args),
+    Vehicle(vehicle::Args),
 }
 
 /// How chatty the commands should be.
@@ -85,6 +87,7 @@ pub fn run() -> i32 {
         Command::Merge(a) => study::merge(a, verbosity),
         Command::Report(a) => report::run(a, verbosity),
         Command::Regress(a) => regress::run(a, verbosity),
+        Command::Vehicle(a) => vehicle::run(a, verbosity),
     };
     match result {
         Ok(code) => code,

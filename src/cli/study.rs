@@ -324,7 +324,10 @@ fn print_axle_loads(p: &spec::StudyPlan) -> anyhow::Result<()> {
             let friction = if asm.friction.is_empty() {
                 String::new()
             } else {
-                format!("; leaf friction on {} axles (RK4 integration)", asm.friction.len())
+                format!(
+                    "; leaf friction on {} axles (RK4 integration)",
+                    asm.friction.iter().map(|e| e.axles.len()).sum::<usize>()
+                )
             };
             println!(
                 "fleet {name}, vehicle {} ({:.1} m/s, share {}): static axle loads per side (kN) {}; sum {:.1} kN = weight {:.1} kN{friction}",

@@ -279,7 +279,8 @@ impl Fleet {
 
     /// A fleet preset by name: `minor-road`, `simplified-case`, or a 5-axle tractor–semitrailer
     /// preset of [`super::articulated`] (`tractor-semitrailer-steel`, `tractor-semitrailer-air`,
-    /// `tractor-semitrailer-steel-friction`) on the minor road's speed bands ([`Fleet::minor_road_articulated`]).
+    /// `tractor-semitrailer-steel-friction`, and the steel and air sets on the paper's tyre,
+    /// `…-paper-tyres`) on the minor road's speed bands ([`Fleet::minor_road_articulated`]).
     pub fn preset(name: &str) -> Option<Fleet> {
         match name {
             "minor-road" => Some(Fleet::minor_road()),
@@ -295,6 +296,8 @@ impl Fleet {
         "tractor-semitrailer-steel",
         "tractor-semitrailer-air",
         "tractor-semitrailer-steel-friction",
+        "tractor-semitrailer-steel-paper-tyres",
+        "tractor-semitrailer-air-paper-tyres",
     ];
 
     /// Number of vehicle types (quarter-cars and articulated).

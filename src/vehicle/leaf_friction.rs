@@ -15,7 +15,8 @@
 //!
 //! ## The model
 //!
-//! On an axle's own suspension deflection `u` (the per-axle deflection of
+//! On a leaf spring's suspension deflection `u` (an independent axle's own deflection, or a
+//! load-sharing group's mean deflection, on which all its leaves act together; see
 //! [`super::pitch_plane`], compression positive), a friction force `f` acts in parallel with the
 //! suspension spring and damper. Its evolution is the exponential-envelope law of Fancher et al.
 //! written as a rate equation (it is Dahl's 1968 friction model):

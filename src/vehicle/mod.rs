@@ -17,7 +17,8 @@
 //!   their static axle loads, modes and frequency response; [`pitch_plane_sim`] integrates them
 //!   exactly with lift-off per axle (by fixed-step RK4 when an axle has [`leaf_friction`], the
 //!   optional Coulomb friction of leaf springs); [`articulated`] holds the documented 5-axle
-//!   tractor–semitrailer parameter sets (steel and air); [`repeatability`] measures how alike a
+//!   tractor–semitrailer parameter sets (steel and air); [`modes`] names a vehicle's natural
+//!   modes (frequencies, damping ratios, body/axle/relative); [`repeatability`] measures how alike a
 //!   fleet's axles load the same spots (force correlations, weighted aggregate force).
 //!
 //! Vehicle states and road elevations are positive **up** (the road profile's convention); the
@@ -27,6 +28,7 @@
 pub mod articulated;
 pub mod fleet;
 pub mod leaf_friction;
+pub mod modes;
 pub mod pitch_plane;
 pub mod pitch_plane_sim;
 pub mod quarter_car;

@@ -25,18 +25,22 @@
 //!
 //! - **independent axle** ("four-spring" without load-sharing, or an air bag with its damper):
 //!   `u = z_u − (z_b + θ_b (a − c_b))`, one spring `k_s` and damper `c_s` per axle;
-//! - **load-sharing group** of `N` axles (a walking beam pivoted at the group centre, or leaf
-//!   springs linked by equalising rockers): with massless, equal-armed linkages the suspension
-//!   forces on the `N` axles are equal and, by virtual work, the spring deflection is the mean
-//!   of the axles' deflections, `u = (1/N) Σ u_i`, with group stiffness `N·k_s` (so a group of
-//!   `N` has the same bounce stiffness as `N` independent axles). For two leaves of stiffness `k`
-//!   joined by a rocker, rocker equilibrium gives equal axle forces `k (z_1 + z_2)/2` each — the
-//!   same element. The damping `c_s` stays **per axle**, on each axle's own deflection (shock
-//!   absorbers, or each leaf's linearised interleaf friction, act on their own axle): the axles'
-//!   relative ("tandem pitch") motion is then restrained by the tyres only and damped by the
-//!   per-axle dampers, the known weakness of walking-beam and load-sharing tandems (Sweatman's
-//!   "pitch dynamics of some tandem suspensions"); with no damper at all that mode would be
-//!   undamped. The linkages' own inertia is lumped into the axle masses (an assumption);
+//! - **load-sharing group** of `N` axles (leaf springs linked by equalising rockers, or a
+//!   walking beam pivoted at the group centre): with massless, equal-armed linkages the
+//!   suspension forces on the `N` axles are equal. For leaves joined by rockers, each rocker's
+//!   equilibrium makes the leaf forces equal, so every leaf deflects by the same amount, and the
+//!   rockers' rotations (which add and subtract equal end motions) cancel in the sum: each leaf
+//!   deflects by the **group mean** `ū = (1/N) Σ u_i` of the axles' deflections. Every element of
+//!   the leaf acts on that deflection — its stiffness `k_s`, its equivalent viscous damping `c_s`
+//!   and its interleaf friction ([`super::leaf_friction`]) alike — so the group is one element on
+//!   `u = ū` with stiffness `N·k_s`, damping `N·c_s` and friction `N·F_c` (a group of `N` has the
+//!   same bounce stiffness and damping as `N` independent axles). The axles' relative motions
+//!   (`Σ u_i = 0`, the tandem and tridem "pitch" modes) leave `ū` unchanged: they are restrained
+//!   by the tyres only and damped only by the tyres' damping, at `√(k_t/m_u)` exactly — the known
+//!   weakness of load-sharing tandems (Sweatman, "A study of dynamic wheel forces in axle group
+//!   suspensions of heavy vehicles", ARRB SR 27, 1983; OECD DIVINE, 1998). A walking beam with its
+//!   spring and damper at the pivot is the same element. The linkages' own inertia is lumped into
+//!   the axle masses and the rockers' pivot friction is not modelled (assumptions);
 //! - **tyre**: `u = z_u − y` with stiffness `k_t` and an optional damper `c_t` (default 0, as
 //!   the paper's quarter-car; in contact only);
 //!   the road elevation `y` under the axle is the input. The tyre force on the road is
@@ -111,8 +115,9 @@ pub enum Arrangement {
     /// Each axle on its own spring and damper ("four-spring" tandem without load-sharing, air
     /// bags with dampers).
     Independent,
-    /// Equal spring forces on every axle (walking beam, or leaf springs joined by equalising
-    /// rockers): one spring of `N·k_s` on the mean axle deflection; dampers per axle.
+    /// Equal suspension forces on every axle (leaf springs joined by equalising rockers, or a
+    /// walking beam): the spring (`N·k_s`), damper (`N·c_s`) and leaf friction (`N·F_c`) all act
+    /// on the group's mean axle deflection; the axles' relative motions ride on the tyres alone.
     LoadSharing,
 }
 
@@ -132,8 +137,8 @@ pub struct AxleGroup {
     pub unsprung_mass_kg: f64,
     /// Suspension stiffness per axle, this side (N/m); a load-sharing group's spring is N times it.
     pub suspension_stiffness_n_per_m: f64,
-    /// Suspension (equivalent viscous) damping per axle, this side (N·s/m); on each axle's own
-    /// deflection in both arrangements.
+    /// Suspension (equivalent viscous) damping per axle, this side (N·s/m): on each axle's own
+    /// deflection (independent), or as `N·c_s` on the group's mean deflection (load-sharing).
     pub suspension_damping_ns_per_m: f64,
     /// Tyre stiffness per axle, this side (N/m; a dual assembly counts as one).
     pub tyre_stiffness_n_per_m: f64,
@@ -146,9 +151,11 @@ pub struct AxleGroup {
     /// the pavement; default: the paper's dual).
     #[serde(default = "Tyre::dual")]
     pub tyre: Tyre,
-    /// Optional interleaf (Coulomb) friction of a leaf spring, per axle and side, on each axle's
-    /// own deflection ([`super::leaf_friction`]); none by default (the linear model). A vehicle
-    /// with friction on any axle is integrated by fixed-step RK4 instead of the exact maps.
+    /// Optional interleaf (Coulomb) friction of each leaf spring, per axle and side
+    /// ([`super::leaf_friction`]): on each axle's own deflection (independent) or, since every
+    /// leaf of a load-sharing group deflects by the group mean, as one element of `N·F_c` on it;
+    /// none by default (the linear model). A vehicle with friction on any axle is integrated by
+    /// fixed-step RK4 instead of the exact maps.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction: Option<LeafFriction>,
 }
@@ -204,16 +211,35 @@ pub struct Assembly {
     pub weight_n: f64,
     /// The leaf-spring friction elements (axles with [`AxleGroup::friction`]), in axle order.
     pub friction: Vec<FrictionElement>,
+    /// Each body's bounce and pitch in reduced coordinates, in body order (a pinned body's bounce
+    /// is a combination of its leading body's coordinates and its own pitch).
+    pub bodies: Vec<BodyMotion>,
 }
 
-/// One axle's leaf-spring friction on its own suspension deflection `u = eᵀq`.
+/// How one body moves with the reduced coordinates: `z_b = bounceᵀq`, `θ_b = pitchᵀq`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyMotion {
+    /// The body's name.
+    pub name: String,
+    /// Bounce of its centre of gravity (m per unit coordinate).
+    pub bounce: DVector<f64>,
+    /// Pitch (rad per unit coordinate; zero for a body on a single support).
+    pub pitch: DVector<f64>,
+    /// Its mass (kg).
+    pub mass_kg: f64,
+    /// Its pitch inertia (kg·m²).
+    pub pitch_inertia_kg_m2: f64,
+}
+
+/// The leaf-spring friction on one suspension deflection `u = eᵀq`: an independent axle's own
+/// deflection, or a load-sharing group's mean deflection (its `N` leaves together).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrictionElement {
-    /// Index of the axle in [`Assembly::axles`].
-    pub axle: usize,
+    /// Indices of the axles in [`Assembly::axles`] whose leaves it stands for.
+    pub axles: std::ops::Range<usize>,
     /// The deflection vector `e` (reduced coordinates).
     pub deflection: DVector<f64>,
-    /// The friction law.
+    /// The friction law (a group's: `N` leaves' `F_c` summed, the same `β`).
     pub law: LeafFriction,
 }
 
@@ -520,11 +546,19 @@ impl PitchPlaneVehicle {
         let mut mass = DMatrix::zeros(n, n);
         let mut gravity = DVector::zeros(n);
         let g = GRAVITY_M_PER_S2;
+        let mut bodies = Vec::with_capacity(nb);
         for (bi, b) in self.bodies.iter().enumerate() {
             let ez = reduce(&[(2 * bi, 1.0)]);
             let et = reduce(&[(2 * bi + 1, 1.0)]);
             mass += &ez * ez.transpose() * b.mass_kg + &et * et.transpose() * b.pitch_inertia_kg_m2;
             gravity -= &ez * (b.mass_kg * g);
+            bodies.push(BodyMotion {
+                name: b.name.clone(),
+                bounce: ez,
+                pitch: et,
+                mass_kg: b.mass_kg,
+                pitch_inertia_kg_m2: b.pitch_inertia_kg_m2,
+            });
         }
         let mut stiffness = DMatrix::zeros(n, n);
         let mut damping = DMatrix::zeros(n, n);
@@ -538,32 +572,31 @@ impl PitchPlaneVehicle {
                 let a = g_.positions_m[k];
                 reduce(&[(2 * nb + ai + k, w), (2 * bi, -w), (2 * bi + 1, -w * (a - cb))])
             };
+            let law = g_.friction.filter(|f| f.coulomb_force_n > 0.0);
             match g_.arrangement {
                 Arrangement::Independent => {
                     for k in 0..na_g {
                         let e = deflection(k, 1.0);
                         stiffness += &e * e.transpose() * g_.suspension_stiffness_n_per_m;
                         damping += &e * e.transpose() * g_.suspension_damping_ns_per_m;
+                        if let Some(law) = law {
+                            friction.push(FrictionElement { axles: ai + k..ai + k + 1, deflection: e, law });
+                        }
                     }
                 }
                 Arrangement::LoadSharing => {
+                    // Every leaf deflects by the group mean ū (module doc): spring, damper and
+                    // friction of the N leaves act on it together.
                     let w = 1.0 / na_g as f64;
                     let e = (0..na_g).map(|k| deflection(k, w)).fold(DVector::zeros(n), |acc, e| acc + e);
-                    stiffness += &e * e.transpose() * (na_g as f64 * g_.suspension_stiffness_n_per_m);
-                    // Dampers (or each leaf's linearised interleaf friction) act on each axle's
-                    // own deflection.
-                    for k in 0..na_g {
-                        let e = deflection(k, 1.0);
-                        damping += &e * e.transpose() * g_.suspension_damping_ns_per_m;
+                    let nf = na_g as f64;
+                    stiffness += &e * e.transpose() * (nf * g_.suspension_stiffness_n_per_m);
+                    damping += &e * e.transpose() * (nf * g_.suspension_damping_ns_per_m);
+                    if let Some(law) = law {
+                        let law = LeafFriction { coulomb_force_n: nf * law.coulomb_force_n, ..law };
+                        friction.push(FrictionElement { axles: ai..ai + na_g, deflection: e, law });
                     }
                 }
-            }
-            if let Some(law) = g_.friction.filter(|f| f.coulomb_force_n > 0.0) {
-                friction.extend((0..na_g).map(|k| FrictionElement {
-                    axle: ai + k,
-                    deflection: deflection(k, 1.0),
-                    law,
-                }));
             }
             for k in 0..na_g {
                 let ax = &axles[ai + k];
@@ -595,6 +628,7 @@ impl PitchPlaneVehicle {
             static_displacement: qs,
             weight_n: self.total_mass_kg() * g,
             friction,
+            bodies,
         })
     }
 }

@@ -46,7 +46,8 @@
 //! ## Leaf-spring friction: fixed-step RK4
 //!
 //! An axle group with [`super::pitch_plane::AxleGroup::friction`] adds one friction force
-//! `f_e` per axle ([`super::leaf_friction`]) acting on the axle's own suspension deflection; the
+//! `f_e` per leaf-spring element ([`super::leaf_friction`]: an independent axle, or a
+//! load-sharing group's leaves together on its mean deflection); the
 //! model is then nonlinear and the exact maps do not apply. The state becomes
 //! `[q, q̇, f_1..f_m]` and is integrated by classical fourth-order Runge–Kutta with a fixed step
 //! `h = Δt/k`, the whole number `k` chosen so that `h ≤ min(`[`FRICTION_STEP_S`]`, β/(1 m/s))`:
