@@ -55,6 +55,7 @@ use crate::damage::{
 use crate::history::{percentile_select, Criteria};
 use crate::materials::{Asphalt, FatigueLaw, MixDesign};
 use crate::profile::{IriFilter, Levels};
+use crate::vehicle::repeatability::VehicleRun;
 use crate::vehicle::{AxleForces, Fleet, LoadMode, PitchPlaneSim, QuarterCarSim, Tyre};
 use crate::{Error, Result};
 
@@ -164,6 +165,11 @@ pub struct DamageModel {
     pub degradation: ModulusDegradation,
     /// Whether fatigue damage lowers the asphalt modulus of later increments.
     pub modulus_feedback: bool,
+    /// Whether the vehicles drive the rutted profile of later increments (the paper's profile
+    /// feedback); off, they drive the initial profile throughout (the rut is still accumulated
+    /// and recorded) — with `modulus_feedback` off too, the loads of every increment are those
+    /// of the initial road, the "no feedback" reference of a life decomposition.
+    pub profile_feedback: bool,
     /// Viscous rut method.
     pub viscous_method: ViscousMethod,
 }
@@ -282,16 +288,26 @@ pub struct Outcome {
 /// initial road ([`crate::vehicle::repeatability`]): one number each per realization.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FleetRepeatability {
-    /// Mean Pearson correlation of the force histories (by road position) of axles of
-    /// **different** vehicle types, each pair weighted by the product of the two vehicles'
-    /// traffic shares; `None` for a fleet of one vehicle type.
+    /// Spatial repeatability (Cole and Cebon): share-weighted mean Pearson correlation of the
+    /// force histories (by road position) of **corresponding axles** of different vehicle types,
+    /// pooled over axle positions; `None` for a fleet of one vehicle type.
     pub force_correlation: Option<f64>,
-    /// 95th percentile over mean of the weighted aggregate force `Σ_k w_k F_k(x)⁴` along the
-    /// section (1 when every spot is loaded alike).
+    /// 95th percentile of the fleet-normalised aggregate force `Σ_k w_k F_k(x)⁴ / mean` along
+    /// the section (1 when every spot is loaded alike).
     pub force_concentration: f64,
+    /// The same with the fatigue law's exponent k2 (Eq 10).
+    pub force_concentration_fatigue: f64,
+    /// The same with the subgrade law's exponent L2 (Eq 15).
+    pub force_concentration_subgrade: f64,
+    /// 95th percentile of `Σ_k w_k F_k(x)⁴` over its static value `Σ_k w_k W_k⁴`.
+    pub aggregate_p95_static: f64,
+    /// The same with the exponent k2.
+    pub aggregate_p95_static_fatigue: f64,
+    /// The same with the exponent L2.
+    pub aggregate_p95_static_subgrade: f64,
 }
 
-/// Aggregate-force exponent of [`FleetRepeatability::force_concentration`] (the fourth-power law).
+/// The exponent of [`FleetRepeatability::force_concentration`] (the fourth-power law).
 pub const REPEATABILITY_EXPONENT: f64 = 4.0;
 
 impl Outcome {
@@ -656,17 +672,19 @@ pub fn run_instance(
         let vehicles = if stopped { &config.fleet.vehicles[..0] } else { &config.fleet.vehicles[..] };
         // Force histories of the first increment, for the spatial-repeatability measure.
         let measure = k == 1 && config.loads == LoadMode::Dynamic && !stopped;
-        let mut runs: Vec<(AxleForces, f64)> = Vec::new();
+        let mut runs: Vec<VehicleRun> = Vec::new();
+        // The road the vehicles drive (the initial one throughout without profile feedback).
+        let drive: &[f64] = if config.damage.profile_feedback { &road } else { &initial_road };
         for (v, (veh, sim)) in vehicles.iter().zip(&sims).enumerate() {
             // The lead-in only ever moves by a constant (the entrance rut), which leaves the
             // quarter-car's trajectory unchanged (translation invariance): simulate it once,
             // then resume every later increment at `i_cap`, just before the section.
             let stats = match config.loads {
-                LoadMode::Static => sim.forces(LoadMode::Static, &road[i_cap..], &mut forces)?,
+                LoadMode::Static => sim.forces(LoadMode::Static, &drive[i_cap..], &mut forces)?,
                 LoadMode::Dynamic => match &lead_in_state[v] {
-                    Some(state) => sim.tyre_forces_resumable(Some(state), &road[i_cap..], None, &mut forces)?.0,
+                    Some(state) => sim.tyre_forces_resumable(Some(state), &drive[i_cap..], None, &mut forces)?.0,
                     None => {
-                        let (stats, state) = sim.tyre_forces_resumable(None, &road, Some(i_cap), &mut full_forces)?;
+                        let (stats, state) = sim.tyre_forces_resumable(None, drive, Some(i_cap), &mut full_forces)?;
                         lead_in_state[v] = state;
                         forces.clear();
                         forces.extend_from_slice(&full_forces[i_cap..]);
@@ -685,7 +703,11 @@ pub fn run_instance(
                 ));
             }
             if measure {
-                runs.push((section_forces(&[forces.as_slice()], &[i_cap], i0, n), veh.share));
+                runs.push(VehicleRun {
+                    forces: section_forces(&[forces.as_slice()], &[i_cap], i0, n),
+                    share: veh.share,
+                    static_loads_n: vec![sim.static_load_n()],
+                });
             }
             let f_max = forces.iter().fold(0.0f64, |m, &f| m.max(f));
             for sl in &slices {
@@ -722,12 +744,12 @@ pub fn run_instance(
             let geo = &art_geometry[v];
             let r0 = geo.r0;
             let stats = match config.loads {
-                LoadMode::Static => sim.forces(LoadMode::Static, &road[r0..], &mut axle_forces)?,
+                LoadMode::Static => sim.forces(LoadMode::Static, &drive[r0..], &mut axle_forces)?,
                 LoadMode::Dynamic => match &art_state[v] {
-                    Some(state) => sim.tyre_forces_resumable(Some(state), &road[r0..], None, &mut axle_forces)?.0,
+                    Some(state) => sim.tyre_forces_resumable(Some(state), &drive[r0..], None, &mut axle_forces)?.0,
                     None => {
                         let save = geo.resumable.then_some(r0);
-                        let (stats, state) = sim.tyre_forces_resumable(None, &road, save, &mut full_axle_forces)?;
+                        let (stats, state) = sim.tyre_forces_resumable(None, drive, save, &mut full_axle_forces)?;
                         art_state[v] = state;
                         // Step m of the whole run is step m − r0 of a run from the rear axle at r0.
                         axle_forces.first_index.clone_from(&full_axle_forces.first_index);
@@ -750,7 +772,11 @@ pub fn run_instance(
             if measure {
                 let series: Vec<&[f64]> = axle_forces.forces_n.iter().map(Vec::as_slice).collect();
                 let starts: Vec<usize> = axle_forces.first_index.iter().map(|f| f + r0).collect();
-                runs.push((section_forces(&series, &starts, i0, n), veh.share));
+                runs.push(VehicleRun {
+                    forces: section_forces(&series, &starts, i0, n),
+                    share: veh.share,
+                    static_loads_n: sim.static_loads_n().to_vec(),
+                });
             }
             for sl in &slices {
                 let weight = sl.passes * veh.share;
@@ -784,7 +810,7 @@ pub fn run_instance(
             }
         }
         if measure {
-            repeatability = Some(fleet_repeatability(&runs));
+            repeatability = Some(fleet_repeatability(&runs, fatigue_law.k2, config.damage.subgrade.l2));
         }
 
         for j in 0..n {
@@ -1126,24 +1152,20 @@ fn section_forces(series: &[&[f64]], starts: &[usize], i0: usize, n: usize) -> A
     }
 }
 
-/// [`FleetRepeatability`] of the fleet's runs (each with its vehicle's traffic share).
-fn fleet_repeatability(runs: &[(AxleForces, f64)]) -> FleetRepeatability {
-    let refs: Vec<(&AxleForces, f64)> = runs.iter().map(|(f, w)| (f, *w)).collect();
-    let r = crate::vehicle::repeatability::repeatability(&refs, REPEATABILITY_EXPONENT);
-    // The vehicle and share of each series, in the order of the correlation matrix.
-    let owner: Vec<(usize, f64)> =
-        runs.iter().enumerate().flat_map(|(v, (f, w))| std::iter::repeat_n((v, *w), f.forces_n.len())).collect();
-    let (mut num, mut den) = (0.0, 0.0);
-    for (k, &(vk, wk)) in owner.iter().enumerate() {
-        for (l, &(vl, wl)) in owner.iter().enumerate().skip(k + 1) {
-            let rho = r.correlation[k][l];
-            if vk != vl && rho.is_finite() {
-                num += wk * wl * rho;
-                den += wk * wl;
-            }
-        }
+/// [`FleetRepeatability`] of the fleet's runs, the aggregate force at the exponents 4, `k2`
+/// (fatigue) and `l2` (subgrade).
+fn fleet_repeatability(runs: &[VehicleRun], k2: f64, l2: f64) -> FleetRepeatability {
+    let m = crate::vehicle::repeatability::fleet_measures(runs, &[REPEATABILITY_EXPONENT, k2, l2]);
+    let a = &m.aggregate;
+    FleetRepeatability {
+        force_correlation: m.axle_correlation,
+        force_concentration: a[0].concentration(),
+        force_concentration_fatigue: a[1].concentration(),
+        force_concentration_subgrade: a[2].concentration(),
+        aggregate_p95_static: a[0].p95_over_static(),
+        aggregate_p95_static_fatigue: a[1].p95_over_static(),
+        aggregate_p95_static_subgrade: a[2].p95_over_static(),
     }
-    FleetRepeatability { force_correlation: (den > 0.0).then(|| num / den), force_concentration: r.concentration() }
 }
 
 /// Tail bounds ([`damage::tail_cap`]) of one level pair's strain influence functions.
@@ -1522,6 +1544,7 @@ mod tests {
                 subgrade: SubgradeRutLaw { l1_mm: 3.31e8, l2: 4.0 },
                 degradation: ModulusDegradation::default(),
                 modulus_feedback: feedback,
+                profile_feedback: true,
                 viscous_method: ViscousMethod::RigidBaseAnalogy,
             },
             criteria: Criteria::default(),
@@ -1584,6 +1607,33 @@ mod tests {
             assert!((p - q).abs() <= 1e-12 * p.abs(), "{p} vs {q}");
         }
         assert!(x.rut_max_mm > x.rut_mean_mm * 1.01, "random thickness must make the rut uneven");
+    }
+
+    #[test]
+    fn without_profile_or_modulus_feedback_dynamic_damage_is_linear_in_passes() {
+        // Oracle: with both feedbacks off every increment drives the initial road with the same
+        // moduli (constant climate, no ageing), so one increment of 2N passes equals two of N — as
+        // for static loads — while profile feedback on makes the second increment's loads differ.
+        let mk = |increments, profile_feedback| {
+            let mut c = config(LoadMode::Dynamic, increments, 4e6, false);
+            c.damage.profile_feedback = profile_feedback;
+            c
+        };
+        let mut inputs = random_thickness(&mk(1, false));
+        inputs.road_m = (0..mk(1, false).section.road_points())
+            .map(|i| 0.004 * ((i as f64 * 0.1 / 7.3) * std::f64::consts::TAU).sin())
+            .collect();
+        let src = Bells { dx: 0.1 };
+        let one = run_instance(&mk(1, false), &inputs, &src).unwrap();
+        let two = run_instance(&mk(2, false), &inputs, &src).unwrap();
+        let fed = run_instance(&mk(2, true), &inputs, &src).unwrap();
+        let (x, y, z) = (one.last(), two.last(), fed.last());
+        for (p, q) in [(x.rut_mean_mm, y.rut_mean_mm), (x.rut_max_mm, y.rut_max_mm), (x.fatigue_max, y.fatigue_max)] {
+            assert!((p - q).abs() <= 1e-12 * p.abs(), "{p} vs {q}");
+        }
+        assert!((z.rut_max_mm - y.rut_max_mm).abs() > 1e-9 * y.rut_max_mm, "profile feedback must move the loads");
+        // The rut is still recorded without profile feedback.
+        assert!(y.rut_max_mm > 0.0 && y.iri_mm_per_m != one.history[0].iri_mm_per_m);
     }
 
     #[test]

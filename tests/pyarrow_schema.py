@@ -8,7 +8,7 @@ the Rust code that wrote them:
   * the table is one of the documented tables and matches the file's `wlppm.table` metadata,
   * column names and order, Arrow types, nullability and the `unit` field metadata,
   * key-value metadata: wlppm.study, wlppm.seed (decimal), wlppm.version, wlppm.table,
-    wlppm.schema_version ("4"), and nothing that looks like a timestamp or a path,
+    wlppm.schema_version ("5"), and nothing that looks like a timestamp or a path,
   * the file decodes, non-nullable columns hold no null, and each table folder reads as one
     dataset with pyarrow.
 
@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover
     print("pyarrow_schema.py: pyarrow is not installed (pip install pyarrow)", file=sys.stderr)
     sys.exit(2)
 
-SCHEMA_VERSION = "4"
+SCHEMA_VERSION = "5"
 S, F, U32, U64 = pa.string(), pa.float64(), pa.uint32(), pa.uint64()
 
 # (name, type, nullable, unit)
@@ -81,6 +81,11 @@ TABLES = {
         ("stopped_passes", F, True, "passes"),
         ("force_correlation", F, True, ""),
         ("force_concentration", F, True, ""),
+        ("force_concentration_fatigue", F, True, ""),
+        ("force_concentration_subgrade", F, True, ""),
+        ("aggregate_p95_static", F, True, ""),
+        ("aggregate_p95_static_fatigue", F, True, ""),
+        ("aggregate_p95_static_subgrade", F, True, ""),
     ],
     "series": KEY
     + [

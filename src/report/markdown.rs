@@ -366,9 +366,11 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         let _ = writeln!(
             o,
             "Per realization, on the initial road (`realizations.force_correlation`, `force_concentration`): \
-             the share-weighted mean correlation of the force histories along the section of axles of \
-             different vehicle types (1: every vehicle loads the same spots alike), and the 95th percentile \
-             over the mean of the aggregate force Σ w·F⁴ along the section (1: every spot loaded alike). \
+             the share-weighted mean correlation of the force histories along the section of corresponding \
+             axles of different vehicle types (Cole and Cebon's spatial repeatability; 1: every vehicle loads \
+             the same spots alike), and the 95th percentile of the fleet-normalised aggregate force \
+             Σ w·F⁴ / mean along the section (1: every spot loaded alike; `force_concentration_fatigue`, \
+             `_subgrade` and `aggregate_p95_static*` in the table hold the damage laws' exponents). \
              Mean [95 % CI of the mean], median [IQR], 5–95 % spread over replicates.\n"
         );
         header(

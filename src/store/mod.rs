@@ -84,8 +84,13 @@
 //! | `iri_mm_per_m` | Float64 | yes | mm/m | Final IRI of the profile. |
 //! | `liftoff_events` | UInt64 | yes | – | Wheel lift-off events summed over the history. |
 //! | `stopped_passes` | Float64 | yes | passes | Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon. |
-//! | `force_correlation` | Float64 | yes | – | Spatial repeatability: share-weighted mean correlation of the tyre forces along the section of axles of different vehicle types, on the initial road; null for static loads or one vehicle type. |
-//! | `force_concentration` | Float64 | yes | – | Spatial repeatability: 95th percentile over mean of the weighted aggregate force Σ w·F⁴ along the section, on the initial road; null for static loads. |
+//! | `force_correlation` | Float64 | yes | – | Spatial repeatability (Cole and Cebon): share-weighted mean correlation of the tyre forces along the section of corresponding axles (same axle index) of different vehicle types, pooled over axle positions, on the initial road; null for static loads or one vehicle type. |
+//! | `force_concentration` | Float64 | yes | – | Spatial repeatability: 95th percentile of the fleet-normalised aggregate force Σ w·F⁴ / mean along the section, on the initial road; null for static loads. |
+//! | `force_concentration_fatigue` | Float64 | yes | – | As `force_concentration` with the fatigue law's exponent k2 (Eq 10) instead of 4. |
+//! | `force_concentration_subgrade` | Float64 | yes | – | As `force_concentration` with the subgrade law's exponent L2 (Eq 15) instead of 4. |
+//! | `aggregate_p95_static` | Float64 | yes | – | 95th percentile of the aggregate force Σ w·F⁴ along the section over its static value Σ w·W⁴, on the initial road; null for static loads. |
+//! | `aggregate_p95_static_fatigue` | Float64 | yes | – | As `aggregate_p95_static` with the exponent k2. |
+//! | `aggregate_p95_static_subgrade` | Float64 | yes | – | As `aggregate_p95_static` with the exponent L2. |
 //!
 //! ### `series` — `DIR/series/part-NNNNNN.parquet`
 //!
@@ -281,7 +286,7 @@ use crate::{Error, Result};
 
 /// Version of the table schemas, `wlppm.schema_version` in every file. Bump on any change to
 /// a column (name, type, nullability, meaning).
-pub const SCHEMA_VERSION: &str = "4";
+pub const SCHEMA_VERSION: &str = "5";
 
 /// File name of the summary document.
 pub const SUMMARY_FILE: &str = "summary.json";

@@ -68,10 +68,20 @@ table! {
         liftoff_events: Option<u64> [""],
         /// Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon.
         stopped_passes: Option<f64> ["passes"],
-        /// Spatial repeatability: share-weighted mean correlation of the tyre forces along the section of axles of different vehicle types, on the initial road; null for static loads or one vehicle type.
+        /// Spatial repeatability (Cole and Cebon): share-weighted mean correlation of the tyre forces along the section of corresponding axles (same axle index) of different vehicle types, pooled over axle positions, on the initial road; null for static loads or one vehicle type.
         force_correlation: Option<f64> [""],
-        /// Spatial repeatability: 95th percentile over mean of the weighted aggregate force Σ w·F⁴ along the section, on the initial road; null for static loads.
+        /// Spatial repeatability: 95th percentile of the fleet-normalised aggregate force Σ w·F⁴ / mean along the section, on the initial road; null for static loads.
         force_concentration: Option<f64> [""],
+        /// As `force_concentration` with the fatigue law's exponent k2 (Eq 10) instead of 4.
+        force_concentration_fatigue: Option<f64> [""],
+        /// As `force_concentration` with the subgrade law's exponent L2 (Eq 15) instead of 4.
+        force_concentration_subgrade: Option<f64> [""],
+        /// 95th percentile of the aggregate force Σ w·F⁴ along the section over its static value Σ w·W⁴, on the initial road; null for static loads.
+        aggregate_p95_static: Option<f64> [""],
+        /// As `aggregate_p95_static` with the exponent k2.
+        aggregate_p95_static_fatigue: Option<f64> [""],
+        /// As `aggregate_p95_static` with the exponent L2.
+        aggregate_p95_static_subgrade: Option<f64> [""],
     }
 }
 
@@ -434,6 +444,11 @@ impl RealizationRow {
             stopped_passes: criteria.stop_passes(history),
             force_correlation: repeatability.and_then(|r| r.force_correlation),
             force_concentration: repeatability.map(|r| r.force_concentration),
+            force_concentration_fatigue: repeatability.map(|r| r.force_concentration_fatigue),
+            force_concentration_subgrade: repeatability.map(|r| r.force_concentration_subgrade),
+            aggregate_p95_static: repeatability.map(|r| r.aggregate_p95_static),
+            aggregate_p95_static_fatigue: repeatability.map(|r| r.aggregate_p95_static_fatigue),
+            aggregate_p95_static_subgrade: repeatability.map(|r| r.aggregate_p95_static_subgrade),
         })
     }
 
@@ -470,6 +485,11 @@ impl RealizationRow {
             stopped_passes: None,
             force_correlation: None,
             force_concentration: None,
+            force_concentration_fatigue: None,
+            force_concentration_subgrade: None,
+            aggregate_p95_static: None,
+            aggregate_p95_static_fatigue: None,
+            aggregate_p95_static_subgrade: None,
         }
     }
 

@@ -190,7 +190,7 @@ pub fn realizations(plan: &StudyPlan) -> impl Iterator<Item = Realization> + '_ 
 }
 
 /// The instance configuration of a realization: the study's base with its law, fleet, loads and
-/// feedback switch.
+/// feedback switches.
 pub fn instance_config(plan: &StudyPlan, r: &Realization) -> InstanceConfig {
     let case: &CaseDef = &plan.cases[r.case];
     let mut c = plan.base.clone();
@@ -199,6 +199,9 @@ pub fn instance_config(plan: &StudyPlan, r: &Realization) -> InstanceConfig {
     c.loads = case.loads;
     if let Some(fb) = case.modulus_feedback {
         c.damage.modulus_feedback = fb;
+    }
+    if let Some(fb) = case.profile_feedback {
+        c.damage.profile_feedback = fb;
     }
     c
 }

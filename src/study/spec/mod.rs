@@ -290,6 +290,9 @@ pub struct DamageSpec {
     pub cycle_counting: CycleCounting,
     /// Asphalt modulus degradation feedback (Eq 16) on or off.
     pub modulus_feedback: bool,
+    /// Profile feedback on (the paper: vehicles drive the rutted profile) or off (they drive
+    /// the initial profile throughout).
+    pub profile_feedback: bool,
     /// (E/E0)_c of Eq 16. Paper: 0.2.
     pub modulus_residual_ratio: f64,
     /// Modulus levels from 1 down to (E/E0)_c. Paper: 9.
@@ -307,6 +310,7 @@ impl Default for DamageSpec {
             fatigue_constant: FATIGUE_CONSTANT_LR1132,
             cycle_counting: CycleCounting::Peak,
             modulus_feedback: true,
+            profile_feedback: true,
             modulus_residual_ratio: 0.2,
             modulus_levels: 9,
             modulus_stepping: ModulusStepping::Nearest,
@@ -401,6 +405,9 @@ pub struct CaseDef {
     /// Overrides `damage.modulus_feedback` for this case.
     #[serde(default)]
     pub modulus_feedback: Option<bool>,
+    /// Overrides `damage.profile_feedback` for this case.
+    #[serde(default)]
+    pub profile_feedback: Option<bool>,
 }
 
 impl CaseDef {
@@ -415,7 +422,7 @@ impl CaseDef {
             "3" => (P::Random, T::Random, LoadMode::Dynamic),
             _ => return None,
         };
-        Some(CaseDef { name: name.into(), profile, thickness, loads, modulus_feedback: None })
+        Some(CaseDef { name: name.into(), profile, thickness, loads, modulus_feedback: None, profile_feedback: None })
     }
 
     /// True when the case has no random input (a smooth road and the nominal thickness, as the

@@ -127,6 +127,7 @@ pub(super) const DAMAGE: &[Field] = &[
     opt("fatigue_constant", Ty::Num),
     opt("cycle_counting", Ty::Enum(&["peak", "rainflow"])),
     opt("modulus_feedback", Ty::Bool),
+    opt("profile_feedback", Ty::Bool),
     opt("modulus_residual_ratio", Ty::Num),
     opt("modulus_levels", LEVELS),
     opt("modulus_stepping", Ty::Enum(&["nearest", "when-reached", "continuous"])),
@@ -221,6 +222,7 @@ pub(super) const CASE: &[Field] = &[
     req("thickness", Ty::Enum(&["uniform", "random"]), AUTO),
     req("loads", Ty::Enum(&["dynamic", "static"]), AUTO),
     opt("modulus_feedback", Ty::Bool),
+    opt("profile_feedback", Ty::Bool),
 ];
 pub(super) const CASES: &[Field] = &[req("run", Ty::List(&Ty::Str), AUTO), opt("custom", Ty::Tables(CASE))];
 pub(super) const OUTPUT: &[Field] = &[

@@ -919,6 +919,7 @@ pub(super) fn validate_with(
                 stepping: d.modulus_stepping,
             },
             modulus_feedback: d.modulus_feedback,
+            profile_feedback: d.profile_feedback,
             viscous_method: d.viscous_method,
         },
         criteria: f.criteria.clone(),
