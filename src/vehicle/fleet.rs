@@ -478,6 +478,23 @@ mod tests {
     }
 
     #[test]
+    fn speeds_per_band_spread_articulated_fleets_too() {
+        // Oracle: the minor road's bands and shares (Appendix), each band's n speeds at the
+        // mid-points of n equal parts, 1/n of its share each, the same vehicle model.
+        let f = Fleet::preset("tractor-semitrailer-steel").unwrap();
+        let g = f.with_speeds_per_band(3).unwrap();
+        g.validate("test", "fleet").unwrap();
+        assert_eq!(g.articulated.len(), 12);
+        let b1: Vec<&ArticulatedVehicle> = g.articulated.iter().filter(|v| v.name.starts_with("band-1-")).collect();
+        for (v, e) in b1.iter().zip([9.65, 11.15, 12.65]) {
+            assert!((v.speed_m_per_s - e).abs() < 1e-12, "{}", v.speed_m_per_s);
+            assert!((v.share - 0.05 / 3.0).abs() < 1e-15 && v.model == f.articulated[0].model);
+        }
+        let sum: f64 = g.traffic().map(|t| t.2).sum();
+        assert!((sum - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn fleet_round_trips_through_toml_and_rejects_unknown_fields() {
         let f = Fleet::minor_road();
         // The toml crate is built with the `parse` feature only; JSON is the round-trip format here.
