@@ -19,7 +19,7 @@
 //!   optional Coulomb friction of leaf springs); [`articulated`] holds the documented 5-axle
 //!   tractor–semitrailer parameter sets (steel and air); [`modes`] names a vehicle's natural
 //!   modes (frequencies, damping ratios, body/axle/relative); [`repeatability`] measures how alike a
-//!   fleet's axles load the same spots (force correlations, weighted aggregate force).
+//!   fleet's axles load the same spots (corresponding axles' force correlation, aggregate force).
 //!
 //! Vehicle states and road elevations are positive **up** (the road profile's convention); the
 //! tyre force is a compression, positive, in N. The static wheel load uses

@@ -63,46 +63,6 @@ pub fn correlation(a: &[f64], b: &[f64]) -> f64 {
     sab / (saa * sbb).sqrt()
 }
 
-/// Spatial-repeatability summary of one realization.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Repeatability {
-    /// Road samples the measures cover.
-    pub positions: std::ops::Range<usize>,
-    /// Correlation matrix of the histories, in the order (run, axle), row-major.
-    pub correlation: Vec<Vec<f64>>,
-    /// Weighted aggregate force A(x) at each covered position (N^n).
-    pub aggregate: Vec<f64>,
-    /// Mean of A over the positions.
-    pub aggregate_mean: f64,
-    /// 95th percentile of A (nearest rank).
-    pub aggregate_p95: f64,
-}
-
-impl Repeatability {
-    /// 95th percentile over mean of the aggregate force (1 for static loads).
-    pub fn concentration(&self) -> f64 {
-        self.aggregate_p95 / self.aggregate_mean
-    }
-}
-
-/// The measures for runs of several vehicles over the **same road** (the same sample indices),
-/// each with its traffic weight, for the aggregate-force exponent `exponent`.
-pub fn repeatability(runs: &[(&AxleForces, f64)], exponent: f64) -> Repeatability {
-    let refs: Vec<&AxleForces> = runs.iter().map(|r| r.0).collect();
-    let pos = common_positions(&refs);
-    let mut series: Vec<(&[f64], f64)> = Vec::new();
-    for &(r, w) in runs {
-        for i in 0..r.first_index.len() {
-            series.push((forces_at(r, i, pos.clone()), w));
-        }
-    }
-    let correlation = series.iter().map(|a| series.iter().map(|b| correlation(a.0, b.0)).collect()).collect();
-    let aggregate: Vec<f64> =
-        (0..pos.len()).map(|k| series.iter().map(|(f, w)| w * f[k].max(0.0).powf(exponent)).sum()).collect();
-    let (aggregate_mean, aggregate_p95) = (mean(&aggregate), percentile_95(&aggregate));
-    Repeatability { positions: pos, correlation, aggregate, aggregate_mean, aggregate_p95 }
-}
-
 /// One vehicle type's run over the section: its force histories by road position, its traffic
 /// share and each axle's static load.
 #[derive(Debug, Clone, PartialEq)]
@@ -230,14 +190,15 @@ mod tests {
 
     #[test]
     fn static_fleet_aggregate_is_the_weighted_power_sum() {
-        // Oracle: constant forces W_k give A = Σ w_k W_k^n everywhere; concentration 1.
-        let a = AxleForces { first_index: vec![10, 0], forces_n: vec![vec![3e4; 50], vec![5e4; 50]] };
-        let b = AxleForces { first_index: vec![4], forces_n: vec![vec![4e4; 70]] };
-        let r = repeatability(&[(&a, 0.25), (&b, 0.75)], 4.0);
-        assert_eq!(r.positions, 10..50);
+        // Oracle: constant forces W_k give A = Σ w_k W_k^n everywhere; concentration 1. The runs
+        // cover road samples 10..50 together.
+        let a = run(vec![10, 0], vec![vec![3e4; 50], vec![5e4; 50]], 0.25, vec![3e4, 5e4]);
+        let b = run(vec![4], vec![vec![4e4; 70]], 0.75, vec![4e4]);
+        assert_eq!(common_positions(&[&a.forces, &b.forces]), 10..50);
+        let ag = fleet_measures(&[a, b], &[4.0]).aggregate[0];
         let expect = 0.25 * (3e4f64.powi(4) + 5e4f64.powi(4)) + 0.75 * 4e4f64.powi(4);
-        assert!(r.aggregate.iter().all(|x| (x / expect - 1.0).abs() < 1e-12));
-        assert!((r.concentration() - 1.0).abs() < 1e-12);
+        assert!((ag.mean / expect - 1.0).abs() < 1e-12 && (ag.p95 / expect - 1.0).abs() < 1e-12, "{ag:?}");
+        assert!((ag.concentration() - 1.0).abs() < 1e-12 && (ag.static_value / expect - 1.0).abs() < 1e-12);
     }
 
     #[test]
@@ -246,13 +207,22 @@ mod tests {
         let base: Vec<f64> =
             (0..200).map(|i| 4e4 + 3e3 * (i as f64 * 0.3).sin() + 1e3 * (i as f64 * 0.05).cos()).collect();
         // The same spots loaded alike: a run starting 7 samples later carries base shifted by 7.
-        let a = AxleForces { first_index: vec![0], forces_n: vec![base.clone()] };
-        let b = AxleForces { first_index: vec![7], forces_n: vec![base[7..].to_vec()] };
-        let inv = AxleForces { first_index: vec![0], forces_n: vec![base.iter().map(|x| 8e4 - x).collect()] };
-        let r = repeatability(&[(&a, 0.5), (&b, 0.3), (&inv, 0.2)], 4.0);
-        assert!((r.correlation[0][1] - 1.0).abs() < 1e-12, "{:?}", r.correlation);
-        assert!((r.correlation[0][2] + 1.0).abs() < 1e-12, "{:?}", r.correlation);
-        assert!(r.concentration() > 1.0);
+        let a = run(vec![0], vec![base.clone()], 0.5, vec![4e4]);
+        let b = run(vec![7], vec![base[7..].to_vec()], 0.3, vec![4e4]);
+        let inv = run(vec![0], vec![base.iter().map(|x| 8e4 - x).collect()], 0.2, vec![4e4]);
+        let pos = common_positions(&[&a.forces, &b.forces, &inv.forces]);
+        assert!(
+            (correlation(forces_at(&a.forces, 0, pos.clone()), forces_at(&b.forces, 0, pos.clone())) - 1.0).abs()
+                < 1e-12
+        );
+        assert!(
+            (correlation(forces_at(&a.forces, 0, pos.clone()), forces_at(&inv.forces, 0, pos)) + 1.0).abs() < 1e-12
+        );
+        // Pairs weighted by share products: (a, b) +1 × 0.15, (a, inv) −1 × 0.10, (b, inv) −1 × 0.06.
+        let m = fleet_measures(&[a, b, inv], &[4.0]);
+        let expect = (0.15 - 0.10 - 0.06) / 0.31;
+        assert!((m.axle_correlation.unwrap() - expect).abs() < 1e-12, "{:?}", m.axle_correlation);
+        assert!(m.aggregate[0].concentration() > 1.0);
     }
 
     fn run(first: Vec<usize>, forces: Vec<Vec<f64>>, share: f64, w: Vec<f64>) -> VehicleRun {
