@@ -131,7 +131,15 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
 
     // Cases.
     let _ = writeln!(o, "\n## Cases\n");
-    header(&mut o, &["case", "initial profile", "asphalt thickness", "loads", "modulus feedback"]);
+    // The profile-feedback column only where a study switches it (damage.profile_feedback).
+    let study_profile_feedback = s.file.as_ref().map(|f| f.damage.profile_feedback);
+    let show_profile_feedback = study_profile_feedback == Some(false)
+        || s.cases.iter().any(|c| c.def.as_ref().is_some_and(|d| d.profile_feedback.is_some()));
+    let mut columns = vec!["case", "initial profile", "asphalt thickness", "loads", "modulus feedback"];
+    if show_profile_feedback {
+        columns.push("profile feedback");
+    }
+    header(&mut o, &columns);
     for ci in &s.cases {
         match &ci.def {
             Some(d) => row(
@@ -148,7 +156,7 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                     },
                     match d.loads {
                         LoadMode::Static => "static".to_owned(),
-                        LoadMode::Dynamic => "dynamic (quarter-car)".to_owned(),
+                        LoadMode::Dynamic => "dynamic".to_owned(),
                     },
                     match d.modulus_feedback {
                         Some(true) => "on".to_owned(),
@@ -167,11 +175,22 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                                 .to_owned()
                         }
                     },
-                ],
+                ]
+                .into_iter()
+                .chain(show_profile_feedback.then(|| match (d.profile_feedback, study_profile_feedback) {
+                    (Some(true), _) => "on".to_owned(),
+                    (Some(false), _) => "off".to_owned(),
+                    (None, Some(false)) => "off (study default)".to_owned(),
+                    (None, _) => "on (study default)".to_owned(),
+                }))
+                .collect::<Vec<String>>(),
             ),
             None => {
                 let unknown = "not recorded (no study copy in DIR)".to_owned();
-                row(&mut o, &[case_label(&ci.name), unknown.clone(), unknown.clone(), unknown.clone(), unknown])
+                row(&mut o, &vec![unknown; columns.len() - 1].into_iter().fold(vec![case_label(&ci.name)], |mut v, u| {
+                    v.push(u);
+                    v
+                }))
             }
         }
     }
