@@ -131,7 +131,15 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
 
     // Cases.
     let _ = writeln!(o, "\n## Cases\n");
-    header(&mut o, &["case", "initial profile", "asphalt thickness", "loads", "modulus feedback"]);
+    // The profile-feedback column only where a study switches it (damage.profile_feedback).
+    let study_profile_feedback = s.file.as_ref().map(|f| f.damage.profile_feedback);
+    let show_profile_feedback = study_profile_feedback == Some(false)
+        || s.cases.iter().any(|c| c.def.as_ref().is_some_and(|d| d.profile_feedback.is_some()));
+    let mut columns = vec!["case", "initial profile", "asphalt thickness", "loads", "modulus feedback"];
+    if show_profile_feedback {
+        columns.push("profile feedback");
+    }
+    header(&mut o, &columns);
     for ci in &s.cases {
         match &ci.def {
             Some(d) => row(
@@ -148,7 +156,7 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                     },
                     match d.loads {
                         LoadMode::Static => "static".to_owned(),
-                        LoadMode::Dynamic => "dynamic (quarter-car)".to_owned(),
+                        LoadMode::Dynamic => "dynamic".to_owned(),
                     },
                     match d.modulus_feedback {
                         Some(true) => "on".to_owned(),
@@ -167,11 +175,22 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                                 .to_owned()
                         }
                     },
-                ],
+                ]
+                .into_iter()
+                .chain(show_profile_feedback.then(|| match (d.profile_feedback, study_profile_feedback) {
+                    (Some(true), _) => "on".to_owned(),
+                    (Some(false), _) => "off".to_owned(),
+                    (None, Some(false)) => "off (study default)".to_owned(),
+                    (None, _) => "on (study default)".to_owned(),
+                }))
+                .collect::<Vec<String>>(),
             ),
             None => {
                 let unknown = "not recorded (no study copy in DIR)".to_owned();
-                row(&mut o, &[case_label(&ci.name), unknown.clone(), unknown.clone(), unknown.clone(), unknown])
+                row(&mut o, &vec![unknown; columns.len() - 1].into_iter().fold(vec![case_label(&ci.name)], |mut v, u| {
+                    v.push(u);
+                    v
+                }))
             }
         }
     }
@@ -366,9 +385,11 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
         let _ = writeln!(
             o,
             "Per realization, on the initial road (`realizations.force_correlation`, `force_concentration`): \
-             the share-weighted mean correlation of the force histories along the section of axles of \
-             different vehicle types (1: every vehicle loads the same spots alike), and the 95th percentile \
-             over the mean of the aggregate force Σ w·F⁴ along the section (1: every spot loaded alike). \
+             the share-weighted mean correlation of the force histories along the section of corresponding \
+             axles of different vehicle types (Cole and Cebon's spatial repeatability; 1: every vehicle loads \
+             the same spots alike), and the 95th percentile of the fleet-normalised aggregate force \
+             Σ w·F⁴ / mean along the section (1: every spot loaded alike; `force_concentration_fatigue`, \
+             `_subgrade` and `aggregate_p95_static*` in the table hold the damage laws' exponents). \
              Mean [95 % CI of the mean], median [IQR], 5–95 % spread over replicates.\n"
         );
         header(

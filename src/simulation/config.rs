@@ -114,6 +114,11 @@ pub struct DamageModel {
     pub degradation: ModulusDegradation,
     /// Whether fatigue damage lowers the asphalt modulus of later increments.
     pub modulus_feedback: bool,
+    /// Whether the vehicles drive the rutted profile of later increments (the paper's profile
+    /// feedback); off, they drive the initial profile throughout (the rut is still accumulated
+    /// and recorded) — with `modulus_feedback` off too, the loads of every increment are those
+    /// of the initial road, the "no feedback" reference of a life decomposition.
+    pub profile_feedback: bool,
     /// Viscous rut method.
     pub viscous_method: ViscousMethod,
 }

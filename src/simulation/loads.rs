@@ -36,6 +36,11 @@ impl QuarterCarLoads {
         Ok(QuarterCarLoads { sims, mode, start, lead_in_state, forces: Vec::new(), full_forces: Vec::new() })
     }
 
+    /// Static tyre load of vehicle `v` (one entry: a quarter-car has one tyre).
+    pub(super) fn static_loads_n(&self, v: usize) -> Vec<f64> {
+        vec![self.sims[v].static_load_n()]
+    }
+
     /// Vehicle `v` (named `name`) over `road`: its tyre forces from road sample `start` on and
     /// its lift-off count. A tyre force is finite and never negative (lift-off gives 0): the
     /// peak searches' early end relies on it (`damage::peak_response_blend`).
@@ -152,6 +157,11 @@ impl ArticulatedLoads {
             forces: AxleForces::default(),
             full_forces: AxleForces::default(),
         })
+    }
+
+    /// Static axle loads of vehicle `v`, rear to front as its force series.
+    pub(super) fn static_loads_n(&self, v: usize) -> Vec<f64> {
+        self.sims[v].static_loads_n().to_vec()
     }
 
     /// Vehicle `v` (named `name`) over `road`: its geometry, its axle forces from its rearmost

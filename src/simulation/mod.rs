@@ -90,6 +90,7 @@ use functions::{blends, Blend, LevelFns};
 use increments::{slices, IncrementPlan};
 use loads::{ArticulatedLoads, QuarterCarLoads};
 use records::Recorder;
+use crate::vehicle::repeatability::VehicleRun;
 use repeatability::{fleet_repeatability, section_forces};
 use responses::Responses;
 use state::SectionState;
@@ -217,26 +218,32 @@ pub fn run_instance(
             // Force histories of the first increment, for the spatial-repeatability measure.
             let measure = k == 1 && config.loads == LoadMode::Dynamic;
             let mut runs = Vec::new();
+            // The road the vehicles drive (the initial one throughout without profile feedback).
+            let drive = if config.damage.profile_feedback { &state.road } else { &state.initial_road };
             for (v, veh) in fleet.vehicles.iter().enumerate() {
-                let (forces, lifts) = quarter_cars.run(v, &veh.name, &state.road)?;
+                let static_loads_n = if measure { quarter_cars.static_loads_n(v) } else { Vec::new() };
+                let (forces, lifts) = quarter_cars.run(v, &veh.name, drive)?;
                 liftoffs += lifts;
                 if measure {
-                    runs.push((section_forces(&[forces], &[setup.i_cap], setup.i0, setup.n), veh.share));
+                    let forces = section_forces(&[forces], &[setup.i_cap], setup.i0, setup.n);
+                    runs.push(VehicleRun { forces, share: veh.share, static_loads_n });
                 }
                 responses.add_quarter_car(&setup, veh, forces, &slices, &state.mod_level, &mut warnings)?;
             }
             for (v, veh) in fleet.articulated.iter().enumerate() {
-                let (geo, forces, lifts) = articulated.run(v, &veh.name, &state.road)?;
+                let static_loads_n = if measure { articulated.static_loads_n(v) } else { Vec::new() };
+                let (geo, forces, lifts) = articulated.run(v, &veh.name, drive)?;
                 liftoffs += lifts;
                 if measure {
                     let series: Vec<&[f64]> = forces.forces_n.iter().map(Vec::as_slice).collect();
                     let starts: Vec<usize> = forces.first_index.iter().map(|f| f + geo.r0).collect();
-                    runs.push((section_forces(&series, &starts, setup.i0, setup.n), veh.share));
+                    let forces = section_forces(&series, &starts, setup.i0, setup.n);
+                    runs.push(VehicleRun { forces, share: veh.share, static_loads_n });
                 }
                 responses.add_articulated(&setup, veh, geo, forces, &slices, &state.mod_level, &mut warnings)?;
             }
             if measure {
-                repeatability = Some(fleet_repeatability(&runs));
+                repeatability = Some(fleet_repeatability(&runs, setup.fatigue_law.k2, config.damage.subgrade.l2));
             }
         }
         state.apply(&responses.damage, k, feedback)?;

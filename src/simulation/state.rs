@@ -40,7 +40,7 @@ impl IncrementDamage {
 pub(super) struct SectionState {
     /// The road as driven: lead-in, section, lead-out (m, up positive).
     pub(super) road: Vec<f64>,
-    initial_road: Vec<f64>,
+    pub(super) initial_road: Vec<f64>,
     /// First section sample of `road` (the lead-in's length).
     i0: usize,
     /// Asphalt (viscous) rut per point (m).

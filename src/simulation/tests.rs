@@ -70,6 +70,7 @@ pub(super) fn config(loads: LoadMode, increments: u32, horizon: f64, feedback: b
             subgrade: SubgradeRutLaw { l1_mm: 3.31e8, l2: 4.0 },
             degradation: ModulusDegradation::default(),
             modulus_feedback: feedback,
+            profile_feedback: true,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
         },
         criteria: Criteria::default(),
@@ -165,6 +166,33 @@ fn without_feedback_one_increment_of_2n_equals_two_of_n() {
         assert!((p - q).abs() <= 1e-12 * p.abs(), "{p} vs {q}");
     }
     assert!(x.rut_max_mm > x.rut_mean_mm * 1.01, "random thickness must make the rut uneven");
+}
+
+#[test]
+fn without_profile_or_modulus_feedback_dynamic_damage_is_linear_in_passes() {
+    // Oracle: with both feedbacks off every increment drives the initial road with the same
+    // moduli (constant climate, no ageing), so one increment of 2N passes equals two of N — as
+    // for static loads — while profile feedback on makes the second increment's loads differ.
+    let mk = |increments, profile_feedback| {
+        let mut c = config(LoadMode::Dynamic, increments, 4e6, false);
+        c.damage.profile_feedback = profile_feedback;
+        c
+    };
+    let mut inputs = random_thickness(&mk(1, false));
+    inputs.road_m = (0..mk(1, false).section.road_points())
+        .map(|i| 0.004 * ((i as f64 * 0.1 / 7.3) * std::f64::consts::TAU).sin())
+        .collect();
+    let src = Bells { dx: 0.1 };
+    let one = run_instance(&mk(1, false), &inputs, &src).unwrap();
+    let two = run_instance(&mk(2, false), &inputs, &src).unwrap();
+    let fed = run_instance(&mk(2, true), &inputs, &src).unwrap();
+    let (x, y, z) = (one.last(), two.last(), fed.last());
+    for (p, q) in [(x.rut_mean_mm, y.rut_mean_mm), (x.rut_max_mm, y.rut_max_mm), (x.fatigue_max, y.fatigue_max)] {
+        assert!((p - q).abs() <= 1e-12 * p.abs(), "{p} vs {q}");
+    }
+    assert!((z.rut_max_mm - y.rut_max_mm).abs() > 1e-9 * y.rut_max_mm, "profile feedback must move the loads");
+    // The rut is still recorded without profile feedback.
+    assert!(y.rut_max_mm > 0.0 && y.iri_mm_per_m != one.history[0].iri_mm_per_m);
 }
 
 #[test]

@@ -68,10 +68,20 @@ table! {
         liftoff_events: Option<u64> [""],
         /// Passes at which the realization reached the model-validity stop (criteria.stop_rut_mm); null if it ran to the horizon.
         stopped_passes: Option<f64> ["passes"],
-        /// Spatial repeatability: share-weighted mean correlation of the tyre forces along the section of axles of different vehicle types, on the initial road; null for static loads or one vehicle type.
+        /// Spatial repeatability (Cole and Cebon): share-weighted mean correlation of the tyre forces along the section of corresponding axles (same axle index) of different vehicle types, pooled over axle positions, on the initial road; null for static loads or one vehicle type.
         force_correlation: Option<f64> [""],
-        /// Spatial repeatability: 95th percentile over mean of the weighted aggregate force Σ w·F⁴ along the section, on the initial road; null for static loads.
+        /// Spatial repeatability: 95th percentile of the fleet-normalised aggregate force Σ w·F⁴ / mean along the section, on the initial road; null for static loads.
         force_concentration: Option<f64> [""],
+        /// As `force_concentration` with the fatigue law's exponent k2 (Eq 10) instead of 4.
+        force_concentration_fatigue: Option<f64> [""],
+        /// As `force_concentration` with the subgrade law's exponent L2 (Eq 15) instead of 4.
+        force_concentration_subgrade: Option<f64> [""],
+        /// 95th percentile of the aggregate force Σ w·F⁴ along the section over its static value Σ w·W⁴, on the initial road; null for static loads.
+        aggregate_p95_static: Option<f64> [""],
+        /// As `aggregate_p95_static` with the exponent k2.
+        aggregate_p95_static_fatigue: Option<f64> [""],
+        /// As `aggregate_p95_static` with the exponent L2.
+        aggregate_p95_static_subgrade: Option<f64> [""],
         /// The model-validity limits that fired at `stopped_passes`: "rut_p95_mm" (criteria.stop_rut_mm), "rut_max_mm" (500 mm at any point) or both joined by "+"; null if none.
         stop_limit: Option<String> [""],
         /// How far the first of those measures went past its limit at the stop (at most the growth of the increment that crossed it); null if none.
@@ -443,6 +453,11 @@ impl RealizationRow {
             stop_past_limit_mm: stop.as_ref().and_then(|s| s.reasons.first()).map(|r| r.past_limit_mm),
             force_correlation: repeatability.and_then(|r| r.force_correlation),
             force_concentration: repeatability.map(|r| r.force_concentration),
+            force_concentration_fatigue: repeatability.map(|r| r.force_concentration_fatigue),
+            force_concentration_subgrade: repeatability.map(|r| r.force_concentration_subgrade),
+            aggregate_p95_static: repeatability.map(|r| r.aggregate_p95_static),
+            aggregate_p95_static_fatigue: repeatability.map(|r| r.aggregate_p95_static_fatigue),
+            aggregate_p95_static_subgrade: repeatability.map(|r| r.aggregate_p95_static_subgrade),
         })
     }
 
@@ -481,6 +496,11 @@ impl RealizationRow {
             stop_past_limit_mm: None,
             force_correlation: None,
             force_concentration: None,
+            force_concentration_fatigue: None,
+            force_concentration_subgrade: None,
+            aggregate_p95_static: None,
+            aggregate_p95_static_fatigue: None,
+            aggregate_p95_static_subgrade: None,
         }
     }
 

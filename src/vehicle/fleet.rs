@@ -279,7 +279,8 @@ impl Fleet {
 
     /// A fleet preset by name: `minor-road`, `simplified-case`, or a 5-axle tractor–semitrailer
     /// preset of [`super::articulated`] (`tractor-semitrailer-steel`, `tractor-semitrailer-air`,
-    /// `tractor-semitrailer-steel-friction`) on the minor road's speed bands ([`Fleet::minor_road_articulated`]).
+    /// `tractor-semitrailer-steel-friction`, and the steel and air sets on the paper's tyre,
+    /// `…-paper-tyres`) on the minor road's speed bands ([`Fleet::minor_road_articulated`]).
     pub fn preset(name: &str) -> Option<Fleet> {
         match name {
             "minor-road" => Some(Fleet::minor_road()),
@@ -295,6 +296,8 @@ impl Fleet {
         "tractor-semitrailer-steel",
         "tractor-semitrailer-air",
         "tractor-semitrailer-steel-friction",
+        "tractor-semitrailer-steel-paper-tyres",
+        "tractor-semitrailer-air-paper-tyres",
     ];
 
     /// Number of vehicle types (quarter-cars and articulated).
@@ -472,6 +475,23 @@ mod tests {
         let mut bad = Fleet::minor_road();
         bad.vehicles[0].speed_range_m_per_s = Some(vec![12.0, 10.0]);
         assert!(bad.validate("s", "f").unwrap_err().to_string().contains("speed_range_m_per_s"));
+    }
+
+    #[test]
+    fn speeds_per_band_spread_articulated_fleets_too() {
+        // Oracle: the minor road's bands and shares (Appendix), each band's n speeds at the
+        // mid-points of n equal parts, 1/n of its share each, the same vehicle model.
+        let f = Fleet::preset("tractor-semitrailer-steel").unwrap();
+        let g = f.with_speeds_per_band(3).unwrap();
+        g.validate("test", "fleet").unwrap();
+        assert_eq!(g.articulated.len(), 12);
+        let b1: Vec<&ArticulatedVehicle> = g.articulated.iter().filter(|v| v.name.starts_with("band-1-")).collect();
+        for (v, e) in b1.iter().zip([9.65, 11.15, 12.65]) {
+            assert!((v.speed_m_per_s - e).abs() < 1e-12, "{}", v.speed_m_per_s);
+            assert!((v.share - 0.05 / 3.0).abs() < 1e-15 && v.model == f.articulated[0].model);
+        }
+        let sum: f64 = g.traffic().map(|t| t.2).sum();
+        assert!((sum - 1.0).abs() < 1e-12);
     }
 
     #[test]

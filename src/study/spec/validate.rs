@@ -937,6 +937,7 @@ pub(super) fn validate_with(
                 averaging_m: d.modulus_averaging_m,
             },
             modulus_feedback: d.modulus_feedback,
+            profile_feedback: d.profile_feedback,
             viscous_method: d.viscous_method,
         },
         criteria: f.criteria.clone(),
