@@ -59,6 +59,7 @@
 //! | `responses.rs` | step 3: each point's fatigue, subgrade rut and viscous rut |
 //! | `state.rs` | steps 4–5: damage added, the profile and the modulus levels updated |
 //! | `records.rs` | the history rows, snapshots and lives ([`Outcome`]) |
+//! | `stop.rs` | when a run may end before the horizon: its outputs known ([`Needs`]) |
 //! | `repeatability.rs` | the fleet's spatial repeatability on the initial road |
 
 mod config;
@@ -69,6 +70,7 @@ mod records;
 mod repeatability;
 mod responses;
 mod state;
+mod stop;
 
 pub use config::{
     validate, AsphaltLayer, DamageModel, Increments, InstanceConfig, InstanceInputs, LowerLayers, Section, Traffic,
@@ -79,6 +81,7 @@ pub use records::{
     CriterionPasses, FailureMode, IncrementRecord, Outcome, Snapshot, StopMeasure, StopReason, ValidityStop,
 };
 pub use repeatability::{FleetRepeatability, REPEATABILITY_EXPONENT};
+pub use stop::Needs;
 
 use crate::damage::{LevelPosition, ModulusStepping};
 use crate::materials::{Asphalt, FatigueLaw};
@@ -86,11 +89,11 @@ use crate::profile::{IriFilter, Levels};
 use crate::vehicle::{LoadMode, Tyre};
 use crate::{Error, Result};
 
+use crate::vehicle::repeatability::VehicleRun;
 use functions::{blends, Blend, LevelFns};
 use increments::{slices, IncrementPlan};
 use loads::{ArticulatedLoads, QuarterCarLoads};
 use records::Recorder;
-use crate::vehicle::repeatability::VehicleRun;
 use repeatability::{fleet_repeatability, section_forces};
 use responses::Responses;
 use state::SectionState;
@@ -182,6 +185,18 @@ pub fn run_instance(
     inputs: &InstanceInputs,
     influences: &dyn InfluenceSource,
 ) -> Result<Outcome> {
+    run_instance_until(config, inputs, influences, None)
+}
+
+/// Runs one WLPPM instance to the horizon (`needs` = `None`) or until the first increment after
+/// which everything in `needs` is known and every snapshot taken ([`Needs`]): its history then
+/// ends there, a prefix of the run to the horizon, bit for bit.
+pub fn run_instance_until(
+    config: &InstanceConfig,
+    inputs: &InstanceInputs,
+    influences: &dyn InfluenceSource,
+    needs: Option<&Needs>,
+) -> Result<Outcome> {
     let setup = Setup::new(config, inputs, influences)?;
     let (fleet, sec) = (&config.fleet, &config.section);
     let mut quarter_cars = QuarterCarLoads::new(fleet, setup.dx, config.vehicle_substeps, config.loads, setup.i_cap)?;
@@ -206,7 +221,7 @@ pub fn run_instance(
     )?;
     let plan = IncrementPlan::of(&config.traffic);
     let (mut warnings, mut repeatability) = (Vec::new(), None);
-    let (mut passes_done, mut stopped) = (0.0, false);
+    let (mut passes_done, mut stopped, mut to_horizon) = (0.0, false, true);
     for k in 1..=plan.count {
         let passes = plan.passes_after(passes_done);
         let (t0, t1) = (passes_done * plan.months_per_pass, (passes_done + passes) * plan.months_per_pass);
@@ -252,6 +267,12 @@ pub fn run_instance(
         let air = config.climate.mean_air_temperature_between(t0, t1);
         let row = records.push(k, passes_done, years, air, &state, liftoffs)?;
         stopped = stopped || config.criteria.stops(row);
+        if let Some(needs) = needs.filter(|_| k < plan.count && records.snapshots_taken()) {
+            if needs.met(&config.criteria.lives(records.history()), passes_done) {
+                to_horizon = false;
+                break;
+            }
+        }
     }
     let (history, snapshots) = records.finish();
     let lives = config.criteria.lives(&history);
@@ -265,6 +286,7 @@ pub fn run_instance(
         warnings,
         repeatability,
         validity_stop,
+        to_horizon,
     })
 }
 

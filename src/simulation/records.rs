@@ -52,10 +52,13 @@ pub struct Outcome {
     pub repeatability: Option<FleetRepeatability>,
     /// When and why the model-validity stop fired, if it did ([`Criteria::stop_rut_mm`]).
     pub validity_stop: Option<ValidityStop>,
+    /// Whether the history reaches the horizon (`false`: it ended once its outputs were known,
+    /// [`super::Needs`]; the last row is then not the state at the horizon).
+    pub to_horizon: bool,
 }
 
 impl Outcome {
-    /// The last history row (the state at the horizon).
+    /// The last history row (the state at the horizon, or where the run ended: [`Self::to_horizon`]).
     pub fn last(&self) -> &IncrementRecord {
         self.history.last().expect("a history has at least its initial row")
     }
@@ -138,6 +141,16 @@ impl<'a> Recorder<'a> {
             }
         }
         Ok(self.history.last().expect("just pushed"))
+    }
+
+    /// The history so far.
+    pub(super) fn history(&self) -> &[IncrementRecord] {
+        &self.history
+    }
+
+    /// Whether every requested snapshot has been taken.
+    pub(super) fn snapshots_taken(&self) -> bool {
+        self.pending.is_empty()
     }
 
     /// The history and snapshots recorded.

@@ -440,3 +440,51 @@ fn validity_stop_holds_the_state_and_says_which_limit_fired_and_how_far_past() {
     assert!(out.warnings.iter().any(|w| w.contains("model-validity stop") && w.contains("95th-percentile rut")));
     assert_eq!(c.criteria.stop_passes(&out.history), Some(row.passes));
 }
+
+/// The first row of `history` at which every need holds, from the run to the horizon's own
+/// lives (an oracle independent of the stop check): both lives strictly before the row, the row
+/// at or past `passes`, every snapshot pass count reached.
+fn first_row_knowing(out: &Outcome, passes: f64, snapshots: &[f64]) -> usize {
+    let (nc, nf) = (out.critical.first().unwrap().0, out.failure.first().unwrap().0);
+    let last_snapshot = snapshots.iter().copied().fold(0.0, f64::max);
+    out.history
+        .iter()
+        .position(|r| r.passes > nc && r.passes > nf && r.passes >= passes && r.passes * (1.0 + 1e-9) >= last_snapshot)
+        .unwrap()
+}
+
+#[test]
+fn a_run_ends_after_the_increment_that_makes_its_outputs_known_with_the_same_rows_and_lives() {
+    // Dynamic loads on a wavy road with random thickness and modulus feedback: both lives are
+    // reached well inside the horizon.
+    let mut c = config(LoadMode::Dynamic, 40, 1.2e7, true);
+    c.criteria.critical_rut_mm = 2.0;
+    c.criteria.failure_rut_mm = 4.0;
+    let mut inputs = random_thickness(&c);
+    inputs.road_m = wavy_road(&c);
+    let src = Bells { dx: 0.1 };
+    let full = run_instance(&c, &inputs, &src).unwrap();
+    assert!(full.to_horizon);
+    let horizon_rows = full.history.len();
+    let (nc, nf) = (full.critical.first().expect("critical").0, full.failure.first().expect("failure").0);
+    assert!(nf < 0.6 * c.traffic.horizon_passes, "the test needs an early failure, got {nf} (critical {nc})");
+    for (passes, snapshots) in [(0.0, vec![]), (0.7 * c.traffic.horizon_passes, vec![]), (0.0, vec![0.8e7])] {
+        let mut c = c.clone();
+        c.snapshot_passes = snapshots.clone();
+        let full = run_instance(&c, &inputs, &src).unwrap();
+        let early = run_instance_until(&c, &inputs, &src, Some(&Needs::lives_and(passes))).unwrap();
+        let k = first_row_knowing(&full, passes, &snapshots);
+        assert_eq!(early.history.len(), k + 1, "needs {passes} passes, snapshots {snapshots:?}");
+        assert!(!early.to_horizon && k + 1 < horizon_rows);
+        // Every row computed is the run to the horizon's, bit for bit (Debug prints every bit).
+        assert_eq!(format!("{:?}", early.history), format!("{:?}", &full.history[..=k]));
+        assert_eq!(format!("{:?}", early.snapshots), format!("{:?}", full.snapshots));
+        assert_eq!(early.critical.first(), full.critical.first());
+        assert_eq!(early.failure.first(), full.failure.first());
+        assert_eq!(early.repeatability, full.repeatability);
+    }
+    // Needs that are never met run to the horizon, with the same outcome.
+    let never = Needs::lives_and(2.0 * c.traffic.horizon_passes);
+    let out = run_instance_until(&c, &inputs, &src, Some(&never)).unwrap();
+    assert_eq!(format!("{out:?}"), format!("{full:?}"));
+}
