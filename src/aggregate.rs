@@ -220,10 +220,14 @@ fn check_history(what: &str, s: &Series) -> Result<()> {
     Ok(())
 }
 
+/// Checks that `s` and the grid `g` share one pass grid: equal where both have rows, one a
+/// prefix of the other (a realization that ended once its outputs were known,
+/// `output.curves = "to-outputs"`, has a prefix of the horizon's grid).
 fn check_same_grid(first: &str, g: &Series, what: &str, s: &Series) -> Result<()> {
-    let same_passes = g.passes.len() == s.passes.len()
-        && g.passes.iter().zip(&s.passes).all(|(a, b)| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0));
-    if g.increments != s.increments || !same_passes {
+    let n = g.passes.len().min(s.passes.len());
+    let same_passes =
+        g.passes[..n].iter().zip(&s.passes[..n]).all(|(a, b)| (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0));
+    if g.increments[..n] != s.increments[..n] || !same_passes {
         return Err(Error::numerical(
             "aggregate",
             format!(
@@ -756,8 +760,14 @@ impl StudyAggregator {
             return Err(Error::numerical("aggregate", format!("{}: series of unequal lengths", key.id())));
         }
         match &self.grid {
+            Some((first, g)) => {
+                check_same_grid(first, g, &key.id(), &s)?;
+                // The grid is the longest history's (a shorter one ended once its outputs were known).
+                if s.passes.len() > g.passes.len() {
+                    self.grid = Some((key.id(), s.clone()));
+                }
+            }
             None => self.grid = Some((key.id(), s.clone())),
-            Some((first, g)) => check_same_grid(first, g, &key.id(), &s)?,
         }
         let lives = self.criteria.crossings(&s.passes, &s.rut_p95, &s.fatigue_p95);
         let rep = (slot.0, slot.1, slot.2);
@@ -810,7 +820,7 @@ impl StudyAggregator {
             .iter()
             .map(|(c, st)| CaseView {
                 case: &self.cases[*c],
-                passes,
+                passes: &passes[..st.rut_p95.len()],
                 rut_p95: &st.rut_p95,
                 fatigue_p95: &st.fatigue_p95,
                 lives: st.lives,
@@ -930,9 +940,12 @@ impl StudyAggregator {
                         .map(|(_, st)| st)
                         .collect();
                     if !stored.is_empty() {
-                        let mut points = Vec::with_capacity(passes.len());
+                        // The bands end where the first replicate's history does (ended once
+                        // its outputs were known): every point drawn is over all replicates.
+                        let rows = stored.iter().map(|s| s.rut_p95.len()).min().unwrap_or(0);
+                        let mut points = Vec::with_capacity(rows);
                         let mut buf = Vec::with_capacity(stored.len());
-                        for (k, (&inc, &p)) in increments.iter().zip(passes.iter()).enumerate() {
+                        for (k, (&inc, &p)) in increments.iter().zip(passes.iter()).take(rows).enumerate() {
                             buf.clear();
                             buf.extend(stored.iter().map(|s| s.rut_p95[k]));
                             let rut = band(&mut buf)?;
@@ -1499,7 +1512,6 @@ mod tests {
         let mut other = key("3", 0);
         other.l2 = 1.0;
         assert!(matches!(agg.add_history(&other, &h), Err(Error::Input { .. })));
-        assert!(agg.add_history(&key("3", 0), &h[..4]).is_err());
         let mut shifted = h.clone();
         shifted[2].passes = 2500.0;
         assert!(agg.add_history(&key("3", 0), &shifted).is_err());
@@ -1508,6 +1520,13 @@ mod tests {
         nan[1].fatigue_p95 = f64::NAN;
         assert!(matches!(agg.add_history(&key("3", 0), &nan), Err(Error::Numerical { .. })));
         assert_eq!(agg.len(), 1);
+        // A prefix of the grid is accepted (a realization that ended once its outputs were
+        // known), a shifted prefix is not.
+        let mut shifted_prefix = h[..3].to_vec();
+        shifted_prefix[2].passes = 2500.0;
+        assert!(agg.add_history(&key("3", 0), &shifted_prefix).is_err());
+        agg.add_history(&key("3", 0), &h[..4]).unwrap();
+        assert_eq!(agg.len(), 2);
         assert!(StudyAggregator::new(Criteria::default(), vec![], vec![], vec!["0".into(), "0".into()]).is_err());
     }
 

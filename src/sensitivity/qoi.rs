@@ -81,6 +81,15 @@ pub const QOIS: &[(&str, &str, &str)] = &[
     ("iri_mm_per_m", "mm/m", "IRI of the profile at the end of the run"),
 ];
 
+/// The outputs of [`QOIS`] defined at the end of the run (the horizon): a study that asks for
+/// one runs every realization to the horizon (`output.curves = "to-horizon"`).
+pub const END_OF_RUN: &[&str] = &["rut_p95_mm", "fatigue_p95", "iri_mm_per_m"];
+
+/// Which of `outputs` (`None`: every output of [`QOIS`]) are end-of-run values ([`END_OF_RUN`]).
+pub fn end_of_run(outputs: Option<&[String]>) -> Vec<String> {
+    END_OF_RUN.iter().filter(|e| outputs.is_none_or(|o| o.iter().any(|x| x == *e))).map(|e| (*e).to_owned()).collect()
+}
+
 /// Values of one point: `values[(case, output)][replicate]`.
 pub type PointValues = BTreeMap<(String, String), Vec<Obs>>;
 

@@ -135,6 +135,7 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
             Some("keep one [[subgrade_laws]] and one [[fleets]] entry; vary them with factors (e.g. subgrade_laws[*].l2_with_paper_l1)"),
         ));
     }
+    let needs_passes = set_curves(&mut tree, &spec_, path)?;
     let design_seed = spec_.seed.unwrap_or(base.seed);
     let k = factors.len();
     let kind = spec_.design.expect("checked by parse_sensitivity");
@@ -267,6 +268,7 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
             match spec::from_tree(t, path, spec::fnv1a64(&bytes)) {
                 Ok(mut pl) => {
                     pl.name = base.name.clone();
+                    pl.needs_passes = needs_passes;
                     plans.push(pl);
                 }
                 Err(e) => failing.push((p, e)),
@@ -319,6 +321,37 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
         source: path.to_path_buf(),
         tree,
     })
+}
+
+/// How far a sensitivity study's realizations run: `output.curves = "to-outputs"` (written into
+/// the points' study files, so each point's `study.json` says so) unless the file sets it or an
+/// output is an end-of-run value ([`qoi::END_OF_RUN`]), which needs the horizon. Returns the
+/// pass count every history must reach for `at_passes`.
+fn set_curves(tree: &mut spec::Tree, s: &SensitivitySpec, path: &Path) -> Result<f64> {
+    let end = qoi::end_of_run(s.outputs.as_deref());
+    let set = tree.get("output").and_then(|o| o.get("curves")).and_then(|c| c.as_str()).map(str::to_owned);
+    match set.as_deref() {
+        Some("to-outputs") if !end.is_empty() => {
+            return Err(Error::input(
+                src(path),
+                "output.curves",
+                format!(
+                    "\"to-outputs\" ends realizations before the horizon, but sensitivity.outputs {} {} at the end of the run",
+                    if s.outputs.is_none() { "(all, by default) include" } else { "include" },
+                    end.join(", ")
+                ),
+                Some("use their values at stated pass counts (sensitivity.at_passes, e.g. rut_p95_mm@1500000) instead, or set output.curves = \"to-horizon\""),
+            ));
+        }
+        None if end.is_empty() => {
+            let output = tree.entry("output").or_insert_with(|| toml::Value::Table(Default::default()));
+            if let Some(t) = output.as_table_mut() {
+                t.insert("curves".into(), toml::Value::String("to-outputs".into()));
+            }
+        }
+        _ => {}
+    }
+    Ok(s.at_passes.iter().copied().fold(0.0, f64::max))
 }
 
 fn flatten(e: Error, out: &mut Vec<Error>) {

@@ -461,6 +461,26 @@ impl RealizationRow {
         })
     }
 
+    /// The row of a realization that ended before the horizon once its outputs were known
+    /// (`output.curves = "to-outputs"`): the values at the end of the run (rut, fatigue, IRI of
+    /// the last row, the lift-off count over the run) are null, since the run did not reach the
+    /// horizon they are defined at; `passes` says how far it ran, the lives and validity-stop
+    /// columns are unchanged (a life not reached by `passes` is null, as always).
+    pub fn without_end_of_run(self) -> RealizationRow {
+        RealizationRow {
+            rut_mean_mm: None,
+            rut_p95_mm: None,
+            rut_max_mm: None,
+            rut_asphalt_mean_mm: None,
+            rut_subgrade_mean_mm: None,
+            fatigue_p95: None,
+            fatigue_max: None,
+            iri_mm_per_m: None,
+            liftoff_events: None,
+            ..self
+        }
+    }
+
     /// The row of a realization that ended in an error (`message`): everything but the key,
     /// seeds and status is null.
     pub fn failed(key: &RealizationKey, surface_seed: u64, thickness_seed: u64, message: &str) -> RealizationRow {

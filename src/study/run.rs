@@ -61,14 +61,14 @@ use std::sync::{Mutex, OnceLock};
 use rayon::prelude::*;
 
 use crate::aggregate::{StudyAggregator, StudySummary};
-use crate::simulation::{run_instance, InfluenceSource, Outcome};
+use crate::simulation::{run_instance, run_instance_until, InfluenceSource, Needs, Outcome};
 use crate::store::lock::{DirLock, LockRole};
 use crate::store::{
     self, ChunkRecord, CurveRow, FileRecord, GroupSummaryRow, HistoryRow, Manifest, ProfileRow, RealizationRow,
     ReplicateMetricsRow, SeriesRow, Shard, TableMeta, ThicknessRow,
 };
 use crate::study::plan::{self, Chunk, Group, Realization};
-use crate::study::spec::StudyPlan;
+use crate::study::spec::{CurveOutput, StudyPlan};
 use crate::study::RealizationKey;
 use crate::{Error, Result};
 
@@ -206,7 +206,10 @@ impl SharedOutcomes {
     }
 }
 
-/// Runs one realization and builds its rows; a panic anywhere in it becomes its error.
+/// Runs one realization and builds its rows (and returns its failure life); a panic anywhere in
+/// it becomes its error. With
+/// `needs` it ends once they are known (`output.curves = "to-outputs"`), except a shared
+/// deterministic instance, which serves every replicate and so runs to the horizon.
 fn run_one(
     plan: &StudyPlan,
     r: &Realization,
@@ -214,11 +217,12 @@ fn run_one(
     influences: &dyn InfluenceSource,
     shared: &SharedOutcomes,
     snapshots: bool,
-) -> std::result::Result<RealizationRows, String> {
+    needs: Option<&Needs>,
+) -> std::result::Result<(RealizationRows, Option<f64>), String> {
     let id = r.key.id();
     let rows = guarded(
         || format!("realization {id}"),
-        || -> Result<std::result::Result<RealizationRows, String>> {
+        || -> Result<std::result::Result<(RealizationRows, Option<f64>), String>> {
             if std::env::var(INJECT_FAILURE_ENV).is_ok_and(|v| v == id) {
                 panic!("failure injected by {INJECT_FAILURE_ENV}");
             }
@@ -236,11 +240,11 @@ fn run_one(
                     if !snapshots {
                         config.snapshot_passes.clear();
                     }
-                    computed = run_instance(&config, &inputs, influences)?;
+                    computed = run_instance_until(&config, &inputs, influences, needs)?;
                     &computed
                 }
             };
-            let row = RealizationRow::finished(
+            let mut row = RealizationRow::finished(
                 &r.key,
                 r.surface_seed,
                 r.thickness_seed,
@@ -248,17 +252,43 @@ fn run_one(
                 &outcome.history,
                 outcome.repeatability.as_ref(),
             )?;
+            if !outcome.to_horizon {
+                row = row.without_end_of_run();
+            }
             let keep = plan.histories.keeps(r.key.replicate);
             Ok(Ok((
-                row,
-                SeriesRow::from_history(&r.key, &outcome.history),
-                if keep { HistoryRow::from_history(&r.key, &outcome.history) } else { Vec::new() },
-                if keep { thickness_rows(plan, &r.key, &inputs)? } else { Vec::new() },
-                if snapshots { profile_rows(plan, &r.key, outcome)? } else { Vec::new() },
+                (
+                    row,
+                    SeriesRow::from_history(&r.key, &outcome.history),
+                    if keep { HistoryRow::from_history(&r.key, &outcome.history) } else { Vec::new() },
+                    if keep { thickness_rows(plan, &r.key, &inputs)? } else { Vec::new() },
+                    if snapshots { profile_rows(plan, &r.key, outcome)? } else { Vec::new() },
+                ),
+                outcome.failure.first().map(|(n, _)| n),
             )))
         },
     );
     rows.map_err(|e| e.to_string())?
+}
+
+/// The order a group's realizations run in: the reference case of Eq 19 first, so that with
+/// `output.curves = "to-outputs"` the others know how far SE needs them (its failure life),
+/// then the rest in case order. Rows are written in case order whatever the run order.
+fn run_order(plan: &StudyPlan, group: &Group) -> Vec<usize> {
+    let reference = &plan.base.criteria.reference_case;
+    let first = group.realizations.iter().position(|r| &plan.cases[r.case].name == reference);
+    first.into_iter().chain((0..group.realizations.len()).filter(|&i| Some(i) != first)).collect()
+}
+
+/// What a realization must know before it ends (`None`: run to the horizon): with
+/// `output.curves = "to-outputs"`, its lives, the study's pass count and — for the cases Eq 19
+/// compares with the reference — the reference's failure life in the same replicate
+/// (`reference_failure`, `None` when it did not fail or is not in the study: no SE then).
+fn needs_of(plan: &StudyPlan, reference_failure: Option<f64>) -> Option<Needs> {
+    match plan.curves {
+        CurveOutput::ToHorizon => None,
+        CurveOutput::ToOutputs => Some(Needs::lives_and(plan.needs_passes.max(reference_failure.unwrap_or(0.0)))),
+    }
 }
 
 /// Runs every realization of a group (deterministic: depends only on the plan and the group).
@@ -303,12 +333,23 @@ pub fn run_group_with(
 ) -> GroupOutput {
     let mut out = GroupOutput::default();
     let snapshots = group.replicate < profile_replicates;
-    for r in &group.realizations {
+    let mut results: Vec<Option<std::result::Result<RealizationRows, String>>> =
+        group.realizations.iter().map(|_| None).collect();
+    let mut reference_failure = None;
+    for i in run_order(plan, group) {
+        let r = &group.realizations[i];
+        let needs = needs_of(plan, reference_failure);
         let result = match rep {
-            Ok(rep) => run_one(plan, r, rep, influences, shared, snapshots),
+            Ok(rep) => run_one(plan, r, rep, influences, shared, snapshots, needs.as_ref()),
             Err(msg) => Err(msg.clone()),
         };
-        match result {
+        if plan.cases[r.case].name == plan.base.criteria.reference_case {
+            reference_failure = result.as_ref().ok().and_then(|(_, failure)| *failure);
+        }
+        results[i] = Some(result.map(|(rows, _)| rows));
+    }
+    for (r, result) in group.realizations.iter().zip(results) {
+        match result.expect("every realization ran") {
             Ok((row, series, histories, thickness, profiles)) => {
                 out.realizations.push(row);
                 out.series.extend(series);

@@ -458,6 +458,27 @@ pub struct OutputSpec {
     /// Which realizations' per-increment histories and sub-section thickness rows a study run
     /// writes (`histories` and `thickness` tables).
     pub histories: HistoryOutput,
+    /// How far each realization runs (`output.curves`).
+    pub curves: CurveOutput,
+}
+
+/// `output.curves`: whether every realization runs to the horizon, or each ends once the
+/// study's outputs are known ([`crate::simulation::Needs`]; docs/model.md §2 "Ending when the
+/// outputs are known").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CurveOutput {
+    /// Every realization to the horizon: full histories and curves (the default of a run study,
+    /// and wlppm's behaviour before the option).
+    #[default]
+    ToHorizon,
+    /// A realization ends after the first increment at which its critical and failure lives,
+    /// the pass count of the reference case's failure in its replicate (for SE) and the
+    /// study's pass counts (snapshots, sensitivity `at_passes`) are known: the same lives,
+    /// PLRF, SE and values at pass counts, bit for bit, for less work. Its history (and the
+    /// curves' bands) end there, and its end-of-run columns are null (the default of a
+    /// sensitivity study whose outputs are not end-of-run values).
+    ToOutputs,
 }
 
 /// `output.histories`: which realizations keep their per-increment history (and sub-section
@@ -591,6 +612,11 @@ pub struct StudyPlan {
     pub output_dir: PathBuf,
     /// Which realizations write their histories (`output.histories`).
     pub histories: HistoryOutput,
+    /// How far each realization runs (`output.curves`).
+    pub curves: CurveOutput,
+    /// With [`CurveOutput::ToOutputs`], the pass count every realization's history must reach
+    /// besides its lives (a sensitivity study's largest `at_passes`; 0 for a run study).
+    pub needs_passes: f64,
     /// FNV-1a hash of the study file's bytes (recorded in manifests).
     pub file_hash: u64,
     /// The study file it came from.

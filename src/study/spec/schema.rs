@@ -230,6 +230,7 @@ pub(super) const OUTPUT: &[Field] = &[
     opt("dir", Ty::Str),
     opt("snapshot_passes", Ty::List(&Ty::Num)),
     opt("histories", Ty::Enum(&["all", "replicate-0", "none"])),
+    opt("curves", Ty::Enum(&["to-horizon", "to-outputs"])),
 ];
 pub(super) const NUMERICS: &[Field] =
     &[opt("vehicle_substeps", SUBSTEPS), opt("table_thickness_nodes", H_NODES), opt("table_modulus_nodes", E_NODES)];

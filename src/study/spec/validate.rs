@@ -960,6 +960,8 @@ pub(super) fn validate_with(
         numerics: nu,
         output_dir: f.output.dir.clone().unwrap_or_else(|| PathBuf::from("results").join(&f.study.name)),
         histories: f.output.histories,
+        curves: f.output.curves,
+        needs_passes: 0.0,
         file_hash: 0,
         source: path.to_path_buf(),
     })
