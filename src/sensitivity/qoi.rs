@@ -4,8 +4,9 @@
 //!
 //! ## Censoring
 //!
-//! A life not reached by the last pass count the realization ran to (its `passes`: today the
-//! horizon, or the model-validity stop) is **censored** at that count — a lower bound, not a
+//! A life not reached by the last pass count the realization ran to (its `passes`: the horizon,
+//! or — with `output.curves = "to-outputs"` — where its lives and the other outputs were known,
+//! so no life it needs is censored there) is **censored** at that count — a lower bound, not a
 //! value. So is every quantity computed from it: PLRF (Eq 18) when the case or the baseline is
 //! not critical, SE (Eq 19) when the reference case does not fail. The censoring count is read
 //! from the realization, so a horizon that runs on (a larger `passes`) needs nothing here.
