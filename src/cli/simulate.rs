@@ -150,10 +150,16 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     store::write_atomic(&dir.join(store::SUMMARY_FILE), text.as_bytes())?;
     dest.commit()?;
     if v != Verbosity::Quiet {
+        // After a model-validity stop the last row holds the state at the stop: say so first.
+        let when = match &outcome.validity_stop {
+            Some(stop) => {
+                format!("at the model-validity stop ({:.4e} passes, held to {:.4e})", stop.passes, last.passes)
+            }
+            None => format!("after {:.4e} passes", last.passes),
+        };
         println!(
-            "{}: after {:.4e} passes rut mean {:.2} mm (asphalt {:.2}, subgrade {:.2}), p95 {:.2} mm, max {:.2} mm; fatigue p95 {:.3e}; IRI {:.2} mm/m",
+            "{}: {when} rut mean {:.2} mm (asphalt {:.2}, subgrade {:.2}), p95 {:.2} mm, max {:.2} mm; fatigue p95 {:.3e}; IRI {:.2} mm/m",
             r.key.id(),
-            last.passes,
             last.rut_mean_mm,
             last.rut_asphalt_mean_mm,
             last.rut_subgrade_mean_mm,

@@ -187,10 +187,10 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
             ),
             None => {
                 let unknown = "not recorded (no study copy in DIR)".to_owned();
-                row(&mut o, &vec![unknown; columns.len() - 1].into_iter().fold(vec![case_label(&ci.name)], |mut v, u| {
-                    v.push(u);
-                    v
-                }))
+                let cells: Vec<String> = std::iter::once(case_label(&ci.name))
+                    .chain(std::iter::repeat_n(unknown, columns.len() - 1))
+                    .collect();
+                row(&mut o, &cells)
             }
         }
     }

@@ -49,6 +49,10 @@ use super::factors::{self, DesignKind, Factor, SensitivitySpec, Target};
 use super::qoi::{self, Obs, PointValues, QOIS};
 use super::tables::{DesignRow, PointSummaryRow};
 
+/// The fix offered when a factor's path does not lead to a value of the study file.
+const FACTOR_PATH_FIX: &str = "point the factor at a field the study file has or may have (STUDY_FILE.md lists them), \
+     e.g. path = \"pavement.asphalt.thickness_mm\"; an indexed path such as fleets[0].vehicles[1].speed_m_per_s needs that entry";
+
 /// The expanded design.
 #[derive(Debug, Clone)]
 pub enum Layout {
@@ -242,7 +246,12 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
             match &f.target {
                 Target::Field { path: fp, scale, .. } => {
                     if let Err(e) = factors::set(&mut t, fp, v, *scale) {
-                        problems.push(Error::input(src(path), format!("sensitivity factor {}", f.name), e, None));
+                        problems.push(Error::input(
+                            src(path),
+                            format!("sensitivity factor {}", f.name),
+                            e,
+                            Some(FACTOR_PATH_FIX),
+                        ));
                     }
                 }
                 Target::PaperL2 => {
@@ -251,7 +260,12 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
                         Some(&l1) => l1,
                         None => {
                             let l1 = super::l1_rule::paper_l1(l2).map_err(|e| {
-                                Error::input(src(path), format!("sensitivity factor {}", f.name), e.to_string(), None)
+                                Error::input(
+                                    src(path),
+                                    format!("sensitivity factor {}", f.name),
+                                    e.to_string(),
+                                    Some("give finite L2 values > 0 (the paper's pairs span 1 to 4), e.g. values = [1.0, 3.5]"),
+                                )
                             })?;
                             l1_cache.insert(l2.to_bits(), l1);
                             l1

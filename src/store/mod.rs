@@ -561,7 +561,11 @@ fn mismatch(path: &Path, field: &str, problem: String) -> Error {
         path.display().to_string(),
         field,
         problem,
-        Some("the file was written by another wlppm version or is another table; regenerate it with this version"),
+        Some(
+            "the file was written by another wlppm version or is another table; regenerate it with this version \
+             (`wlppm merge DIR` rebuilds a results directory's summary.json, group_summary, curves and report from its \
+             realization parts; parts of an unreadable schema need `wlppm run STUDY --out DIR`)",
+        ),
     )
 }
 

@@ -18,6 +18,9 @@ use super::quarter_car::into_result;
 use super::{PitchPlaneSim, PitchPlaneVehicle, QuarterCar, QuarterCarSim, Tyre};
 use crate::{Error, Result};
 
+/// The fix offered for an invalid tyre: the paper's dual (a value the checks accept).
+const TYRE_FIX: &str = "use the paper's dual tyres: tyre = { kind = \"dual\", radius_m = 0.108, spacing_m = 0.35 }";
+
 /// Tolerance on the sum of a fleet's traffic shares.
 pub const SHARE_SUM_TOLERANCE: f64 = 1e-9;
 
@@ -66,7 +69,7 @@ impl Vehicle {
         }
         self.suspension.collect_problems(source_name, &field("suspension"), errors);
         if let Err(problem) = self.tyre.validate() {
-            errors.push(Error::input(source_name, field("tyre"), problem, None));
+            errors.push(Error::input(source_name, field("tyre"), problem, Some(TYRE_FIX)));
         }
         traffic_problems(
             source_name,
@@ -174,7 +177,12 @@ impl ArticulatedVehicle {
         self.model.collect_problems(source_name, &field("model"), errors);
         for (i, g) in self.model.axle_groups.iter().enumerate() {
             if let Err(problem) = g.tyre.validate() {
-                errors.push(Error::input(source_name, field(&format!("model.axle_groups[{i}].tyre")), problem, None));
+                errors.push(Error::input(
+                    source_name,
+                    field(&format!("model.axle_groups[{i}].tyre")),
+                    problem,
+                    Some(TYRE_FIX),
+                ));
             }
         }
         let na = self.model.axle_count();
@@ -183,7 +191,7 @@ impl ArticulatedVehicle {
                 source_name,
                 field("model.axle_groups"),
                 format!("at most {} axles are supported, got {na}", super::pitch_plane_sim::MAX_AXLES),
-                None,
+                Some("merge axle groups or drop axles until the vehicle has at most 12, or use a preset such as \"tractor-semitrailer-steel\""),
             ));
         }
         traffic_problems(
