@@ -1238,7 +1238,8 @@ mod tests {
         ]
     }
 
-    fn aggregate(order: &[usize]) -> StudyAggregates {
+    /// The aggregator of [`example`] with its realizations added in `order`.
+    fn fed(order: &[usize]) -> StudyAggregator {
         let ex = example();
         let mut agg = StudyAggregator::new(
             Criteria::default(),
@@ -1253,24 +1254,16 @@ mod tests {
                 None => agg.add_failed(&ex[i].0).unwrap(),
             }
         }
-        agg.finish("hand", 7, 12).unwrap()
+        agg
+    }
+
+    fn aggregate(order: &[usize]) -> StudyAggregates {
+        fed(order).finish("hand", 7, 12).unwrap()
     }
 
     #[test]
     fn validity_stops_are_counted_per_group_once() {
-        let mut agg = StudyAggregator::new(
-            Criteria::default(),
-            vec![(3.5, 4.63e6)],
-            vec!["minor-road".into()],
-            vec!["0".into(), "1".into(), "2".into(), "3".into()],
-        )
-        .unwrap();
-        for (k, h) in example() {
-            match h {
-                Some(h) => agg.add_history(&k, &h).unwrap(),
-                None => agg.add_failed(&k).unwrap(),
-            }
-        }
+        let mut agg = fed(&(0..example().len()).collect::<Vec<_>>());
         agg.add_validity_stop(&key("3", 0)).unwrap();
         agg.add_validity_stop(&key("3", 2)).unwrap();
         agg.add_validity_stop(&key("1", 1)).unwrap();
