@@ -515,6 +515,9 @@ pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     if report.aggregated && !args.no_report {
         super::report::render_into(dest.write_dir(), &out, v)?;
     }
+    if report.aggregated {
+        wlppm::matching::targets::write_point(&p, dest.write_dir())?;
+    }
     dest.commit()?;
     if shard.is_some() && v != Verbosity::Quiet {
         eprintln!("shard done; when every shard has finished, run `wlppm merge {}`", out.display());

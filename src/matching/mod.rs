@@ -8,6 +8,7 @@
 
 pub mod emulator;
 pub mod implausibility;
+pub mod targets;
 pub mod waves;
 
 #[cfg(test)]

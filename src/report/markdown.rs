@@ -187,10 +187,13 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
             ),
             None => {
                 let unknown = "not recorded (no study copy in DIR)".to_owned();
-                row(&mut o, &vec![unknown; columns.len() - 1].into_iter().fold(vec![case_label(&ci.name)], |mut v, u| {
-                    v.push(u);
-                    v
-                }))
+                row(
+                    &mut o,
+                    &vec![unknown; columns.len() - 1].into_iter().fold(vec![case_label(&ci.name)], |mut v, u| {
+                        v.push(u);
+                        v
+                    }),
+                )
             }
         }
     }

@@ -81,6 +81,19 @@ pub const QOIS: &[(&str, &str, &str)] = &[
     ("iri_mm_per_m", "mm/m", "IRI of the profile at the end of the run"),
 ];
 
+/// Derived quantities history-matching targets may compare (read with the law filter of
+/// [`point_values_of_law`]; not sensitivity outputs).
+pub const DERIVED: &[(&str, &str, &str)] = &[
+    (
+        "failure_after_critical_passes",
+        "passes",
+        "passes from critical to failure conditions; censored (at the count reached minus the critical life) where failure is not reached",
+    ),
+    ("p_fatigue_failure", "", "1 if the 95th-percentile fatigue reached the failure damage by the horizon, else 0"),
+    ("rut_p95_at_failure_mm", "mm", "95th-percentile rut at the failure life; censored where failure is not reached"),
+    ("fatigue_p95_at_failure", "", "95th-percentile fatigue damage at the failure life; censored where failure is not reached"),
+];
+
 /// Values of one point: `values[(case, output)][replicate]`.
 pub type PointValues = BTreeMap<(String, String), Vec<Obs>>;
 
@@ -88,7 +101,7 @@ pub type PointValues = BTreeMap<(String, String), Vec<Obs>>;
 /// `at_passes` output.
 pub fn unit_of(output: &str) -> &'static str {
     let base = output.split('@').next().unwrap_or(output);
-    QOIS.iter().find(|q| q.0 == base).map_or("", |q| q.1)
+    QOIS.iter().chain(DERIVED).find(|q| q.0 == base).map_or("", |q| q.1)
 }
 
 /// The names of the outputs `sensitivity.at_passes` adds per pass count N (written as in the
@@ -143,6 +156,13 @@ fn by(ok: bool, life: Option<f64>, reached: Option<f64>, n: f64) -> Obs {
 /// each realization's `series` rows (censored for a realization that stopped before — the
 /// model-validity stop — or whose run is shorter), and the critical and failure indicators.
 pub fn point_values(plan: &StudyPlan, dir: &Path, at_passes: &[f64]) -> Result<PointValues> {
+    point_values_of_law(plan, dir, at_passes, None)
+}
+
+/// [`point_values`] of the realizations of one subgrade law (L2 = `law`; every law's rows when
+/// `None`, for a study of one law), with the [`DERIVED`] quantities too.
+pub fn point_values_of_law(plan: &StudyPlan, dir: &Path, at_passes: &[f64], law: Option<f64>) -> Result<PointValues> {
+    let of_law = |l2: f64| law.is_none_or(|l| l.to_bits() == l2.to_bits());
     let reps = plan.replicates as usize;
     let horizon = plan.base.traffic.horizon_passes;
     let criteria = &plan.base.criteria;
@@ -152,9 +172,10 @@ pub fn point_values(plan: &StudyPlan, dir: &Path, at_passes: &[f64]) -> Result<P
         out.entry((case.to_owned(), q.to_owned())).or_insert_with(|| vec![Obs::Missing; reps])[r as usize] = v;
     };
     let names = at_pass_names(at_passes);
+    let mut failure_of: BTreeMap<(String, u32), Option<f64>> = BTreeMap::new();
     for c in 0..plan::chunk_count(plan) {
         let rows: Vec<RealizationRow> = store::read_table(&store::part_path(dir, "realizations", c))?;
-        for row in rows {
+        for row in rows.into_iter().filter(|r| of_law(r.l2)) {
             let ok = row.is_ok();
             let (r, case, reached) = (row.replicate, row.case.as_str(), row.passes);
             ok_of.insert((case.to_owned(), r), ok);
@@ -174,22 +195,40 @@ pub fn point_values(plan: &StudyPlan, dir: &Path, at_passes: &[f64]) -> Result<P
                 slot(case, &q[2], r, by(ok, row.critical_passes, reached, n));
                 slot(case, &q[3], r, by(ok, row.failure_passes, reached, n));
             }
+            let gap = match (ok, row.critical_passes, row.failure_passes) {
+                (false, ..) => Obs::Missing,
+                (true, Some(c), Some(f)) => Obs::Value(f - c),
+                // Failure not reached: at least the count reached minus the critical life.
+                (true, Some(c), None) => Obs::Censored(reached.map_or(f64::NAN, |n| n - c)),
+                (true, None, _) => Obs::Censored(f64::NAN),
+            };
+            slot(case, "failure_after_critical_passes", r, gap);
+            slot(case, "p_fatigue_failure", r, by(ok, row.failure_fatigue_passes, reached, horizon));
+            failure_of.insert((case.to_owned(), r), row.failure_passes.filter(|_| ok));
         }
-        if !at_passes.is_empty() {
-            let rows: Vec<SeriesRow> = store::read_table(&store::part_path(dir, "series", c))?;
-            SeriesRow::for_each_series(&rows, |key, _, passes, rut, fat| {
-                for (&p, q) in at_passes.iter().zip(names.chunks(4)) {
-                    let at = |v: &[f64]| value_at_horizon(&passes, v, p).map_or(Obs::Censored(f64::NAN), Obs::Value);
-                    slot(&key.case, &q[0], key.replicate, at(&rut));
-                    slot(&key.case, &q[1], key.replicate, at(&fat));
-                }
-                Ok(())
-            })?;
-        }
+        let rows: Vec<SeriesRow> = store::read_table(&store::part_path(dir, "series", c))?;
+        SeriesRow::for_each_series(&rows, |key, _, passes, rut, fat| {
+            if !of_law(key.l2) {
+                return Ok(());
+            }
+            for (&p, q) in at_passes.iter().zip(names.chunks(4)) {
+                let at = |v: &[f64]| value_at_horizon(&passes, v, p).map_or(Obs::Censored(f64::NAN), Obs::Value);
+                slot(&key.case, &q[0], key.replicate, at(&rut));
+                slot(&key.case, &q[1], key.replicate, at(&fat));
+            }
+            let at_failure = failure_of.get(&(key.case.clone(), key.replicate)).copied().flatten();
+            let at = |v: &[f64]| match at_failure {
+                Some(n) => value_at_horizon(&passes, v, n).map_or(Obs::Missing, Obs::Value),
+                None => Obs::Censored(f64::NAN),
+            };
+            slot(&key.case, "rut_p95_at_failure_mm", key.replicate, at(&rut));
+            slot(&key.case, "fatigue_p95_at_failure", key.replicate, at(&fat));
+            Ok(())
+        })?;
     }
     let metrics: Vec<ReplicateMetricsRow> = store::read_table(&store::whole_path(dir, "replicate_metrics"))?;
     let ok = |case: &str, r: u32| ok_of.get(&(case.to_owned(), r)).copied().unwrap_or(false);
-    for m in metrics {
+    for m in metrics.into_iter().filter(|m| of_law(m.l2)) {
         let r = m.replicate;
         // Undefined: censored when both realizations it compares ran, else missing; the
         // baseline's own PLRF and the reference's own SE do not exist.

@@ -86,11 +86,11 @@ use crate::profile::{IriFilter, Levels};
 use crate::vehicle::{LoadMode, Tyre};
 use crate::{Error, Result};
 
+use crate::vehicle::repeatability::VehicleRun;
 use functions::{blends, Blend, LevelFns};
 use increments::{slices, IncrementPlan};
 use loads::{ArticulatedLoads, QuarterCarLoads};
 use records::Recorder;
-use crate::vehicle::repeatability::VehicleRun;
 use repeatability::{fleet_repeatability, section_forces};
 use responses::Responses;
 use state::SectionState;

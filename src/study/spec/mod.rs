@@ -98,6 +98,46 @@ pub struct StudyFile {
     /// Numerical resolution (rarely changed).
     #[serde(default)]
     pub numerics: NumericsSpec,
+    /// Observed values the study's outputs are compared with (history matching, `crate::matching`).
+    #[serde(default)]
+    pub targets: Vec<TargetSpec>,
+}
+
+/// `[[targets]]`: one observed value of a study output, with its uncertainties and source; the
+/// implausibility of the study's outputs against it is `crate::matching::implausibility`'s.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// Label in tables and figures (unique).
+    pub name: String,
+    /// The output compared (a `crate::sensitivity::qoi` output, an `@N` output or a derived one:
+    /// `crate::matching::targets::QUANTITIES`).
+    pub quantity: String,
+    /// The case it is read in.
+    pub case: String,
+    /// The subgrade law's L2 (one of `[[subgrade_laws]]`).
+    pub l2: f64,
+    /// The observed value z.
+    pub observed: f64,
+    /// Observation standard deviation σ_obs (the target's unit).
+    #[serde(default)]
+    pub observation_sd: f64,
+    /// Model-discrepancy standard deviation σ_disc.
+    #[serde(default)]
+    pub discrepancy_sd: f64,
+    /// Whether the observation is one realization of the model (ρ = 1; the paper's numbers are).
+    #[serde(default = "d_true")]
+    pub single_realization: bool,
+    /// "printed" (a number the source states) or "implied" (one derived from printed ones).
+    #[serde(default = "d_printed")]
+    pub kind: String,
+    /// Where the number comes from, in words.
+    #[serde(default)]
+    pub source: Option<String>,
+}
+
+fn d_printed() -> String {
+    "printed".to_owned()
 }
 
 /// `[study]`.
@@ -595,6 +635,8 @@ pub struct StudyPlan {
     pub file_hash: u64,
     /// The study file it came from.
     pub source: PathBuf,
+    /// Observed values to compare the outputs with (`[[targets]]`).
+    pub targets: Vec<TargetSpec>,
 }
 
 /// Largest number of realizations a study may expand to: a guard against a typo such as an extra

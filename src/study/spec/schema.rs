@@ -234,6 +234,19 @@ pub(super) const OUTPUT: &[Field] = &[
 pub(super) const NUMERICS: &[Field] =
     &[opt("vehicle_substeps", SUBSTEPS), opt("table_thickness_nodes", H_NODES), opt("table_modulus_nodes", E_NODES)];
 
+pub(super) const TARGET: &[Field] = &[
+    req("name", Ty::Str, Ph::Str("")),
+    req("quantity", Ty::Str, Ph::Str("failure_passes")),
+    req("case", Ty::Str, Ph::Str("")),
+    req("l2", Ty::Num, Ph::Num(3.5)),
+    req("observed", Ty::Num, Ph::Num(0.0)),
+    opt("observation_sd", Ty::Num),
+    opt("discrepancy_sd", Ty::Num),
+    opt("single_realization", Ty::Bool),
+    opt("kind", Ty::Enum(&["printed", "implied"])),
+    opt("source", Ty::Str),
+];
+
 /// The whole study file ([`StudyFile`]).
 pub(super) const SCHEMA: &[Field] = &[
     req("study", Ty::Table(STUDY), AUTO),
@@ -250,6 +263,7 @@ pub(super) const SCHEMA: &[Field] = &[
     req("cases", Ty::Table(CASES), AUTO),
     opt("output", Ty::Table(OUTPUT)),
     opt("numerics", Ty::Table(NUMERICS)),
+    opt("targets", Ty::Tables(TARGET)),
 ];
 
 /// The fix for an integer field outside its range, by field name.

@@ -899,6 +899,7 @@ pub(super) fn validate_with(
     check_case_combinations(f, &mut p, &given, &cases);
     check_output_and_numerics(f, &mut p);
     check_size(f, &mut p);
+    check_targets(f, &mut p, &cases);
     let (section, surface) = measured_surface(f, &mut p, path);
     let measured_thickness = measured_thickness(f, &mut p, path, &section);
     let (a, g, sg, t, d, nu) =
@@ -962,6 +963,7 @@ pub(super) fn validate_with(
         histories: f.output.histories,
         file_hash: 0,
         source: path.to_path_buf(),
+        targets: f.targets.clone(),
     })
 }
 
@@ -1013,5 +1015,50 @@ pub(super) fn vehicle_units(p: &mut Problems, path: &str, v: &Vehicle) {
             format!("a contact radius of {r} m is larger than any tyre"),
             Some(&fix),
         );
+    }
+}
+
+/// `[[targets]]`: known quantity, a case that is run, a law of the study, finite values,
+/// non-negative uncertainties, unique names.
+pub(super) fn check_targets(f: &StudyFile, p: &mut Problems, cases: &[CaseDef]) {
+    for (i, t) in f.targets.iter().enumerate() {
+        let at = |leaf: &str| format!("targets[{i}].{leaf}");
+        if let Err(e) = crate::matching::targets::check_quantity(&t.quantity) {
+            p.bad(
+                &at("quantity"),
+                e,
+                Some("e.g. \"failure_passes\", \"plrf_percent\", \"rut_p95_mm@480000\" (STUDY_FILE.md, [[targets]])"),
+            );
+        }
+        if !cases.is_empty() && !cases.iter().any(|c| c.name == t.case) {
+            let run: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+            p.bad(&at("case"), format!("case {:?} is not run", t.case), Some(&format!("one of {run:?}")));
+        }
+        if !f.subgrade_laws.is_empty() && !f.subgrade_laws.iter().any(|l| l.l2 == t.l2) {
+            let l2s: Vec<f64> = f.subgrade_laws.iter().map(|l| l.l2).collect();
+            p.bad(&at("l2"), format!("no [[subgrade_laws]] entry has l2 = {}", t.l2), Some(&format!("one of {l2s:?}")));
+        }
+        if !t.observed.is_finite() {
+            p.bad(
+                &at("observed"),
+                format!("must be a finite number, got {}", t.observed),
+                Some("the observed value in the quantity's unit"),
+            );
+        }
+        for (leaf, v) in [("observation_sd", t.observation_sd), ("discrepancy_sd", t.discrepancy_sd)] {
+            if !(v.is_finite() && v >= 0.0) {
+                p.bad(
+                    &at(leaf),
+                    format!("must be ≥ 0, got {v}"),
+                    Some("a standard deviation in the quantity's unit, e.g. half the last printed digit"),
+                );
+            }
+        }
+        if !["printed", "implied"].contains(&t.kind.as_str()) {
+            p.bad(&at("kind"), format!("unknown kind {:?}", t.kind), Some("\"printed\" or \"implied\""));
+        }
+        if f.targets[..i].iter().any(|o| o.name == t.name) {
+            p.bad(&at("name"), format!("the name {:?} is used twice", t.name), Some("give each target its own name"));
+        }
     }
 }
