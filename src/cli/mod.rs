@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 
 mod interrupt;
 mod iri;
+mod matching;
 mod numbers;
 mod profile;
 mod progress;

@@ -57,7 +57,7 @@ pub fn list_factors() -> anyhow::Result<i32> {
 fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
     let bytes = wlppm::study::spec::read_study_file(path)?;
     let Ok(text) = std::str::from_utf8(&bytes) else { return Ok(None) };
-    if !sens::is_sensitivity(text, path) {
+    if !sens::is_sensitivity(text, path) || wlppm::matching::study::is_matching(text, path) {
         return Ok(None);
     }
     match sens::load(text, path) {
@@ -133,7 +133,7 @@ pub fn plan_if_sensitivity(path: &Path, json: bool, _v: Verbosity) -> anyhow::Re
 }
 
 /// The analysis' warnings on stderr (also in report.md and sensitivity.json), unless quiet.
-fn print_warnings(warnings: &[String], v: Verbosity) {
+pub(super) fn print_warnings(warnings: &[String], v: Verbosity) {
     if v == Verbosity::Quiet {
         return;
     }
@@ -150,14 +150,14 @@ fn print_warnings(warnings: &[String], v: Verbosity) {
 /// `--resume` — a staging directory beside it that replaces `out` in one step once the run is
 /// analysed (as for a plain study: `wlppm::study::destination`); `--resume` continues a staged
 /// run if there is one. The top directory is locked for the whole run.
-struct SensitivityDestination {
+pub(super) struct SensitivityDestination {
     out: PathBuf,
-    staging: Option<PathBuf>,
+    pub(super) staging: Option<PathBuf>,
     _locks: Vec<wlppm::store::lock::DirLock>,
 }
 
 impl SensitivityDestination {
-    fn open(out: &Path, resume: bool, shard: Option<wlppm::store::Shard>) -> anyhow::Result<Self> {
+    pub(super) fn open(out: &Path, resume: bool, shard: Option<wlppm::store::Shard>) -> anyhow::Result<Self> {
         use wlppm::store::{lock, staging};
         let sharded = shard.is_some();
         staging::recover_interrupted_exchange(out)?;
@@ -188,11 +188,11 @@ impl SensitivityDestination {
         Ok(SensitivityDestination { out: out.to_path_buf(), staging: Some(staged), _locks: locks })
     }
 
-    fn write_dir(&self) -> &Path {
+    pub(super) fn write_dir(&self) -> &Path {
         self.staging.as_deref().unwrap_or(&self.out)
     }
 
-    fn commit(&self) -> anyhow::Result<()> {
+    pub(super) fn commit(&self) -> anyhow::Result<()> {
         if let Some(staged) = &self.staging {
             wlppm::store::staging::exchange(staged, &self.out)?;
             wlppm::store::staging::remove_tree(staged)?;

@@ -275,9 +275,15 @@ pub fn plan(args: PlanArgs, v: Verbosity) -> anyhow::Result<i32> {
     }
     let study = args.study.clone().expect("clap requires the study without --factors");
     if args.estimate {
+        if let Some(code) = super::matching::estimate_if_matching(&study, args.threads)? {
+            return Ok(code);
+        }
         if let Some(code) = super::sensitivity::estimate_if_sensitivity(&study, args.threads)? {
             return Ok(code);
         }
+    }
+    if let Some(code) = super::matching::plan_if_matching(&study, args.json)? {
+        return Ok(code);
     }
     if let Some(code) = super::sensitivity::plan_if_sensitivity(&study, args.json, v)? {
         return Ok(code);
@@ -417,6 +423,9 @@ fn warn_if_other_study_file(p: &spec::StudyPlan, bytes: &[u8], out: &Path, resum
 /// leave a resumable directory and print the command that resumes it.
 pub fn run(args: RunArgs, v: Verbosity) -> anyhow::Result<i32> {
     let interrupt = super::interrupt::Interrupt::install();
+    if let Some(code) = super::matching::run_if_matching(&args, v)? {
+        return Ok(code);
+    }
     if let Some(code) = super::sensitivity::run_if_sensitivity(&args, v)? {
         return Ok(code);
     }

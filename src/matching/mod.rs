@@ -8,6 +8,8 @@
 
 pub mod emulator;
 pub mod implausibility;
+pub mod report;
+pub mod study;
 pub mod targets;
 pub mod waves;
 

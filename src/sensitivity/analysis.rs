@@ -341,6 +341,8 @@ pub fn analyse(s: &SensitivityStudy, series: &[Series], boot: Bootstrap) -> Anal
                     }
                 }
             }
+            // A history-matching wave has no indices (its analysis is `crate::matching`'s).
+            Layout::SpaceFilling => {}
             Layout::Grid => {
                 let m: Vec<Option<f64>> = y.iter().map(|v| v.as_ref().map(|v| estimate::mean(v))).collect();
                 for (i, f) in s.factors.iter().enumerate() {

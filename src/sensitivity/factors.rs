@@ -24,6 +24,10 @@ use crate::{Error, Result};
 /// Virtual factor path: L2 of Eq 15 for every subgrade law, with L1 from the paper's rule.
 pub const PAPER_L2: &str = "subgrade_laws[*].l2_with_paper_l1";
 
+/// Virtual factor path (true / false): every subgrade law's L1 by the paper's rule for its own
+/// L2 ([`super::l1_rule`]) instead of the L1 the file gives (the paper's printed pairs).
+pub const PAPER_RULE_L1: &str = "subgrade_laws[*].l1_by_paper_rule";
+
 /// The designs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -36,6 +40,9 @@ pub enum DesignKind {
     Morris,
     /// Saltelli's A/B/AB scheme on a Sobol' sequence.
     Sobol,
+    /// `samples` points of the scrambled Sobol' sequence (history matching's first wave; the
+    /// only design that may run several subgrade laws per point).
+    SpaceFilling,
 }
 
 impl DesignKind {
@@ -46,6 +53,7 @@ impl DesignKind {
             DesignKind::OneAtATime => "one-at-a-time",
             DesignKind::Morris => "morris",
             DesignKind::Sobol => "sobol",
+            DesignKind::SpaceFilling => "space-filling",
         }
     }
 }
@@ -170,6 +178,8 @@ pub enum Target {
     },
     /// L2 of every subgrade law, L1 by the paper's rule.
     PaperL2,
+    /// Every law's L1 by the paper's rule (true) or as the file gives it (false).
+    PaperRuleL1,
 }
 
 /// Smallest Sobol' base sample. Fewer base rows give intervals that say nothing; the
@@ -426,6 +436,17 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
             "a design needs at least one factor",
             Some("add [[sensitivity.factors]] entries with a path".into()),
         ),
+        Some(DesignKind::SpaceFilling) => match spec.samples {
+            Some(s) if (1..=1 << 15).contains(&s) && n <= 256 => {}
+            _ => c.bad(
+                "sensitivity.samples",
+                format!(
+                    "the space-filling design needs 1 ≤ samples ≤ 32768 and at most 256 factors, got {:?} and {n}",
+                    spec.samples
+                ),
+                Some("add samples = 128 (history matching sets it from [history_matching] waves)".into()),
+            ),
+        },
         Some(DesignKind::Sobol) => match spec.samples {
             None => c.bad(
                 "sensitivity.samples",
@@ -587,6 +608,8 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
     let before = c.errs.len();
     let (target, kind) = if f.path == PAPER_L2 {
         (Target::PaperL2, FieldKind::Number)
+    } else if f.path == PAPER_RULE_L1 {
+        (Target::PaperRuleL1, FieldKind::Bool)
     } else {
         match spec::field_kind(&f.path) {
             None => {
@@ -614,8 +637,8 @@ fn check_factor(c: &mut Checks<'_>, at: &str, f: &FactorSpec, tree: &Tree) -> Op
     if f.scale && !matches!(kind, FieldKind::Number) {
         c.bad(format!("{at}.scale"), "only a number field can be scaled", None);
     }
-    if f.scale && target == Target::PaperL2 {
-        c.bad(format!("{at}.scale"), "the paper-rule L2 cannot be scaled", None);
+    if f.scale && matches!(target, Target::PaperL2 | Target::PaperRuleL1) {
+        c.bad(format!("{at}.scale"), "the paper-rule L2 or L1 cannot be scaled", None);
     }
     if let Target::Field { path, .. } = &target {
         if let Err(e) = resolve(tree, path, true) {

@@ -466,6 +466,9 @@ pub fn write(s: &SensitivityStudy, out: &Path, a: &Analysis, summary: &[PointSum
         Layout::Grid => {
             let _ = writeln!(md, "Full factorial; main_effect_range is the spread of the factor's level means.\n");
         }
+        Layout::SpaceFilling => {
+            let _ = writeln!(md, "Space-filling points (scrambled Sobol' sequence); no indices.\n");
+        }
     }
     let grouped = s.factors.iter().any(|f| f.group.is_some());
     let _ = writeln!(
@@ -479,6 +482,7 @@ pub fn write(s: &SensitivityStudy, out: &Path, a: &Analysis, summary: &[PointSum
             Target::Field { path, scale: true, .. } => format!("`{path}` (scale)"),
             Target::Field { path, .. } => format!("`{path}`"),
             Target::PaperL2 => "L2 of Eq 15, L1 by the paper's rule".into(),
+            Target::PaperRuleL1 => "every law's L1 by the paper's rule (true) or as the file gives it".into(),
         };
         let group = if grouped { format!(" {} |", f.group.as_deref().unwrap_or("(own)")) } else { String::new() };
         let _ = writeln!(md, "| {} | {} | {} |{group}", f.name, path, describe(&f.dist));
@@ -669,6 +673,7 @@ pub fn write(s: &SensitivityStudy, out: &Path, a: &Analysis, summary: &[PointSum
                     )?;
                     let _ = writeln!(md, "\n![](figures/{file})\n");
                 }
+                Layout::SpaceFilling => {}
                 Layout::Grid => {
                     let _ = writeln!(md, "| factor | main-effect range |\n|---|---|");
                     for f in &s.factors {

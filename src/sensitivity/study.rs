@@ -45,7 +45,7 @@ use crate::{Error, Result};
 use super::analysis::{self, Series};
 use super::design::{self, MorrisDesign, SobolDesign};
 use super::estimate::Bootstrap;
-use super::factors::{self, DesignKind, Factor, SensitivitySpec, Target};
+use super::factors::{self, DesignKind, Factor, SensitivitySpec, Target, PAPER_RULE_L1};
 use super::qoi::{self, Obs, PointValues, QOIS};
 use super::tables::{DesignRow, PointSummaryRow};
 
@@ -63,6 +63,8 @@ pub enum Layout {
     Morris(MorrisDesign),
     /// Saltelli A/B/AB.
     Sobol(SobolDesign),
+    /// Points of a space-filling sequence (a history-matching wave: `crate::matching`).
+    SpaceFilling,
 }
 
 /// A validated sensitivity study.
@@ -110,7 +112,13 @@ fn src(path: &Path) -> String {
 /// `[sensitivity]` table, the design size against the realization cap, and every design point's
 /// study. Nothing is run or written.
 pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
-    let mut tree = spec::parse_tree(text, path)?;
+    let tree = spec::parse_tree(text, path)?;
+    load_tree(tree, path, spec::fnv1a64(text.as_bytes()))
+}
+
+/// [`load`] of a parsed study tree (`hash`: the file's hash), for a caller that takes its own
+/// tables out of the tree first (`[history_matching]`).
+pub fn load_tree(mut tree: spec::Tree, path: &Path, hash: u64) -> Result<SensitivityStudy> {
     let table = tree.remove("sensitivity").ok_or_else(|| {
         Error::input(
             src(path),
@@ -119,11 +127,11 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
             Some("add a [sensitivity] table with a design and factors"),
         )
     })?;
-    let hash = spec::fnv1a64(text.as_bytes());
     // The base study first: its problems are reported as for any study file.
     let base = spec::from_tree(tree.clone(), path, hash)?;
     let (spec_, factors) = factors::parse_sensitivity(&table, &tree, &src(path))?;
-    if base.laws.len() != 1 || base.fleets.len() != 1 {
+    let several_laws = spec_.design == Some(DesignKind::SpaceFilling);
+    if (base.laws.len() != 1 && !several_laws) || base.fleets.len() != 1 {
         return Err(Error::input(
             src(path),
             "subgrade_laws",
@@ -216,7 +224,58 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
             let pts = d.points.clone();
             (Layout::Sobol(d), pts, None)
         }
+        DesignKind::SpaceFilling => {
+            let n = spec_.samples.expect("checked");
+            check_cap(path, n as f64, &base)?;
+            (Layout::SpaceFilling, space_filling_points(design_seed, k, 0, n), None)
+        }
     };
+    expand(
+        Frame {
+            spec: spec_,
+            factors,
+            tree,
+            base_name: base.name.clone(),
+            seed: base.seed,
+            design_seed,
+            output_dir: base.output_dir.clone(),
+            source: path.to_path_buf(),
+        },
+        layout,
+        unit,
+        base_values,
+    )
+}
+
+/// `n` points of the space-filling design of `k` factors from index `start` (the scrambled
+/// Sobol' sequence of `crate::matching::waves::sobol_points`, scrambled by the design seed):
+/// wave 1 takes the first points, later waves' candidates the ones after.
+pub fn space_filling_points(design_seed: u64, k: usize, start: usize, n: usize) -> Vec<Vec<f64>> {
+    crate::matching::waves::sobol_points(k, start, n, crate::rng::stream_seed(design_seed, "space-filling", &[]))
+}
+
+/// What a design's points are expanded in: the `[sensitivity]` table, its factors, the base
+/// study's tree and its identity.
+struct Frame {
+    spec: SensitivitySpec,
+    factors: Vec<Factor>,
+    tree: spec::Tree,
+    base_name: String,
+    seed: u64,
+    design_seed: u64,
+    output_dir: PathBuf,
+    source: PathBuf,
+}
+
+/// Unit points → factor values → one validated study plan per point.
+fn expand(
+    frame: Frame,
+    layout: Layout,
+    unit: Vec<Vec<f64>>,
+    base_values: Option<Vec<toml::Value>>,
+) -> Result<SensitivityStudy> {
+    let Frame { spec: spec_, factors, tree, base_name, seed, design_seed, output_dir, source } = frame;
+    let path = source.as_path();
     // Values: a unit coordinate through the factor's quantile function (NaN: the base value).
     let values: Vec<Vec<toml::Value>> = unit
         .iter()
@@ -260,13 +319,35 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
                     let _ = factors::set(&mut t, "subgrade_laws[*].l2", &toml::Value::Float(l2), false);
                     let _ = factors::set(&mut t, "subgrade_laws[*].l1_mm", &toml::Value::Float(l1), false);
                 }
+                Target::PaperRuleL1 => {}
+            }
+        }
+        // The paper-rule L1 after every other factor has set the laws' L2.
+        let rule_l1 =
+            factors.iter().zip(vals).any(|(f, v)| f.target == Target::PaperRuleL1 && v.as_bool() == Some(true));
+        if rule_l1 {
+            let n_laws = t.get("subgrade_laws").and_then(|v| v.as_array()).map_or(0, Vec::len);
+            for i in 0..n_laws {
+                let l2 = factors::file_value(&t, &format!("subgrade_laws[{i}].l2"))
+                    .and_then(|v| factors::number(&v))
+                    .unwrap_or(f64::NAN);
+                let l1 = match l1_cache.get(&l2.to_bits()) {
+                    Some(&l1) => l1,
+                    None => {
+                        let l1 = super::l1_rule::paper_l1(l2)
+                            .map_err(|e| Error::input(src(path), PAPER_RULE_L1, e.to_string(), None))?;
+                        l1_cache.insert(l2.to_bits(), l1);
+                        l1
+                    }
+                };
+                let _ = factors::set(&mut t, &format!("subgrade_laws[{i}].l1_mm"), &toml::Value::Float(l1), false);
             }
         }
         let bytes = serde_json::to_vec(&toml::Value::Table(t.clone())).unwrap_or_default();
         if problems.is_empty() {
             match spec::from_tree(t, path, spec::fnv1a64(&bytes)) {
                 Ok(mut pl) => {
-                    pl.name = base.name.clone();
+                    pl.name = base_name.clone();
                     plans.push(pl);
                 }
                 Err(e) => failing.push((p, e)),
@@ -312,11 +393,11 @@ pub fn load(text: &str, path: &Path) -> Result<SensitivityStudy> {
         values,
         plans,
         point_bytes,
-        name: base.name.clone(),
-        seed: base.seed,
+        name: base_name,
+        seed,
         design_seed,
-        output_dir: base.output_dir.clone(),
-        source: path.to_path_buf(),
+        output_dir,
+        source,
         tree,
     })
 }
@@ -345,6 +426,22 @@ fn check_cap(path: &Path, points: f64, base: &StudyPlan) -> Result<()> {
 }
 
 impl SensitivityStudy {
+    /// The same study at other unit points of its factors (a later history-matching wave):
+    /// every point validated as at [`load`].
+    pub fn with_points(&self, unit: Vec<Vec<f64>>) -> Result<SensitivityStudy> {
+        let frame = Frame {
+            spec: self.spec.clone(),
+            factors: self.factors.clone(),
+            tree: self.tree.clone(),
+            base_name: self.name.clone(),
+            seed: self.seed,
+            design_seed: self.design_seed,
+            output_dir: self.output_dir.clone(),
+            source: self.source.clone(),
+        };
+        expand(frame, Layout::SpaceFilling, unit, None)
+    }
+
     /// Design points.
     pub fn points(&self) -> usize {
         self.plans.len()
@@ -412,7 +509,7 @@ pub fn corner_plans(s: &SensitivityStudy) -> Vec<StudyPlan> {
         .factors
         .iter()
         .map(|f| match (&f.target, &f.dist) {
-            (Target::PaperL2, _) => vec![None],
+            (Target::PaperL2 | Target::PaperRuleL1, _) => vec![None],
             (_, factors::Dist::Discrete(v, _)) => v.iter().cloned().map(Some).collect(),
             _ => vec![Some(factor_value(f, 0.0)), Some(factor_value(f, 1.0))],
         })
@@ -571,17 +668,35 @@ fn point_options(
 
 /// Whether `out` holds a sensitivity run's results (finished or not).
 pub fn holds_results(out: &Path) -> bool {
-    out.join(MARKER).is_file() || out.join("points").is_dir()
+    out.join(MARKER).is_file() || out.join("points").is_dir() || crate::matching::study::holds_results(out)
 }
 
 /// Whether `out` holds a finished, analysed sensitivity study.
 pub fn holds_finished(out: &Path) -> bool {
-    out.join(MARKER).is_file()
+    out.join(MARKER).is_file() || crate::matching::study::holds_finished(out)
 }
 
 /// Runs every design point (or one shard of each) into `out`, then, for a whole run, analyses.
 /// `on_group` is called after each finished group with its realization count.
 pub fn run(
+    s: &SensitivityStudy,
+    out: &Path,
+    threads: Option<usize>,
+    shard: Option<store::Shard>,
+    resume: bool,
+    cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    on_group: &(dyn Fn(u64, bool) + Sync),
+) -> Result<SensitivityReport> {
+    let mut report = run_points(s, out, threads, shard, resume, cancel, on_group)?;
+    if shard.is_none() && !report.interrupted {
+        report.warnings = analyse(s, out)?;
+        report.analysed = true;
+    }
+    Ok(report)
+}
+
+/// [`run`] without the analysis: every design point (or one shard of each) into `out`.
+pub fn run_points(
     s: &SensitivityStudy,
     out: &Path,
     threads: Option<usize>,
@@ -614,19 +729,14 @@ pub fn run(
         }
     }
     let run_s = t1.elapsed().as_secs_f64();
-    let mut report = SensitivityReport {
+    Ok(SensitivityReport {
         runs,
         tables: (sets.len(), table_s),
         run_s,
         analysed: false,
         warnings: Vec::new(),
         interrupted,
-    };
-    if shard.is_none() && !interrupted {
-        report.warnings = analyse(s, out)?;
-        report.analysed = true;
-    }
-    Ok(report)
+    })
 }
 
 /// Merges the shards of every point (`wlppm merge` on a sensitivity directory), then analyses;
