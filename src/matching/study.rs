@@ -121,7 +121,7 @@ pub fn load(text: &str, path: &Path) -> Result<MatchingStudy> {
     let spec_ = HistoryMatchingSpec::deserialize(hm).map_err(|e| {
         bad(path, "history_matching", e.message().replace('\n', " "), "see [history_matching] in STUDY_FILE.md")
     })?;
-    if spec_.waves.is_empty() || spec_.waves.iter().any(|&n| n < 8 || n > 1 << 14) {
+    if spec_.waves.is_empty() || spec_.waves.iter().any(|n| !(8..=1 << 14).contains(n)) {
         return Err(bad(
             path,
             "history_matching.waves",
