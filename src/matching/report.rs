@@ -1,7 +1,8 @@
 //! The results of a history-matching run: `implausibility.parquet`, `history_matching.json`,
 //! `report.md` and the views (`figures/views-wave-N.svg`).
 //!
-//! What binds: a target **binds** at a ruled-out point when it has that point's largest score;
+//! What binds: a target **binds** at a point with some score ≥ c (ruled out by the maximum rule)
+//! when it has that point's largest score;
 //! the table counts, per target, how often it binds, how often it alone exceeds the cut-off, and
 //! its smallest score over every evaluated point (a target no point meets is irreconcilable with
 //! these inputs' ranges by itself). Two targets are **never met together** when no evaluated
@@ -270,7 +271,7 @@ pub fn write(m: &MatchingStudy, out: &Path, waves: &[Wave], shares: &[f64], defa
                 writeln!(md, "Smallest {label} score: {} at wave {} point {p} ({}).\n", g(v), w + 1, vals.join(", "));
         }
     }
-    let _ = writeln!(md, "## Which targets bind\n\nbinds: ruled-out points where the target has the largest score; above: points where its score is ≥ {c}; alone: points where it is the only one above.\n");
+    let _ = writeln!(md, "## Which targets bind\n\nbinds: points with a score ≥ {c} (ruled out by the maximum rule) where the target has the largest score; above: points where its score is ≥ {c}; alone: points where it is the only one above; min score: its smallest score over every evaluated point.\n");
     let _ = writeln!(md, "| target | kind | observed | defaults' mean | defaults' score | binds | above | alone | min score |\n|---|---|---|---|---|---|---|---|---|");
     let mut order: Vec<usize> = (0..nt).collect();
     order.sort_by(|&a, &b| bind[b].binds.cmp(&bind[a].binds).then(a.cmp(&b)));
