@@ -616,5 +616,6 @@ pub fn merge(args: MergeArgs, v: Verbosity) -> anyhow::Result<i32> {
     if !args.no_report {
         super::report::render(&args.dir, v)?;
     }
+    wlppm::matching::targets::write_point(&p, &args.dir)?;
     Ok(if failed == 0 { EXIT_OK } else { EXIT_ERROR })
 }

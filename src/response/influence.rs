@@ -75,6 +75,21 @@ pub enum ViscousMethod {
     StressIntegral,
 }
 
+/// Where across a dual tyre the subgrade strain is read (study files:
+/// `damage.subgrade_strain_position`). The paper says only "the vertical compressive strain at the
+/// top of the subgrade"; under a dual the strain is largest midway between the tyres on a soft
+/// subgrade (the two circles' strains add), under a tyre on a stiff one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum StrainPosition {
+    /// Under the first circle, on the response line (the reading so far; default).
+    #[default]
+    #[serde(rename = "under-tyre")]
+    UnderTyre,
+    /// Midway between a dual's circles (the same as under the tyre for a single tyre).
+    #[serde(rename = "between-tyres")]
+    BetweenTyres,
+}
+
 /// Everything fixed for a study: layers below the asphalt, asphalt ν, tyre, spacing, method.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InfluenceSetup {
@@ -92,6 +107,8 @@ pub struct InfluenceSetup {
     pub dx_m: f64,
     /// Viscous method.
     pub viscous_method: ViscousMethod,
+    /// Where across the tyre the subgrade strain is read.
+    pub subgrade_position: StrainPosition,
     /// Longest influence function kept (m): the length cap.
     pub max_length_m: f64,
     /// Relative level (of the peak |I|) below which tails are cut (see the module doc).
@@ -112,6 +129,7 @@ impl InfluenceSetup {
             tyre,
             dx_m: 0.1,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
+            subgrade_position: StrainPosition::UnderTyre,
             max_length_m: 4.0,
             decay_threshold: 1e-4,
             quadrature: Quadrature::default(),
@@ -178,7 +196,23 @@ impl InfluenceSetup {
     }
 
     fn line(&self, n: usize, z: f64, layer: usize) -> impl Iterator<Item = FieldPoint> + '_ {
-        (0..n).map(move |k| FieldPoint { x_m: k as f64 * self.dx_m, y_m: 0.0, z_m: z, layer })
+        self.line_at(n, 0.0, z, layer)
+    }
+
+    fn line_at(&self, n: usize, y: f64, z: f64, layer: usize) -> impl Iterator<Item = FieldPoint> + '_ {
+        (0..n).map(move |k| FieldPoint { x_m: k as f64 * self.dx_m, y_m: y, z_m: z, layer })
+    }
+
+    /// Lateral offset (m) of the subgrade strain's line from the response line.
+    pub fn subgrade_lateral_m(&self) -> f64 {
+        match self.subgrade_position {
+            StrainPosition::UnderTyre => 0.0,
+            StrainPosition::BetweenTyres => {
+                let c = self.tyre.circles();
+                let (lo, hi) = c.iter().fold((0.0f64, 0.0f64), |(a, b), c| (a.min(c.lateral_m), b.max(c.lateral_m)));
+                0.5 * (lo + hi)
+            }
+        }
     }
 
     /// The two elastic functions (asphalt strain, subgrade compressive strain) with `na`, `ns`
@@ -200,7 +234,8 @@ impl InfluenceSetup {
         let s = self.elastic_structure(h_m, e_mpa)?;
         let sub_layer = s.layer_count() - 1;
         let z_sub = s.top_of(sub_layer);
-        let pts: Vec<FieldPoint> = self.line(na, h_m, 0).chain(self.line(ns, z_sub, sub_layer)).collect();
+        let y_sub = self.subgrade_lateral_m();
+        let pts: Vec<FieldPoint> = self.line(na, h_m, 0).chain(self.line_at(ns, y_sub, z_sub, sub_layer)).collect();
         let sol = s.solve_loads_cached(&self.unit_loads(), &pts, &self.quadrature, cache)?;
         let asphalt = sol.responses[..na].iter().map(|r| r.eps_xx).collect();
         let subgrade = sol.responses[na..].iter().map(|r| -r.eps_zz).collect();
@@ -282,6 +317,27 @@ mod tests {
         assert_eq!(decay_length(&v, 1e-4), 6);
         assert_eq!(decay_length(&v, 1e-2), 5);
         assert_eq!(decay_length(&v[..4], 1e-4), 4);
+    }
+
+    /// Between the tyres of a dual the subgrade strain of the two circles adds: on the minor
+    /// road's structure (125 mm at 3 000 MPa over 200 mm of 100 MPa granular on 40 MPa, ν
+    /// 0.4/0.3/0.4) the vertical strain at the top of the subgrade midway between two 0.108 m
+    /// circles 0.35 m apart is 1.0814 times the strain under one of them — computed with the
+    /// axisymmetric single-load path (`wlppm response`: ε_z(0) + ε_z(0.35) against 2·ε_z(0.175)),
+    /// not the Cartesian superposition used here.
+    #[test]
+    fn the_subgrade_strain_between_dual_tyres_is_the_axisymmetric_sum() {
+        let mut s = InfluenceSetup::paper(40.0, Tyre::dual());
+        let (_, under, _) = s.elastic_raw(0.125, 3000.0, 1, 1).unwrap();
+        s.subgrade_position = StrainPosition::BetweenTyres;
+        assert!((s.subgrade_lateral_m() - 0.175).abs() < 1e-12);
+        let (_, between, _) = s.elastic_raw(0.125, 3000.0, 1, 1).unwrap();
+        let ratio = between[0] / under[0];
+        assert!((ratio - 1.0814).abs() < 2e-3, "{ratio}");
+        // A single tyre has one line.
+        let mut single = InfluenceSetup::paper(40.0, Tyre::single());
+        single.subgrade_position = StrainPosition::BetweenTyres;
+        assert_eq!(single.subgrade_lateral_m(), 0.0);
     }
 
     /// Unit loads carry 1 N in total and the dual's second circle sits beside the line.

@@ -480,12 +480,13 @@ pub struct SensitivityReport {
 /// also depends on the thickness CoV), the modulus range and the tyres are unions over the points.
 fn structure_key(p: &StudyPlan) -> String {
     format!(
-        "{:?}|{:?}|{:?}|{:?}|{:?}|{}|{}",
+        "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{}|{}",
         p.base.lower,
         p.base.asphalt.thickness_m,
         p.base.asphalt.poisson,
         p.base.section.dx_m,
         p.base.damage.viscous_method,
+        p.base.damage.subgrade_strain_position,
         p.numerics.table_thickness_nodes,
         p.numerics.table_modulus_nodes
     )

@@ -121,6 +121,9 @@ pub struct DamageModel {
     pub profile_feedback: bool,
     /// Viscous rut method.
     pub viscous_method: ViscousMethod,
+    /// Where across a dual the subgrade strain is read.
+    #[serde(default)]
+    pub subgrade_strain_position: crate::response::influence::StrainPosition,
 }
 
 /// Everything that defines one WLPPM instance except the random inputs.

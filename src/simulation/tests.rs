@@ -72,6 +72,7 @@ pub(super) fn config(loads: LoadMode, increments: u32, horizon: f64, feedback: b
             modulus_feedback: feedback,
             profile_feedback: true,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
+            subgrade_strain_position: Default::default(),
         },
         criteria: Criteria::default(),
         fleet: Fleet::simplified_case(),

@@ -44,6 +44,7 @@ pub fn setup_for(config: &InstanceConfig, tyre: Tyre) -> InfluenceSetup {
         tyre,
         dx_m: config.section.dx_m,
         viscous_method: config.damage.viscous_method,
+        subgrade_position: config.damage.subgrade_strain_position,
         max_length_m: MAX_LENGTH_M,
         decay_threshold: DECAY_THRESHOLD,
         quadrature: Quadrature::default(),

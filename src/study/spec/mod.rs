@@ -345,6 +345,8 @@ pub struct DamageSpec {
     pub modulus_averaging_m: Option<f64>,
     /// "elastic-viscous-analogy" (default) or "deviator-integral".
     pub viscous_method: ViscousMethod,
+    /// "under-tyre" (default) or "between-tyres": where across a dual the subgrade strain is read.
+    pub subgrade_strain_position: crate::response::influence::StrainPosition,
 }
 
 impl Default for DamageSpec {
@@ -359,6 +361,7 @@ impl Default for DamageSpec {
             modulus_stepping: ModulusStepping::Nearest,
             modulus_averaging_m: None,
             viscous_method: ViscousMethod::RigidBaseAnalogy,
+            subgrade_strain_position: crate::response::influence::StrainPosition::UnderTyre,
         }
     }
 }

@@ -133,6 +133,7 @@ pub(super) const DAMAGE: &[Field] = &[
     opt("modulus_stepping", Ty::Enum(&["nearest", "when-reached", "continuous"])),
     opt("modulus_averaging_m", Ty::Num),
     opt("viscous_method", Ty::Enum(&["elastic-viscous-analogy", "deviator-integral"])),
+    opt("subgrade_strain_position", Ty::Enum(&["under-tyre", "between-tyres"])),
 ];
 pub(super) const CRITERIA: &[Field] = &[
     opt("percentile", Ty::Num),

@@ -940,6 +940,7 @@ pub(super) fn validate_with(
             modulus_feedback: d.modulus_feedback,
             profile_feedback: d.profile_feedback,
             viscous_method: d.viscous_method,
+            subgrade_strain_position: d.subgrade_strain_position,
         },
         criteria: f.criteria.clone(),
         fleet: fleets[0].1.clone(),
