@@ -501,6 +501,18 @@ fn history_figures(data: &ReportData, panels: &[PanelKey], paper: Option<PaperSt
                     format!("failure: {}", figures::fmt_tick(c.failure_fatigue)),
                 )
             };
+            // Curves that end before the others: realizations that ended once their outputs
+            // were known (`output.curves = "to-outputs"`).
+            let last = |c: &data::CurveSeries| c.passes.last().copied().unwrap_or(0.0);
+            let longest = data.curves.iter().map(last).fold(0.0, f64::max);
+            let cut = if data.curves.iter().any(|c| last(c) < longest) {
+                " Curves that end early: the study ran with `output.curves = \"to-outputs\"`, so each realization \
+                 ended once its lives (and the pass counts its outputs need) were known; a case's median and band \
+                 are drawn up to where its first replicate ended, so every point shown is over all its replicates, \
+                 and the lives, PLRF and SE are those of the run to the horizon."
+            } else {
+                ""
+            };
             let how = if data.kind == DirKind::Instance {
                 format!(
                     "The {what} over the section's points after each increment of this one realization{}; \
@@ -519,7 +531,7 @@ fn history_figures(data: &ReportData, panels: &[PanelKey], paper: Option<PaperSt
                      stopped) — is where the model ends, not physics.",
                     figures::fmt_tick(c.stop_rut_mm),
                     figures::fmt_tick(crate::aggregate::STOP_RUT_MAX_MM)
-                )
+                ) + cut
             };
             let (stem, heading) = if rut {
                 (format!("fig08_rut95_{}", p.suffix), format!("Figs 8–9 — 95th-percentile rut vs passes, {}", p.text))
