@@ -155,6 +155,14 @@ fn to_outputs_gives_the_lives_plrf_se_and_summaries_of_the_run_to_the_horizon_fo
     }
 }
 
+/// The smoke study with its L2 = 3.5 law only (a sensitivity study runs one law per point).
+fn one_law_smoke() -> String {
+    let smoke = smoke();
+    let i = smoke.find("[[subgrade_laws]]").unwrap();
+    let j = smoke.find("[[fleets]]").unwrap();
+    format!("{}[[subgrade_laws]]\nl2 = 3.5\nl1_mm = 4.63e6\n\n{}", &smoke[..i], &smoke[j..])
+}
+
 fn parts_whole<T: store::Table>(dir: &Path, table: &str) -> Vec<T> {
     store::read_table::<T>(&store::whole_path(dir, table)).unwrap()
 }
@@ -165,10 +173,7 @@ fn parts_whole<T: store::Table>(dir: &Path, table: &str) -> Vec<T> {
 #[test]
 fn a_sensitivity_study_gives_the_same_indices_and_values_to_the_outputs_as_to_the_horizon() {
     let dir = tempfile::tempdir().unwrap();
-    let smoke = smoke();
-    let i = smoke.find("[[subgrade_laws]]").unwrap();
-    let j = smoke.find("[[fleets]]").unwrap();
-    let base = format!("{}[[subgrade_laws]]\nl2 = 3.5\nl1_mm = 4.63e6\n\n{}", &smoke[..i], &smoke[j..])
+    let base = one_law_smoke()
         .replace("replicates = 3", "replicates = 2")
         .replace(r#"run = ["0", "1", "2", "3"]"#, r#"run = ["0", "1", "3"]"#)
         .replace("snapshot_passes = [0.15e6, 0.3e6]", "")
@@ -217,4 +222,27 @@ max = 90000.0
     }
     // Case 0 (smooth, uniform, static: a third of them) never fails and serves every replicate.
     assert!(early * 2 >= total, "{early} of {total} realizations ended early");
+}
+
+/// A sensitivity study that asks for an end-of-run output (all outputs, by default) and for
+/// `to-outputs` is refused, naming the field and a fix; the fix is accepted.
+#[test]
+fn to_outputs_with_an_end_of_run_output_is_refused_with_a_fix_that_is_accepted() {
+    let dir = tempfile::tempdir().unwrap();
+    let factors = "[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n";
+    let plan = |curves: &str| {
+        let text = one_law_smoke().replace(
+            "snapshot_passes = [0.15e6, 0.3e6]",
+            &format!("snapshot_passes = [0.15e6, 0.3e6]\ncurves = \"{curves}\""),
+        );
+        let p = dir.path().join(format!("{curves}.toml"));
+        std::fs::write(&p, format!("{text}\n[sensitivity]\ndesign = \"morris\"\n{factors}")).unwrap();
+        wlppm(&["plan", p.to_str().unwrap()])
+    };
+    let o = plan("to-outputs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("field `output.curves`") && err.contains("rut_p95_mm, fatigue_p95, iri_mm_per_m"), "{err}");
+    assert!(err.contains("output.curves = \"to-horizon\""), "{err}");
+    ok(plan("to-horizon"));
 }
