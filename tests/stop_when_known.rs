@@ -25,8 +25,8 @@ fn smoke() -> String {
 
 /// The smoke study with `curves` set (its snapshots, at 0.15 M and the 0.3 M horizon, keep
 /// replicate 0 running to the horizon; the others end early).
-fn study(dir: &Path, name: &str, curves: &str) -> PathBuf {
-    let text = smoke().replace(
+fn study(dir: &Path, name: &str, curves: &str, variant: &dyn Fn(String) -> String) -> PathBuf {
+    let text = variant(smoke()).replace(
         "snapshot_passes = [0.15e6, 0.3e6]",
         &format!("snapshot_passes = [0.15e6, 0.3e6]\ncurves = \"{curves}\""),
     );
@@ -65,10 +65,27 @@ fn series(dir: &Path) -> BTreeMap<String, Vec<SeriesRow>> {
 
 #[test]
 fn to_outputs_gives_the_lives_plrf_se_and_summaries_of_the_run_to_the_horizon_for_less_work() {
+    // The smoke study as it is (case 3 fails first: SE asks nothing more of the others), and a
+    // copy whose Eq 19 reference is case 1, listed after case 3, with earlier fatigue criteria:
+    // case 3 then fails before the reference and must run on to the reference's failure.
+    check_against_the_horizon(&|t| t, "3", 0);
+    let reference_1 = |t: String| {
+        t.replace(r#"run = ["0", "1", "2", "3"]"#, r#"run = ["0", "3", "1", "2"]"#)
+            .replace(r#"reference_case = "3""#, r#"reference_case = "1""#)
+            .replace("critical_fatigue = 0.5 ", "critical_fatigue = 0.25")
+            .replace("failure_fatigue = 1.0 ", "failure_fatigue = 0.5 ")
+    };
+    check_against_the_horizon(&reference_1, "1", 1);
+}
+
+/// Runs the smoke study `variant` to the horizon and to the outputs (1 and 2 threads) and
+/// compares; `reference` is its Eq 19 reference case, `extended` the least number of
+/// realizations that the reference's failure must keep running past their own lives.
+fn check_against_the_horizon(variant: &dyn Fn(String) -> String, reference: &str, extended: usize) {
     let dir = tempfile::tempdir().unwrap();
     let (horizon, outputs, outputs2) = (dir.path().join("h"), dir.path().join("o"), dir.path().join("o2"));
-    run(&study(dir.path(), "h.toml", "to-horizon"), &horizon, "2");
-    let s = study(dir.path(), "o.toml", "to-outputs");
+    run(&study(dir.path(), "h.toml", "to-horizon", variant), &horizon, "2");
+    let s = study(dir.path(), "o.toml", "to-outputs", variant);
     run(&s, &outputs, "1");
     run(&s, &outputs2, "2");
 
@@ -106,7 +123,7 @@ fn to_outputs_gives_the_lives_plrf_se_and_summaries_of_the_run_to_the_horizon_fo
     let rows_o: BTreeMap<String, RealizationRow> =
         parts::<RealizationRow>(&outputs, "realizations").into_iter().map(|r| (r.key().id(), r)).collect();
     let last_h = |id: &str| full[id].last().unwrap().passes;
-    let (mut ended_early, mut rows_saved) = (0, 0);
+    let (mut ended_early, mut rows_saved, mut ran_on) = (0, 0, 0);
     for (id, h) in &rows_h {
         let o = &rows_o[id];
         assert_eq!(
@@ -120,16 +137,22 @@ fn to_outputs_gives_the_lives_plrf_se_and_summaries_of_the_run_to_the_horizon_fo
         // Where it ended, from the run to the horizon alone: the first row after both lives,
         // at or past the reference case's failure (for SE), at or past the snapshots
         // (replicate 0) — the deterministic case 0 serves every replicate and runs to the horizon.
-        let reference = id.replace(&format!("case={}/", h.case), "case=3/");
-        let mut at_least = if h.case == "3" { 0.0 } else { rows_h[&reference].failure_passes.unwrap_or(0.0) };
+        let reference_id = id.replace(&format!("case={}/", h.case), &format!("case={reference}/"));
+        let mut at_least = if h.case == reference { 0.0 } else { rows_h[&reference_id].failure_passes.unwrap_or(0.0) };
         if h.replicate == 0 || h.case == "0" {
             at_least = f64::INFINITY;
         }
-        let want = match (h.critical_passes, h.failure_passes) {
-            (Some(nc), Some(nf)) => f.iter().position(|r| r.passes > nc && r.passes > nf && r.passes >= at_least),
-            _ => None,
+        let end = |at_least: f64| {
+            match (h.critical_passes, h.failure_passes) {
+                (Some(nc), Some(nf)) => f.iter().position(|r| r.passes > nc && r.passes > nf && r.passes >= at_least),
+                _ => None,
+            }
+            .map_or(f.len(), |k| k + 1)
+        };
+        let want = end(at_least);
+        if want > end(0.0) && h.replicate != 0 && h.case != "0" {
+            ran_on += 1;
         }
-        .map_or(f.len(), |k| k + 1);
         assert_eq!(c.len(), want, "{id}: rows computed");
         if c.len() < f.len() {
             ended_early += 1;
@@ -143,6 +166,7 @@ fn to_outputs_gives_the_lives_plrf_se_and_summaries_of_the_run_to_the_horizon_fo
         }
     }
     assert!(ended_early >= 4 && rows_saved >= 50, "{ended_early} realizations ended early, {rows_saved} rows saved");
+    assert!(ran_on >= extended, "{ran_on} realizations ran on to the reference's failure");
 
     // The curves end where a group's first replicate ended; every point drawn is the run to the
     // horizon's.
