@@ -301,6 +301,31 @@ pub fn peak_response_blend(
     }
 }
 
+/// [`peak_response_blend`] with the two functions and their tail bounds read through closures
+/// (each 0 beyond its function's length), for functions interpolated on demand: the same
+/// arithmetic, so the same number for the same values. With `w ≥ 1`, `n` must not exceed
+/// `a`'s length.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn peak_response_blend_with(
+    force: &[f64],
+    a: impl Fn(usize) -> f64,
+    cap_a: impl Fn(usize) -> f64,
+    b: impl Fn(usize) -> f64,
+    cap_b: impl Fn(usize) -> f64,
+    w: f64,
+    n: usize,
+    j: usize,
+    f_max: f64,
+) -> f64 {
+    if w >= 1.0 {
+        peak_scan(force, j, n, f_max, a, cap_a)
+    } else {
+        let wb = 1.0 - w;
+        peak_scan(force, j, n, f_max, |k| w * a(k) + wb * b(k), |k| w * cap_a(k) + wb * cap_b(k))
+    }
+}
+
 /// The outward search of [`peak_response_blend`] over offsets `0..n` of `h`, ended by `bound`.
 #[inline(always)]
 fn peak_scan(

@@ -18,6 +18,13 @@
 //! * **Lookup** fills caller buffers (no allocation), costs 16 multiply-adds per offset, and is
 //!   `&self` on a `Send + Sync` value: share the table across rayon threads with `Arc`.
 //!   Points outside the grid are an error (widen the grid), never extrapolated.
+//! * **Single offsets** ([`InfluenceTable::point`], [`InfluenceTable::asphalt_at`],
+//!   [`InfluenceTable::subgrade_at`]): a point's cell and 16 Hermite weights, then any offset by
+//!   the same arithmetic as a whole lookup (the same bits), for callers that read a few offsets
+//!   only. Each cell carries **tail bounds** of both strain functions
+//!   ([`InfluenceTable::asphalt_tail_bound`]): `bound[k]` ≥ the interpolant as computed at every
+//!   offset ≥ k and every point of the cell (see [`cell_tail_bound`]), so a peak search can stop
+//!   without interpolating the whole function.
 
 use super::influence::{decay_length, InfluenceFunctions, InfluenceSetup, ViscousMethod};
 use super::solver::{BesselCache, Work};
@@ -68,7 +75,8 @@ impl TableSpec {
     }
 }
 
-/// Node values and derivatives of one quantity on the 2-D grid, `len` offsets per node.
+/// Node values and derivatives of one quantity on the 2-D grid, `len` offsets per node, and
+/// the tail bounds of every cell ([`cell_tail_bound`]; empty for the viscous surface).
 #[derive(Debug, Clone)]
 struct Surface {
     len: usize,
@@ -76,6 +84,8 @@ struct Surface {
     fh: Vec<f64>,
     fe: Vec<f64>,
     fhe: Vec<f64>,
+    /// `[cell (i·(ne − 1) + j)][k]`.
+    tail: Vec<f64>,
 }
 
 /// Node values and h-derivatives on the thickness axis only.
@@ -197,12 +207,80 @@ fn along(f: &[f64], s: &[f64], outer: usize, n: usize, inner: usize) -> Vec<f64>
 }
 
 impl Surface {
-    fn new(f: Vec<f64>, len: usize, sh: &[f64], se: &[f64], nh: usize, ne: usize) -> Self {
+    fn new(f: Vec<f64>, len: usize, sh: &[f64], se: &[f64], grid: (&[f64], &[f64]), tails: bool) -> Self {
+        let (nh, ne) = (grid.0.len(), grid.1.len());
         let fh = along(&f, sh, 1, nh, ne * len);
         let fe = along(&f, se, nh, ne, len);
         let fhe = along(&fh, se, nh, ne, len);
-        Surface { len, f, fh, fe, fhe }
+        let mut s = Surface { len, f, fh, fe, fhe, tail: Vec::new() };
+        if tails {
+            for i in 0..nh - 1 {
+                for j in 0..ne - 1 {
+                    let (dh, de) = (grid.0[i + 1] - grid.0[i], grid.1[j + 1] - grid.1[j]);
+                    let t = cell_tail_bound(&s, ne, (i, j), (dh, de));
+                    s.tail.extend(t);
+                }
+            }
+        }
+        s
     }
+
+    /// The four node arrays' values at corner (i + a, j + b) and offset k.
+    #[inline]
+    fn corner(&self, ne: usize, i: usize, j: usize, k: usize) -> [f64; 4] {
+        let base = (i * ne + j) * self.len + k;
+        [self.f[base], self.fh[base], self.fe[base], self.fhe[base]]
+    }
+}
+
+/// Largest |cubic Hermite slope weight| on [0, 1]: max of u(1 − u)² (and of u²(1 − u)), at
+/// u = 1/3 (2/3).
+const HERMITE_SLOPE_MAX: f64 = 4.0 / 27.0;
+
+/// Tail bounds of one cell: `bound[k] = max(0, max over k' ≥ k of B(k'))` where B(k') bounds the
+/// bicubic Hermite patch at offset k' over the whole cell from above. On the cell the value
+/// weights hu·hv are ≥ 0 and sum to 1, so their part is ≤ the largest corner value; each slope
+/// weight is at most 4/27 in size, so the derivative parts are ≤ 4/27·Δh·Σ_a max_b |∂f/∂h| (and
+/// likewise for log E, and (4/27)²·Δh·Δe·Σ |∂²f/∂h∂e| for the cross term). A margin of
+/// 64 ε times the sum of every term's size covers the rounding of the computed interpolant (16
+/// products summed, weights rounded), so the bound holds for the numbers a lookup returns.
+pub fn cell_tail_bound_of(corners: &[[f64; 4]; 4], dh: f64, de: f64) -> (f64, f64) {
+    // corners[2a + b] = [f, fh, fe, fhe] at (i + a, j + b).
+    let value = corners.iter().map(|c| c[0]).fold(f64::NEG_INFINITY, f64::max);
+    let max_abs = |x: f64, y: f64| x.abs().max(y.abs());
+    let d_h = HERMITE_SLOPE_MAX * dh * (max_abs(corners[0][1], corners[1][1]) + max_abs(corners[2][1], corners[3][1]));
+    let d_e = HERMITE_SLOPE_MAX * de * (max_abs(corners[0][2], corners[2][2]) + max_abs(corners[1][2], corners[3][2]));
+    let d_he = HERMITE_SLOPE_MAX * HERMITE_SLOPE_MAX * dh * de * corners.iter().map(|c| c[3].abs()).sum::<f64>();
+    let size: f64 = corners.iter().map(|c| c[0].abs()).sum::<f64>() + d_h + d_e + d_he;
+    (value + d_h + d_e + d_he, 64.0 * f64::EPSILON * size)
+}
+
+/// [`cell_tail_bound_of`] at every offset of cell (i, j), as the running maximum from the end.
+fn cell_tail_bound(s: &Surface, ne: usize, (i, j): (usize, usize), (dh, de): (f64, f64)) -> Vec<f64> {
+    let mut bound = vec![0.0; s.len];
+    let mut m = 0.0f64;
+    for k in (0..s.len).rev() {
+        let corners = [
+            s.corner(ne, i, j, k),
+            s.corner(ne, i, j + 1, k),
+            s.corner(ne, i + 1, j, k),
+            s.corner(ne, i + 1, j + 1, k),
+        ];
+        let (b, margin) = cell_tail_bound_of(&corners, dh, de);
+        m = m.max(b + margin);
+        bound[k] = m;
+    }
+    bound
+}
+
+/// One (h, E) of a table: its cell and the 16 weights of the bicubic Hermite patch there
+/// ([`InfluenceTable::point`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TablePoint {
+    i: usize,
+    j: usize,
+    /// Per corner (a, b), index 2a + b: the weights of f, ∂f/∂h, ∂f/∂log10 E and ∂²f/∂h∂log10 E.
+    w: [[f64; 4]; 4],
 }
 
 /// Cubic Hermite basis at u ∈ [0, 1]: (value weights at 0 and 1, slope weights at 0 and 1).
@@ -341,14 +419,14 @@ impl InfluenceTable {
             let fh = along(&fv, &sh, 1, nh, nv);
             Viscous::OverThickness(Line { len: nv, f: fv, fh })
         } else {
-            Viscous::Full(Surface::new(fv, nv, &sh, &se, nh, ne))
+            Viscous::Full(Surface::new(fv, nv, &sh, &se, (h, le), false))
         };
         Ok(InfluenceTable {
             setup: setup.clone(),
             h: h.clone(),
             le: le.clone(),
-            asphalt: Surface::new(fa, na, &sh, &se, nh, ne),
-            subgrade: Surface::new(fs, ns, &sh, &se, nh, ne),
+            asphalt: Surface::new(fa, na, &sh, &se, (h, le), true),
+            subgrade: Surface::new(fs, ns, &sh, &se, (h, le), true),
             viscous,
             work,
         })
@@ -473,6 +551,73 @@ impl InfluenceTable {
         Ok(())
     }
 
+    /// The cell and Hermite weights of (h, E), for single offsets ([`Self::asphalt_at`],
+    /// [`Self::subgrade_at`]) and the cell's tail bounds; an error outside the grid, as for
+    /// [`Self::elastic_into`].
+    pub fn point(&self, h_m: f64, e_mpa: f64) -> Result<TablePoint> {
+        let (i, u, dh) = locate(&self.h, h_m, "asphalt thickness (m)")?;
+        let (j, v, de) = locate(&self.le, e_mpa.log10(), "log10 asphalt modulus (MPa)")?;
+        let (hu, gu) = hermite(u);
+        let (hv, gv) = hermite(v);
+        let mut w = [[0.0; 4]; 4];
+        for a in 0..2 {
+            for b in 0..2 {
+                w[2 * a + b] = [hu[a] * hv[b], dh * gu[a] * hv[b], de * hu[a] * gv[b], dh * de * gu[a] * gv[b]];
+            }
+        }
+        Ok(TablePoint { i, j, w })
+    }
+
+    /// One offset of a surface at a point: the same operations in the same order as `interp`.
+    #[inline]
+    fn at(&self, s: &Surface, p: &TablePoint, k: usize) -> f64 {
+        let ne = self.le.len();
+        let mut out = 0.0;
+        for a in 0..2 {
+            for b in 0..2 {
+                let [f, fh, fe, fhe] = s.corner(ne, p.i + a, p.j + b, k);
+                let [w, wh, we, whe] = p.w[2 * a + b];
+                out += w * f + wh * fh + we * fe + whe * fhe;
+            }
+        }
+        out
+    }
+
+    /// Offset `k` (< `lengths().0`) of the asphalt-strain function at `p`: bit for bit the value
+    /// [`Self::elastic_into`] gives there.
+    #[inline]
+    pub fn asphalt_at(&self, p: &TablePoint, k: usize) -> f64 {
+        self.at(&self.asphalt, p, k)
+    }
+
+    /// Offset `k` (< `lengths().1`) of the subgrade-strain function at `p` (as
+    /// [`Self::elastic_into`]).
+    #[inline]
+    pub fn subgrade_at(&self, p: &TablePoint, k: usize) -> f64 {
+        self.at(&self.subgrade, p, k)
+    }
+
+    /// Tail bounds of the asphalt-strain function valid over `p`'s whole cell: `bound[k]` ≥ every
+    /// value [`Self::asphalt_at`] returns at offsets ≥ k anywhere in the cell, and ≥ 0.
+    pub fn asphalt_tail_bound(&self, p: &TablePoint) -> &[f64] {
+        let len = self.asphalt.len;
+        let c = p.i * (self.le.len() - 1) + p.j;
+        &self.asphalt.tail[c * len..(c + 1) * len]
+    }
+
+    /// [`Self::asphalt_tail_bound`] of the subgrade-strain function.
+    pub fn subgrade_tail_bound(&self, p: &TablePoint) -> &[f64] {
+        let len = self.subgrade.len;
+        let c = p.i * (self.le.len() - 1) + p.j;
+        &self.subgrade.tail[c * len..(c + 1) * len]
+    }
+
+    /// Whether the viscous function depends on the thickness only (the rigid-base analogy):
+    /// then one lookup per thickness serves every modulus.
+    pub fn viscous_by_thickness(&self) -> bool {
+        matches!(self.viscous, Viscous::OverThickness(_))
+    }
+
     /// Allocating convenience: all three functions at (h, E); `viscous` holds λ·I_v as in
     /// [`InfluenceFunctions`] (divide by λ_a).
     pub fn lookup(&self, h_m: f64, e_mpa: f64) -> Result<InfluenceFunctions> {
@@ -544,6 +689,51 @@ mod tests {
         assert!(t1.elastic_into(0.13, 5000.0, &mut a1[..na - 1], &mut s1).is_err());
         fn is_send_sync<T: Send + Sync>() {}
         is_send_sync::<InfluenceTable>();
+    }
+
+    /// Single offsets are the whole lookup's numbers bit for bit, and a cell's tail bound is at
+    /// least every interpolated value at and beyond its offset anywhere in the cell (checked on
+    /// a 9 × 9 grid of points in each of three cells, corners and edges included).
+    #[test]
+    fn single_offsets_match_lookups_and_cell_tail_bounds_hold() {
+        let mut setup = InfluenceSetup::paper(40.0, Tyre::dual());
+        setup.max_length_m = 3.0;
+        let spec = TableSpec::uniform(setup, (0.1, 0.16), 3, (2000.0, 16000.0), 4);
+        let t = InfluenceTable::build(&spec).unwrap();
+        let (na, ns, _) = t.lengths();
+        let (mut a, mut s) = (vec![0.0; na], vec![0.0; ns]);
+        let (h0, h1) = (spec.thickness_m[0], spec.thickness_m[1]);
+        for (cell_h, cell_e) in [(0usize, 0usize), (1, 1), (1, 2)] {
+            let (ha, hb) = (spec.thickness_m[cell_h], spec.thickness_m[cell_h + 1]);
+            let (ea, eb) = (spec.log10_modulus[cell_e], spec.log10_modulus[cell_e + 1]);
+            let mut first = None;
+            for iu in 0..9 {
+                for iv in 0..9 {
+                    let h = ha + (hb - ha) * iu as f64 / 8.0;
+                    let e = 10f64.powf(ea + (eb - ea) * iv as f64 / 8.0);
+                    t.elastic_into(h, e, &mut a, &mut s).unwrap();
+                    let p = t.point(h, e).unwrap();
+                    // Points on a cell's upper edge belong to the next cell; bound by their own.
+                    let (ba, bs) = (t.asphalt_tail_bound(&p), t.subgrade_tail_bound(&p));
+                    for k in 0..na {
+                        assert_eq!(t.asphalt_at(&p, k).to_bits(), a[k].to_bits(), "asphalt k = {k}");
+                        assert!(a[k..].iter().all(|&v| v <= ba[k]), "asphalt bound at k = {k}, h = {h}, E = {e}");
+                    }
+                    for k in 0..ns {
+                        assert_eq!(t.subgrade_at(&p, k).to_bits(), s[k].to_bits(), "subgrade k = {k}");
+                        assert!(s[k..].iter().all(|&v| v <= bs[k]), "subgrade bound at k = {k}");
+                    }
+                    assert!(ba.iter().chain(bs).all(|&b| b >= 0.0) && ba.windows(2).all(|w| w[1] <= w[0]));
+                    first.get_or_insert(ba[0]);
+                }
+            }
+            assert!(first.unwrap() > 0.0);
+        }
+        // Not vacuous: the bound is within a small factor of the peak (it ends the searches).
+        t.elastic_into(0.5 * (h0 + h1), 5000.0, &mut a, &mut s).unwrap();
+        let p = t.point(0.5 * (h0 + h1), 5000.0).unwrap();
+        let peak = a.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert!(t.asphalt_tail_bound(&p)[0] < 2.0 * peak, "{} vs peak {peak}", t.asphalt_tail_bound(&p)[0]);
     }
 
     /// With the stress-integral method the viscous part is a 2-D surface: it interpolates the

@@ -5,8 +5,26 @@
 //!
 //! Influence functions are half functions per newton at offsets k·dx, k = 0, 1, … (symmetric
 //! about the load; [`crate::damage`]).
+//!
+//! Two ways to hold a pair's strain functions, the same numbers either way:
+//!
+//! * **whole** ([`InfluenceSet`] with the exact tail bounds of [`damage::tail_cap`]): for
+//!   rainflow counting (which reads every offset), articulated vehicles, continuous modulus
+//!   stepping and sources without single-offset lookups;
+//! * **on demand** ([`OnDemand`]): the quarter-car peak searches read a few of the ≈ 60 offsets
+//!   (they stop once the forces' maximum times the tail bound cannot beat the best product), so
+//!   a table source interpolates each offset at first use, bit for bit as a whole lookup, and
+//!   the tail bound is the table cell's ([`InfluenceTable::asphalt_tail_bound`]): valid for the
+//!   whole cell, so the search ends without the rest of the function. Its result is the full
+//!   scan's (the bound only decides when to stop).
+//!
+//! A viscous function that depends on the thickness only (the rigid-base analogy) is looked up
+//! once per thickness level and run, not per pair, vehicle and slice.
+
+use std::cell::Cell;
 
 use crate::damage::{self, LevelPosition, ModulusDegradation};
+use crate::response::table::{InfluenceTable, TablePoint};
 use crate::vehicle::Tyre;
 use crate::{Error, Result};
 
@@ -26,6 +44,9 @@ pub struct InfluenceSet {
 
 /// Where influence functions come from: interpolated tables for studies, direct solves or
 /// closed-form stand-ins in tests. Must be shareable across threads.
+///
+/// Only [`Self::influence`], [`Self::dx_m`] and [`Self::max_len`] are required; the rest let a
+/// source do less work (the loop gives the same numbers either way).
 pub trait InfluenceSource: Sync {
     /// Influence functions for the tyre, asphalt thickness `h_m` and asphalt modulus `e_mpa`,
     /// written into `out` (buffers reused to avoid allocation in the loop).
@@ -35,6 +56,33 @@ pub trait InfluenceSource: Sync {
     /// The most offsets (k = 0..n) any function of this source has: how far before the section
     /// the forces are needed.
     fn max_len(&self) -> usize;
+    /// Whether [`Self::table_point`] gives single strain offsets; default false.
+    fn single_offsets(&self) -> bool {
+        false
+    }
+    /// The table of `tyre` and the point (h, E) in it, for strain offsets on demand; `None` (the
+    /// default) when the source fills whole functions only.
+    fn table_point(&self, _tyre: &Tyre, _h_m: f64, _e_mpa: f64) -> Result<Option<(&InfluenceTable, TablePoint)>> {
+        Ok(None)
+    }
+    /// Whether the viscous function depends on the asphalt thickness only (then it is looked
+    /// up once per thickness); default false.
+    fn viscous_by_thickness(&self) -> bool {
+        false
+    }
+    /// The strain functions alone into `out` (its `viscous_unit` left as it is or filled); by
+    /// default [`Self::influence`].
+    fn strains(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+        self.influence(tyre, h_m, e_mpa, out)
+    }
+    /// The viscous function alone (`InfluenceSet::viscous_unit`) into `out`; by default through
+    /// [`Self::influence`].
+    fn viscous(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut Vec<f64>) -> Result<()> {
+        let mut set = InfluenceSet::default();
+        self.influence(tyre, h_m, e_mpa, &mut set)?;
+        *out = set.viscous_unit;
+        Ok(())
+    }
 }
 
 /// Per-point blending: own sub-section, neighbour and the own weight.
@@ -47,9 +95,9 @@ pub(super) struct Blend {
 
 impl Blend {
     /// True when the point takes one set alone: its own and its neighbour's are the same
-    /// (`own`, `other` the two sub-sections' sets) or its own weight is 1.
-    pub(super) fn single(&self, own: &InfluenceSet, other: &InfluenceSet) -> bool {
-        std::ptr::eq(own, other) || self.w_own >= 1.0
+    /// (`own`, `other` the two sub-sections' set ids, [`SubFns::id`]) or its own weight is 1.
+    pub(super) fn single(&self, own: usize, other: usize) -> bool {
+        own == other || self.w_own >= 1.0
     }
 }
 
@@ -89,12 +137,171 @@ pub(super) fn present_pairs(mod_level: &[LevelPosition], thick_level: &[usize], 
     present
 }
 
-/// The influence functions one sub-section uses in an accumulation pass: a level pair's from the
-/// table, or (continuous modulus stepping) its own interpolation of two adjacent levels.
-pub(super) struct SubFns<'a> {
+/// One level pair's strain functions interpolated offset by offset at first use (see the module
+/// doc), with the table cell's tail bounds.
+pub(super) struct OnDemand<'t> {
+    table: &'t InfluenceTable,
+    point: TablePoint,
+    bottom: Vec<Cell<f64>>,
+    subgrade: Vec<Cell<f64>>,
+    /// Offsets of `bottom` and `subgrade` interpolated so far (a prefix).
+    filled: Cell<(usize, usize)>,
+}
+
+/// Offsets interpolated at once beyond the one asked for (the searches walk outward).
+const ON_DEMAND_BLOCK: usize = 4;
+
+impl<'t> OnDemand<'t> {
+    fn new(table: &'t InfluenceTable, point: TablePoint) -> Self {
+        let (na, ns, _) = table.lengths();
+        OnDemand {
+            table,
+            point,
+            bottom: (0..na).map(|_| Cell::new(0.0)).collect(),
+            subgrade: (0..ns).map(|_| Cell::new(0.0)).collect(),
+            filled: Cell::new((0, 0)),
+        }
+    }
+
+    /// The same functions at another point of the same table (nothing interpolated yet).
+    fn reset(&mut self, table: &'t InfluenceTable, point: TablePoint) {
+        if std::ptr::eq(self.table, table) {
+            self.point = point;
+            self.filled.set((0, 0));
+        } else {
+            *self = OnDemand::new(table, point);
+        }
+    }
+
+    #[cold]
+    fn fill_bottom(&self, k: usize) -> f64 {
+        let (from, s) = self.filled.get();
+        let to = (k + 1 + ON_DEMAND_BLOCK).min(self.bottom.len());
+        for q in from..to {
+            self.bottom[q].set(self.table.asphalt_at(&self.point, q));
+        }
+        self.filled.set((to, s));
+        self.bottom[k].get()
+    }
+
+    #[cold]
+    fn fill_subgrade(&self, k: usize) -> f64 {
+        let (b, from) = self.filled.get();
+        let to = (k + 1 + ON_DEMAND_BLOCK).min(self.subgrade.len());
+        for q in from..to {
+            self.subgrade[q].set(self.table.subgrade_at(&self.point, q));
+        }
+        self.filled.set((b, to));
+        self.subgrade[k].get()
+    }
+}
+
+/// Read access to one set's strain functions and their tail bounds (0 beyond a function's
+/// length), whole or on demand.
+pub(super) trait Strains {
+    /// ε_xx at the asphalt bottom per N at offset `k`.
+    fn bottom(&self, k: usize) -> f64;
+    /// Subgrade compressive strain per N at offset `k`.
+    fn subgrade(&self, k: usize) -> f64;
+    /// Tail bound of `bottom` at `k`.
+    fn bottom_cap(&self, k: usize) -> f64;
+    /// Tail bound of `subgrade` at `k`.
+    fn subgrade_cap(&self, k: usize) -> f64;
+    /// Offsets the peak searches of `bottom` and `subgrade` need at most (a whole function's
+    /// prefix up to its last positive value, [`positive_len`]; an on-demand one's length).
+    fn search_len(&self) -> (usize, usize);
+    /// Lengths of `bottom` and `subgrade`.
+    fn len(&self) -> (usize, usize);
+    /// The whole `bottom` function (rainflow counting); only whole sets have it.
+    fn whole_bottom(&self) -> &[f64];
+}
+
+/// A whole set with its exact tail bounds and search lengths.
+#[derive(Clone, Copy)]
+pub(super) struct Whole<'a> {
     pub(super) set: &'a InfluenceSet,
     pub(super) positive: (usize, usize),
     pub(super) caps: &'a PeakCaps,
+}
+
+impl Strains for Whole<'_> {
+    #[inline(always)]
+    fn bottom(&self, k: usize) -> f64 {
+        self.set.strain_bottom.get(k).copied().unwrap_or(0.0)
+    }
+    #[inline(always)]
+    fn subgrade(&self, k: usize) -> f64 {
+        self.set.strain_subgrade.get(k).copied().unwrap_or(0.0)
+    }
+    #[inline(always)]
+    fn bottom_cap(&self, k: usize) -> f64 {
+        self.caps.bottom.get(k).copied().unwrap_or(0.0)
+    }
+    #[inline(always)]
+    fn subgrade_cap(&self, k: usize) -> f64 {
+        self.caps.subgrade.get(k).copied().unwrap_or(0.0)
+    }
+    fn search_len(&self) -> (usize, usize) {
+        self.positive
+    }
+    fn len(&self) -> (usize, usize) {
+        (self.set.strain_bottom.len(), self.set.strain_subgrade.len())
+    }
+    fn whole_bottom(&self) -> &[f64] {
+        &self.set.strain_bottom
+    }
+}
+
+impl Strains for &OnDemand<'_> {
+    #[inline(always)]
+    fn bottom(&self, k: usize) -> f64 {
+        if k < self.filled.get().0 {
+            self.bottom[k].get()
+        } else if k < self.bottom.len() {
+            self.fill_bottom(k)
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn subgrade(&self, k: usize) -> f64 {
+        if k < self.filled.get().1 {
+            self.subgrade[k].get()
+        } else if k < self.subgrade.len() {
+            self.fill_subgrade(k)
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn bottom_cap(&self, k: usize) -> f64 {
+        self.table.asphalt_tail_bound(&self.point).get(k).copied().unwrap_or(0.0)
+    }
+    #[inline(always)]
+    fn subgrade_cap(&self, k: usize) -> f64 {
+        self.table.subgrade_tail_bound(&self.point).get(k).copied().unwrap_or(0.0)
+    }
+    fn search_len(&self) -> (usize, usize) {
+        (self.bottom.len(), self.subgrade.len())
+    }
+    fn len(&self) -> (usize, usize) {
+        (self.bottom.len(), self.subgrade.len())
+    }
+    fn whole_bottom(&self) -> &[f64] {
+        unreachable!("rainflow counting uses whole functions (LevelFns::new)")
+    }
+}
+
+/// The influence functions one sub-section uses in an accumulation pass: a level pair's, or
+/// (continuous modulus stepping) its own interpolation of two adjacent levels.
+pub(super) struct SubFns<'a, S> {
+    /// Identity of the set (equal ids, equal functions: the memo's key): the level pair's or
+    /// the sub-section's own.
+    pub(super) id: usize,
+    /// The strain functions.
+    pub(super) strains: S,
+    /// λ·I_v (divide by λ_a for I_v).
+    pub(super) viscous: &'a [f64],
 }
 
 /// `out = (1 − f)·lo + f·hi` for each of the three functions (a shorter one padded with zeros).
@@ -108,28 +315,73 @@ fn interpolate_set(out: &mut InfluenceSet, lo: &InfluenceSet, hi: &InfluenceSet,
     blend_into(&mut out.viscous_unit, &lo.viscous_unit, &hi.viscous_unit, w, n);
 }
 
+/// How a [`LevelFns`] holds its strain functions (module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Holding {
+    /// Whole functions with exact tail bounds.
+    Whole,
+    /// Offsets on demand from the source's table.
+    OnDemand,
+}
+
 /// The influence functions of one tyre for one vehicle and climate slice: one set per present
 /// (thickness level, modulus level) pair, and with continuous modulus stepping one
 /// interpolated set per part-way sub-section.
-pub(super) struct LevelFns {
+pub(super) struct LevelFns<'t> {
+    holding: Holding,
+    /// Whole sets per pair (their viscous part unused when `by_thickness`).
     table: Vec<Option<InfluenceSet>>,
     positive: Vec<(usize, usize)>,
     caps: Vec<PeakCaps>,
+    /// On-demand strains per pair.
+    on_demand: Vec<Option<OnDemand<'t>>>,
+    /// On-demand holding, viscous depending on the modulus: per pair.
+    pair_viscous: Vec<Vec<f64>>,
+    /// The viscous functions per thickness level (`by_thickness`) of each tyre met so far,
+    /// looked up once per run (the thickness levels are fixed): `[tyre][t]`.
+    thickness_viscous: Vec<(Tyre, Vec<Vec<f64>>)>,
+    /// Index into `thickness_viscous` of the tyre of the last [`Self::fill`].
+    tyre: usize,
+    thicknesses: usize,
+    by_thickness: bool,
     sub_sets: Vec<InfluenceSet>,
     sub_positive: Vec<(usize, usize)>,
     sub_caps: Vec<PeakCaps>,
 }
 
-impl LevelFns {
-    pub(super) fn new(pairs: usize, continuous_subsections: usize) -> Self {
+impl<'t> LevelFns<'t> {
+    /// Buffers for `pairs` level pairs of `thicknesses` thickness levels, `holding` the strain
+    /// functions, the viscous function per thickness when `by_thickness` (not with continuous
+    /// stepping, whose sub-section sets interpolate it), and `continuous_subsections` sets for
+    /// continuous stepping (whole holding only).
+    pub(super) fn new(
+        pairs: usize,
+        thicknesses: usize,
+        holding: Holding,
+        by_thickness: bool,
+        continuous_subsections: usize,
+    ) -> Self {
+        assert!(continuous_subsections == 0 || (holding == Holding::Whole && !by_thickness));
         LevelFns {
+            holding,
             table: vec![None; pairs],
             positive: vec![(1, 1); pairs],
             caps: (0..pairs).map(|_| PeakCaps::default()).collect(),
+            on_demand: (0..pairs).map(|_| None).collect(),
+            pair_viscous: vec![Vec::new(); pairs],
+            thickness_viscous: Vec::new(),
+            tyre: 0,
+            thicknesses,
+            by_thickness,
             sub_sets: vec![InfluenceSet::default(); continuous_subsections],
             sub_positive: vec![(1, 1); continuous_subsections],
             sub_caps: (0..continuous_subsections).map(|_| PeakCaps::default()).collect(),
         }
+    }
+
+    /// How the strain functions are held.
+    pub(super) fn holding(&self) -> Holding {
+        self.holding
     }
 
     /// Fills every present level pair `t·n_m + m` for `tyre` at thickness `h[t]` and modulus
@@ -138,7 +390,7 @@ impl LevelFns {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn fill(
         &mut self,
-        influences: &dyn InfluenceSource,
+        influences: &'t dyn InfluenceSource,
         tyre: &Tyre,
         h: &[f64],
         e_by_t: &[f64],
@@ -148,24 +400,72 @@ impl LevelFns {
         mod_level: &[LevelPosition],
         thick_level: &[usize],
     ) -> Result<()> {
+        let empty = |h: f64, e: f64| {
+            Error::numerical("influence functions", format!("empty influence function at h = {h} m, E = {e} MPa"))
+        };
+        if self.by_thickness {
+            self.tyre = match self.thickness_viscous.iter().position(|(t, _)| t == tyre) {
+                Some(i) => i,
+                None => {
+                    self.thickness_viscous.push((*tyre, vec![Vec::new(); self.thicknesses]));
+                    self.thickness_viscous.len() - 1
+                }
+            };
+        }
         for (t, &h) in h.iter().enumerate() {
+            let by_t = &mut self.thickness_viscous;
+            if self.by_thickness && by_t[self.tyre].1[t].is_empty() && (0..n_m).any(|m| present[t * n_m + m]) {
+                // Any modulus will do: the function does not depend on it.
+                let out = &mut by_t[self.tyre].1[t];
+                influences.viscous(tyre, h, e_by_t[t], out)?;
+                if out.is_empty() {
+                    return Err(empty(h, e_by_t[t]));
+                }
+            }
             for m in 0..n_m {
                 let idx = t * n_m + m;
                 if !present[idx] {
                     continue;
                 }
                 let e = e_by_t[t] * degradation.level_ratio(m);
-                let set = self.table[idx].get_or_insert_with(InfluenceSet::default);
-                influences.influence(tyre, h, e, set)?;
-                if set.strain_bottom.is_empty() || set.strain_subgrade.is_empty() || set.viscous_unit.is_empty() {
-                    return Err(Error::numerical(
-                        "influence functions",
-                        format!("empty influence function at h = {h} m, E = {e} MPa"),
-                    ));
+                match self.holding {
+                    Holding::Whole => {
+                        let set = self.table[idx].get_or_insert_with(InfluenceSet::default);
+                        if self.by_thickness {
+                            influences.strains(tyre, h, e, set)?;
+                        } else {
+                            influences.influence(tyre, h, e, set)?;
+                        }
+                        if set.strain_bottom.is_empty()
+                            || set.strain_subgrade.is_empty()
+                            || (!self.by_thickness && set.viscous_unit.is_empty())
+                        {
+                            return Err(empty(h, e));
+                        }
+                        self.positive[idx] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
+                        damage::tail_cap(&set.strain_bottom, &mut self.caps[idx].bottom);
+                        damage::tail_cap(&set.strain_subgrade, &mut self.caps[idx].subgrade);
+                    }
+                    Holding::OnDemand => {
+                        let (table, point) = influences
+                            .table_point(tyre, h, e)?
+                            .ok_or_else(|| Error::numerical("influence functions", "no single-offset lookup"))?;
+                        match &mut self.on_demand[idx] {
+                            Some(d) => d.reset(table, point),
+                            slot => *slot = Some(OnDemand::new(table, point)),
+                        }
+                        let (na, ns, _) = table.lengths();
+                        if na == 0 || ns == 0 {
+                            return Err(empty(h, e));
+                        }
+                        if !self.by_thickness {
+                            influences.viscous(tyre, h, e, &mut self.pair_viscous[idx])?;
+                            if self.pair_viscous[idx].is_empty() {
+                                return Err(empty(h, e));
+                            }
+                        }
+                    }
                 }
-                self.positive[idx] = (positive_len(&set.strain_bottom), positive_len(&set.strain_subgrade));
-                damage::tail_cap(&set.strain_bottom, &mut self.caps[idx].bottom);
-                damage::tail_cap(&set.strain_subgrade, &mut self.caps[idx].subgrade);
             }
         }
         if !self.sub_sets.is_empty() {
@@ -191,24 +491,66 @@ impl LevelFns {
         }
     }
 
-    /// The functions of every sub-section.
-    pub(super) fn fns(&self, mod_level: &[LevelPosition], thick_level: &[usize], n_m: usize) -> Vec<SubFns<'_>> {
+    /// The viscous function of pair `idx` (thickness level `t`).
+    fn viscous_of(&self, idx: usize, t: usize) -> &[f64] {
+        if self.by_thickness {
+            &self.thickness_viscous[self.tyre].1[t]
+        } else if self.holding == Holding::OnDemand {
+            &self.pair_viscous[idx]
+        } else {
+            &self.table[idx].as_ref().expect("present level filled").viscous_unit
+        }
+    }
+
+    /// The whole functions of every sub-section (holding [`Holding::Whole`]).
+    pub(super) fn whole(
+        &self,
+        mod_level: &[LevelPosition],
+        thick_level: &[usize],
+        n_m: usize,
+    ) -> Vec<SubFns<'_, Whole<'_>>> {
+        assert_eq!(self.holding, Holding::Whole);
         mod_level
             .iter()
             .enumerate()
             .map(|(s, p)| {
                 if p.frac > 0.0 {
-                    SubFns { set: &self.sub_sets[s], positive: self.sub_positive[s], caps: &self.sub_caps[s] }
+                    let set = &self.sub_sets[s];
+                    SubFns {
+                        id: std::ptr::from_ref(set) as usize,
+                        strains: Whole { set, positive: self.sub_positive[s], caps: &self.sub_caps[s] },
+                        viscous: &set.viscous_unit,
+                    }
                 } else {
                     let idx = thick_level[s] * n_m + p.lower;
+                    let set =
+                        self.table[idx].as_ref().expect("influence functions of every present level pair are filled");
                     SubFns {
-                        set: self.table[idx]
-                            .as_ref()
-                            .expect("influence functions of every present level pair are filled"),
-                        positive: self.positive[idx],
-                        caps: &self.caps[idx],
+                        id: std::ptr::from_ref(set) as usize,
+                        strains: Whole { set, positive: self.positive[idx], caps: &self.caps[idx] },
+                        viscous: self.viscous_of(idx, thick_level[s]),
                     }
                 }
+            })
+            .collect()
+    }
+
+    /// The on-demand functions of every sub-section (holding [`Holding::OnDemand`]).
+    pub(super) fn on_demand(
+        &self,
+        mod_level: &[LevelPosition],
+        thick_level: &[usize],
+        n_m: usize,
+    ) -> Vec<SubFns<'_, &OnDemand<'t>>> {
+        assert_eq!(self.holding, Holding::OnDemand);
+        mod_level
+            .iter()
+            .zip(thick_level)
+            .map(|(p, &t)| {
+                let idx = t * n_m + p.lower;
+                let d =
+                    self.on_demand[idx].as_ref().expect("influence functions of every present level pair are filled");
+                SubFns { id: std::ptr::from_ref(d) as usize, strains: d, viscous: self.viscous_of(idx, t) }
             })
             .collect()
     }

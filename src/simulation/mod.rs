@@ -113,6 +113,8 @@ struct Setup<'a> {
     n_m: usize,
     /// Continuous modulus stepping with feedback: sub-sections between two levels.
     continuous: bool,
+    /// The source looks strain offsets up singly ([`InfluenceSource::table_point`]).
+    on_demand: bool,
     /// Road sample of section point 0 (the lead-in's length).
     i0: usize,
     /// First road sample of the quarter-cars' runs: the influence functions' reach before i0.
@@ -152,6 +154,7 @@ impl<'a> Setup<'a> {
             n_m: config.damage.degradation.levels.max(1),
             continuous: config.damage.modulus_feedback
                 && config.damage.degradation.stepping == ModulusStepping::Continuous,
+            on_demand: influences.single_offsets(),
             i0,
             i_cap: i0.saturating_sub(Self::reach(influences)),
         })
@@ -165,7 +168,7 @@ impl<'a> Setup<'a> {
     /// `fns` for `tyre` at the present level pairs, at the thickness levels' moduli `e_by_t`.
     fn fill(
         &self,
-        fns: &mut LevelFns,
+        fns: &mut LevelFns<'a>,
         tyre: &Tyre,
         e_by_t: &[f64],
         present: &[bool],

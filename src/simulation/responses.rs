@@ -13,7 +13,7 @@ use crate::vehicle::{ArticulatedVehicle, AxleForces, Vehicle};
 use crate::Result;
 
 use super::config::DamageModel;
-use super::functions::{blend_into, present_pairs, Blend, InfluenceSet, LevelFns, PeakCaps, SubFns};
+use super::functions::{blend_into, present_pairs, Blend, Holding, LevelFns, Strains, SubFns, Whole};
 use super::increments::{slice_states, Slice};
 use super::loads::ArticulatedGeometry;
 use super::state::IncrementDamage;
@@ -22,24 +22,31 @@ use super::Setup;
 /// The responses stage's buffers: the influence functions of the vehicle and slice in hand
 /// (one set for a quarter-car, one per tyre of an articulated vehicle), the level pairs present
 /// this increment, and the increment's damage so far.
-pub(super) struct Responses {
-    qc_fns: LevelFns,
-    art_fns: Vec<LevelFns>,
+pub(super) struct Responses<'t> {
+    qc_fns: LevelFns<'t>,
+    art_fns: Vec<LevelFns<'t>>,
     present: Vec<bool>,
     scratch: Scratch,
     /// The increment's damage so far.
     pub(super) damage: IncrementDamage,
 }
 
-impl Responses {
-    /// Empty buffers for a run.
-    pub(super) fn new(setup: &Setup<'_>) -> Self {
-        let pairs = setup.levels.values.len() * setup.n_m;
+impl<'t> Responses<'t> {
+    /// Empty buffers for a run. The quarter-cars' peak searches read strain offsets on demand
+    /// where the source can look them up singly (not for rainflow counting, which reads every
+    /// offset, nor continuous stepping, whose sub-section sets are whole interpolations); the
+    /// articulated path takes whole functions (functions/module doc).
+    pub(super) fn new(setup: &Setup<'t>) -> Self {
+        let n_t = setup.levels.values.len();
+        let pairs = n_t * setup.n_m;
         let n_cont = if setup.continuous { setup.n_sub } else { 0 };
         let max_tyres = setup.config.fleet.articulated.iter().map(|a| a.tyres().len()).max().unwrap_or(0);
+        let by_thickness = setup.influences.viscous_by_thickness() && !setup.continuous;
+        let peaks = setup.config.damage.cycle_counting == CycleCounting::Peak;
+        let qc = if setup.on_demand && peaks && !setup.continuous { Holding::OnDemand } else { Holding::Whole };
         Responses {
-            qc_fns: LevelFns::new(pairs, n_cont),
-            art_fns: (0..max_tyres).map(|_| LevelFns::new(pairs, n_cont)).collect(),
+            qc_fns: LevelFns::new(pairs, n_t, qc, by_thickness, n_cont),
+            art_fns: (0..max_tyres).map(|_| LevelFns::new(pairs, n_t, Holding::Whole, by_thickness, n_cont)).collect(),
             present: Vec::new(),
             scratch: Scratch::default(),
             damage: IncrementDamage::new(setup.n),
@@ -48,7 +55,7 @@ impl Responses {
 
     /// Starts an increment on sub-section levels `mod_level`: zero damage, and the (thickness,
     /// modulus) level pairs they use.
-    pub(super) fn start(&mut self, setup: &Setup<'_>, mod_level: &[LevelPosition]) {
+    pub(super) fn start(&mut self, setup: &Setup<'t>, mod_level: &[LevelPosition]) {
         self.damage.clear();
         self.present = present_pairs(mod_level, &setup.levels.index, setup.levels.values.len(), setup.n_m);
     }
@@ -57,7 +64,7 @@ impl Responses {
     /// sample `setup.i_cap` on); new material-range warnings go to `warnings`.
     pub(super) fn add_quarter_car(
         &mut self,
-        setup: &Setup<'_>,
+        setup: &Setup<'t>,
         veh: &Vehicle,
         forces: &[f64],
         slices: &[Slice],
@@ -73,25 +80,17 @@ impl Responses {
             }
             let (e_by_t, lambda_by_t) = slice_states(&setup.asphalt, sl, &levels.values, veh.speed_m_per_s, warnings);
             setup.fill(&mut self.qc_fns, &veh.tyre, &e_by_t, &self.present, mod_level)?;
-            let fns = self.qc_fns.fns(mod_level, &levels.index, n_m);
-            let d = &mut self.damage;
-            accumulate(
-                forces,
-                setup.i0 - setup.i_cap,
-                &setup.blend,
-                &levels.index,
-                &fns,
-                f_max,
-                &lambda_by_t,
-                setup.dx / veh.speed_m_per_s,
-                weight,
-                &setup.config.damage,
-                &setup.fatigue_law,
-                &mut d.fat,
-                &mut d.rut_s,
-                &mut d.rut_a,
-                &mut self.scratch,
-            );
+            let (d, scratch) = (&mut self.damage, &mut self.scratch);
+            let dt = setup.dx / veh.speed_m_per_s;
+            let pass = (forces, f_max, &lambda_by_t[..], dt, weight);
+            match self.qc_fns.holding() {
+                Holding::Whole => {
+                    quarter_car(setup, &self.qc_fns.whole(mod_level, &levels.index, n_m), pass, d, scratch)
+                }
+                Holding::OnDemand => {
+                    quarter_car(setup, &self.qc_fns.on_demand(mod_level, &levels.index, n_m), pass, d, scratch)
+                }
+            }
         }
         Ok(())
     }
@@ -101,7 +100,7 @@ impl Responses {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn add_articulated(
         &mut self,
-        setup: &Setup<'_>,
+        setup: &Setup<'t>,
         veh: &ArticulatedVehicle,
         geo: &ArticulatedGeometry,
         forces: &AxleForces,
@@ -119,8 +118,8 @@ impl Responses {
             for (fns, tyre) in self.art_fns.iter_mut().zip(&geo.tyres) {
                 setup.fill(fns, tyre, &e_by_t, &self.present, mod_level)?;
             }
-            let by_tyre: Vec<Vec<SubFns<'_>>> =
-                self.art_fns[..geo.tyres.len()].iter().map(|f| f.fns(mod_level, &levels.index, n_m)).collect();
+            let by_tyre: Vec<Vec<SubFns<'_, Whole<'_>>>> =
+                self.art_fns[..geo.tyres.len()].iter().map(|f| f.whole(mod_level, &levels.index, n_m)).collect();
             let d = &mut self.damage;
             accumulate_axles(
                 forces,
@@ -161,7 +160,7 @@ pub(super) fn accumulate_axles(
     i0: usize,
     blend: &[Blend],
     thick_level: &[usize],
-    by_tyre: &[Vec<SubFns<'_>>],
+    by_tyre: &[Vec<SubFns<'_, Whole<'_>>>],
     geo: &ArticulatedGeometry,
     lambda_by_t: &[f64],
     dt: f64,
@@ -192,8 +191,9 @@ pub(super) fn accumulate_axles(
         blended.resize(2 * by_tyre.len(), Vec::new());
         let mut w_of = [1.0f64; MAX_AXLES];
         for (t, fns) in by_tyre.iter().enumerate() {
-            let (own, other) = (fns[b.own].set, fns[b.other].set);
-            if !b.single(own, other) {
+            let (fo, fb) = (&fns[b.own], &fns[b.other]);
+            let (own, other) = (fo.strains.set, fb.strains.set);
+            if !b.single(fo.id, fb.id) {
                 w_of[t] = b.w_own;
                 let n = own.strain_bottom.len().max(other.strain_bottom.len());
                 blend_into(&mut blended[2 * t], &own.strain_bottom, &other.strain_bottom, b.w_own, n);
@@ -204,7 +204,8 @@ pub(super) fn accumulate_axles(
         for a in 0..na {
             let t = geo.axle_tyre[a];
             let (fo, fb) = (&by_tyre[t][b.own], &by_tyre[t][b.other]);
-            let (own, other) = (fo.set, fb.set);
+            let (own, other) = (fo.strains.set, fb.strains.set);
+            let (co, cb) = (fo.strains.caps, fb.strains.caps);
             let w = w_of[t];
             if w >= 1.0 {
                 bottom[a] = AxleFunction { own: &own.strain_bottom, other: &other.strain_bottom, w };
@@ -213,9 +214,9 @@ pub(super) fn accumulate_axles(
                 bottom[a] = AxleFunction { own: &blended[2 * t], other: empty, w: 1.0 };
                 sub[a] = AxleFunction { own: &blended[2 * t + 1], other: empty, w: 1.0 };
             }
-            visc[a] = AxleFunction { own: &own.viscous_unit, other: &other.viscous_unit, w };
-            cap_bottom[a] = AxleFunction { own: &fo.caps.bottom, other: &fb.caps.bottom, w };
-            cap_sub[a] = AxleFunction { own: &fo.caps.subgrade, other: &fb.caps.subgrade, w };
+            visc[a] = AxleFunction { own: fo.viscous, other: fb.viscous, w };
+            cap_bottom[a] = AxleFunction { own: &co.bottom, other: &cb.bottom, w };
+            cap_sub[a] = AxleFunction { own: &co.subgrade, other: &cb.subgrade, w };
         }
         let d_fat = if rainflow {
             axle_loading::superposed_history(forces, &bottom[..na], i, &mut scratch.hist);
@@ -253,16 +254,17 @@ pub(super) fn accumulate_axles(
     let reach = by_tyre
         .iter()
         .flatten()
-        .map(|f| f.set.strain_bottom.len().max(f.set.strain_subgrade.len()).max(f.set.viscous_unit.len()))
+        .map(|f| f.strains.set.strain_bottom.len().max(f.strains.set.strain_subgrade.len()).max(f.viscous.len()))
         .max()
         .unwrap_or(0);
     let (lo_first, hi_first) = forces.first_index.iter().fold((usize::MAX, 0), |(l, h), &f| (l.min(f), h.max(f)));
     let steps = forces.steps();
     let memo_ok = |i: usize| constant && i >= hi_first + reach && i + reach < lo_first + steps;
-    add_points(blend, i0, memo_ok, |s| by_tyre[0][s].set, point, (weight, dt), (fat, rut_s, rut_a), scratch);
+    add_points(blend, i0, memo_ok, |s| by_tyre[0][s].id, point, (weight, dt), (fat, rut_s, rut_a), scratch);
     scratch.force_max = f_max;
 }
 
+/// The memo's hasher: its keys are two set ids and a weight's bits, looked up once per point,
 /// vehicle and slice — SipHash (the std default, built against adversarial keys) cost more than
 /// the static cases' whole damage computation. A multiply–rotate mix (as rustc's FxHash) suffices.
 #[derive(Default, Clone, Copy)]
@@ -309,76 +311,116 @@ pub(super) struct Scratch {
     no_memo: bool,
 }
 
+/// One quarter-car pass (forces, their maximum, λ_a per thickness level, dx/V, passes) over
+/// every point: [`accumulate`] with the run's fixed data.
+type QuarterCarPass<'a> = (&'a [f64], f64, &'a [f64], f64, f64);
+
+fn quarter_car<S: Strains>(
+    setup: &Setup<'_>,
+    fns: &[SubFns<'_, S>],
+    (forces, f_max, lambda_by_t, dt, weight): QuarterCarPass<'_>,
+    d: &mut IncrementDamage,
+    scratch: &mut Scratch,
+) {
+    accumulate(
+        forces,
+        setup.i0 - setup.i_cap,
+        &setup.blend,
+        &setup.levels.index,
+        fns,
+        f_max,
+        lambda_by_t,
+        dt,
+        weight,
+        &setup.config.damage,
+        &setup.fatigue_law,
+        (&mut d.fat, &mut d.rut_s, &mut d.rut_a),
+        scratch,
+    )
+}
+
 /// Adds one vehicle's passes in one climate slice to the increment's damage.
 ///
 /// `forces[i]` is the tyre force with the wheel at road sample `i`; section point `j` is road
 /// sample `i0 + j`. `fns[s]` holds the influence functions of sub-section `s` (thickness level
-/// `thick_level[s]` at its modulus level), `lambda_by_t[t]` the asphalt viscosity of
-/// thickness level `t`, `dt` = dx/V the time the wheel takes per sample and `weight` the passes.
+/// `thick_level[s]` at its modulus level), whole or on demand (rainflow counting needs whole
+/// ones), `lambda_by_t[t]` the asphalt viscosity of thickness level `t`, `dt` = dx/V the time
+/// the wheel takes per sample and `weight` the passes.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn accumulate(
+pub(super) fn accumulate<S: Strains>(
     forces: &[f64],
     i0: usize,
     blend: &[Blend],
     thick_level: &[usize],
-    fns: &[SubFns<'_>],
+    fns: &[SubFns<'_, S>],
     f_max: f64,
     lambda_by_t: &[f64],
     dt: f64,
     weight: f64,
     damage_model: &DamageModel,
     fatigue_law: &FatigueLaw,
-    fat: &mut [f64],
-    rut_s: &mut [f64],
-    rut_a: &mut [f64],
+    (fat, rut_s, rut_a): (&mut [f64], &mut [f64], &mut [f64]),
     scratch: &mut Scratch,
 ) {
-    let get = |s: usize| -> (&InfluenceSet, usize, (usize, usize), &PeakCaps) {
-        let f = &fns[s];
-        (f.set, thick_level[s], f.positive, f.caps)
-    };
     let law = damage_model.subgrade;
     let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
     // The fatigue, subgrade and viscous responses of one pass at road sample `i` for blend `b`.
     let point = |i: usize, b: &Blend, scratch: &mut Scratch| -> (f64, f64, f64) {
-        let (own, t_own, p_own, c_own) = get(b.own);
-        let (other, t_other, p_other, c_other) = get(b.other);
-        let same = b.single(own, other);
+        let (own, other) = (&fns[b.own], &fns[b.other]);
+        let (t_own, t_other) = (thick_level[b.own], thick_level[b.other]);
+        let same = b.single(own.id, other.id);
+        let (so, sb) = (&own.strains, &other.strains);
         // Peaks need the blended influence functions only up to the last positive value of
         // either (see `positive_len`), and only until the tail bound ends the search.
         let w = if same { 1.0 } else { b.w_own };
-        let peak = |a: &[f64], cap_a: &[f64], o: &[f64], cap_o: &[f64], n: usize| {
-            damage::peak_response_blend(forces, a, cap_a, o, cap_o, w, n, i, f_max)
-        };
+        let ((po_b, po_s), (pb_b, pb_s)) = (so.search_len(), sb.search_len());
+        let ((lo_b, lo_s), _) = (so.len(), sb.len());
         let d_fat = if rainflow {
             // Rainflow needs the whole blended function.
-            let nb = own.strain_bottom.len().max(other.strain_bottom.len());
+            let (own_b, other_b) = (so.whole_bottom(), sb.whole_bottom());
+            let nb = own_b.len().max(other_b.len());
             let bottom: &[f64] = if same {
-                &own.strain_bottom
+                own_b
             } else {
-                blend_into(&mut scratch.a, &own.strain_bottom, &other.strain_bottom, b.w_own, nb);
+                blend_into(&mut scratch.a, own_b, other_b, b.w_own, nb);
                 &scratch.a
             };
             scratch.rainflow.count_response(forces, bottom, i);
             scratch.rainflow.damage(|e| fatigue_law.damage_per_cycle(e))
         } else {
-            let nb = p_own.0.max(p_other.0);
-            fatigue_law.damage_per_cycle(peak(
-                &own.strain_bottom,
-                &c_own.bottom,
-                &other.strain_bottom,
-                &c_other.bottom,
+            let nb = po_b.max(pb_b);
+            let nb = if w >= 1.0 { nb.min(lo_b) } else { nb };
+            fatigue_law.damage_per_cycle(damage::peak_response_blend_with(
+                forces,
+                |k| so.bottom(k),
+                |k| so.bottom_cap(k),
+                |k| sb.bottom(k),
+                |k| sb.bottom_cap(k),
+                w,
                 nb,
+                i,
+                f_max,
             ))
         };
-        let ns = p_own.1.max(p_other.1);
-        let peak_sub = peak(&own.strain_subgrade, &c_own.subgrade, &other.strain_subgrade, &c_other.subgrade, ns);
+        let ns = po_s.max(pb_s);
+        let ns = if w >= 1.0 { ns.min(lo_s) } else { ns };
+        let peak_sub = damage::peak_response_blend_with(
+            forces,
+            |k| so.subgrade(k),
+            |k| so.subgrade_cap(k),
+            |k| sb.subgrade(k),
+            |k| sb.subgrade_cap(k),
+            w,
+            ns,
+            i,
+            f_max,
+        );
         let d_sub = law.rut_per_pass_m(peak_sub);
         // The convolution is linear in I_v: blend the results (identical, and cheaper).
         let conv = if same {
-            damage::convolve_at(forces, &own.viscous_unit, i) / lambda_by_t[t_own]
+            damage::convolve_at(forces, own.viscous, i) / lambda_by_t[t_own]
         } else {
-            let (c_own, c_other) = damage::convolve_pair_at(forces, &own.viscous_unit, &other.viscous_unit, i);
+            let (c_own, c_other) = damage::convolve_pair_at(forces, own.viscous, other.viscous, i);
             b.w_own * (c_own / lambda_by_t[t_own]) + (1.0 - b.w_own) * (c_other / lambda_by_t[t_other])
         };
         (d_fat, d_sub, conv)
@@ -387,11 +429,14 @@ pub(super) fn accumulate(
     let constant = forces.first().is_some_and(|&f0| forces.iter().all(|&f| f == f0));
     let reach = fns
         .iter()
-        .map(|f| f.set.strain_bottom.len().max(f.set.strain_subgrade.len()).max(f.set.viscous_unit.len()))
+        .map(|f| {
+            let (nb, ns) = f.strains.len();
+            nb.max(ns).max(f.viscous.len())
+        })
         .max()
         .unwrap_or(0);
     let memo_ok = |i: usize| constant && i >= reach && i + reach < forces.len();
-    add_points(blend, i0, memo_ok, |s| fns[s].set, point, (weight, dt), (fat, rut_s, rut_a), scratch);
+    add_points(blend, i0, memo_ok, |s| fns[s].id, point, (weight, dt), (fat, rut_s, rut_a), scratch);
 }
 
 /// Adds `weight` passes of every point's responses `point(i, blend)` (fatigue, subgrade rut,
@@ -400,15 +445,15 @@ pub(super) fn accumulate(
 /// Where `memo_ok(i)` (equal forces in time, every function inside the run), a point's responses
 /// depend only on its own and its neighbour's function sets and the blend weight — the same
 /// operations on the same numbers, so the same bits — and each distinct combination is computed
-/// once: a uniform section is one point's work. A set is identified by its address (`set_of(s)`
-/// for sub-section `s`): one per (thickness, modulus level) pair, or one per sub-section between
-/// two levels; either fixes the thickness level.
+/// once: a uniform section is one point's work. A set is identified by its id (`id_of(s)` for
+/// sub-section `s`, [`SubFns::id`]): one per (thickness, modulus level) pair, or one per
+/// sub-section between two levels; either fixes the thickness level.
 #[allow(clippy::too_many_arguments)]
-fn add_points<'s>(
+fn add_points(
     blend: &[Blend],
     i0: usize,
     memo_ok: impl Fn(usize) -> bool,
-    set_of: impl Fn(usize) -> &'s InfluenceSet,
+    id_of: impl Fn(usize) -> usize,
     mut point: impl FnMut(usize, &Blend, &mut Scratch) -> (f64, f64, f64),
     (weight, dt): (f64, f64),
     (fat, rut_s, rut_a): (&mut [f64], &mut [f64], &mut [f64]),
@@ -422,13 +467,8 @@ fn add_points<'s>(
     for (j, b) in blend.iter().enumerate() {
         let i = i0 + j;
         let (d_fat, d_sub, conv) = if !scratch.no_memo && memo_ok(i) {
-            let (own, other) = (set_of(b.own), set_of(b.other));
-            let id = |set: &InfluenceSet| std::ptr::from_ref(set) as usize;
-            let key = if b.single(own, other) {
-                (id(own), id(own), 1f64.to_bits())
-            } else {
-                (id(own), id(other), b.w_own.to_bits())
-            };
+            let (own, other) = (id_of(b.own), id_of(b.other));
+            let key = if b.single(own, other) { (own, own, 1f64.to_bits()) } else { (own, other, b.w_own.to_bits()) };
             match last {
                 Some((k, v)) if k == key => v,
                 _ => {
@@ -451,7 +491,7 @@ fn add_points<'s>(
 mod tests {
     use super::*;
     use crate::axle_loading::AxleOwners;
-    use crate::simulation::functions::{blends, positive_len};
+    use crate::simulation::functions::{blends, positive_len, InfluenceSet, PeakCaps};
     use crate::simulation::tests::{config, random_thickness, Bells};
     use crate::simulation::InfluenceSource;
     use crate::vehicle::{LoadMode, Tyre};
@@ -486,11 +526,16 @@ mod tests {
         let lambda: Vec<f64> = lv.values.iter().map(|h| 2e6 * h / 0.25).collect();
         let forces = vec![40_000.0; 100 + blend.len() + 100];
         let law = FatigueLaw::from_mix(12.0, 53.6, crate::materials::FATIGUE_CONSTANT_LR1132);
-        let sub_fns = || -> Vec<SubFns<'_>> {
+        let sub_fns = || -> Vec<SubFns<'_, Whole<'_>>> {
             (0..n_sub)
                 .map(|sub| {
                     let idx = lv.index[sub] * n_m + mod_level[sub];
-                    SubFns { set: table[idx].as_ref().unwrap(), positive: positive[idx], caps: &caps[idx] }
+                    let set = table[idx].as_ref().unwrap();
+                    SubFns {
+                        id: std::ptr::from_ref(set) as usize,
+                        strains: Whole { set, positive: positive[idx], caps: &caps[idx] },
+                        viscous: &set.viscous_unit,
+                    }
                 })
                 .collect()
         };
@@ -514,9 +559,7 @@ mod tests {
                     1e3,
                     &dm,
                     &law,
-                    &mut f,
-                    &mut s,
-                    &mut a,
+                    (&mut f, &mut s, &mut a),
                     &mut scratch,
                 );
                 (f, s, a, scratch.memo.len())

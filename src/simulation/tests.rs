@@ -236,6 +236,8 @@ fn one_axle_articulated_vehicles_reproduce_the_quarter_car_whole_life() {
             c.criteria.stop_rut_mm = 1e9;
             c.fleet = Fleet::minor_road();
             c.fleet.vehicles.truncate(2);
+            // Two tyres through one set of buffers: per-thickness viscous functions are kept per tyre.
+            c.fleet.vehicles[1].tyre = Tyre::super_single();
             c.fleet.vehicles[0].share = 0.3;
             c.fleet.vehicles[1].share = 0.7;
             c.damage.cycle_counting = counting;
@@ -439,4 +441,48 @@ fn validity_stop_holds_the_state_and_says_which_limit_fired_and_how_far_past() {
     }
     assert!(out.warnings.iter().any(|w| w.contains("model-validity stop") && w.contains("95th-percentile rut")));
     assert_eq!(c.criteria.stop_passes(&out.history), Some(row.passes));
+}
+
+/// The table source with its single-offset lookups and per-thickness viscous functions hidden:
+/// every set is filled whole, as before on-demand lookups existed.
+struct WholeOnly<'a>(&'a crate::study::influences::StudyInfluences);
+
+impl InfluenceSource for WholeOnly<'_> {
+    fn influence(&self, tyre: &Tyre, h: f64, e: f64, out: &mut InfluenceSet) -> crate::Result<()> {
+        self.0.influence(tyre, h, e, out)
+    }
+    fn dx_m(&self) -> f64 {
+        self.0.dx_m()
+    }
+    fn max_len(&self) -> usize {
+        self.0.max_len()
+    }
+}
+
+#[test]
+fn on_demand_offsets_and_per_thickness_viscous_functions_give_the_bits_of_whole_sets() {
+    // Oracle: the same instance with every influence function filled whole (exact tail bounds,
+    // viscous function per level pair and vehicle). A small real table, dynamic loads on a wavy road,
+    // random thickness and modulus feedback: the peak searches end on the table cells' bounds
+    // and read a few interpolated offsets, which must change no bit of the history.
+    let mut c = config(LoadMode::Dynamic, 6, 3e8, true);
+    c.criteria.stop_rut_mm = 1e9;
+    c.fleet = Fleet::minor_road();
+    c.fleet.vehicles.truncate(2);
+    // Two tyres through one set of buffers: per-thickness viscous functions are kept per tyre.
+    c.fleet.vehicles[1].tyre = Tyre::super_single();
+    let mut inputs = random_thickness(&c);
+    inputs.road_m = wavy_road(&c);
+    let table = crate::study::influences::StudyInfluences::build(&c, [&c.fleet], (0.21, 0.29), 4, 6).unwrap();
+    assert!(table.single_offsets() && table.viscous_by_thickness());
+    let on_demand = run_instance(&c, &inputs, &table).unwrap();
+    let whole = run_instance(&c, &inputs, &WholeOnly(&table)).unwrap();
+    assert!(on_demand.last().fatigue_p95 > 0.0 && on_demand.last().modulus_ratio_mean < 1.0, "feedback exercised");
+    assert_eq!(on_demand.history.len(), whole.history.len());
+    for (p, q) in on_demand.history.iter().zip(&whole.history) {
+        assert_eq!(format!("{p:?}"), format!("{q:?}"), "increment {}", p.increment);
+        for (x, y) in [(p.rut_p95_mm, q.rut_p95_mm), (p.rut_max_mm, q.rut_max_mm), (p.fatigue_max, q.fatigue_max)] {
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+    }
 }

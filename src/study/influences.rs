@@ -15,7 +15,7 @@
 use crate::materials::Asphalt;
 use crate::response::influence::InfluenceSetup;
 use crate::response::solver::{Layer, Quadrature};
-use crate::response::table::{InfluenceTable, TableSpec};
+use crate::response::table::{InfluenceTable, TablePoint, TableSpec};
 use crate::simulation::{InfluenceSet, InfluenceSource, InstanceConfig};
 use crate::study::spec::{StudyPlan, ThicknessKind};
 use crate::vehicle::{Fleet, Tyre};
@@ -157,14 +157,20 @@ impl StudyInfluences {
     }
 }
 
-impl InfluenceSource for StudyInfluences {
-    fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
-        let table = &self
+impl StudyInfluences {
+    fn table(&self, tyre: &Tyre) -> Result<&InfluenceTable> {
+        Ok(&self
             .tables
             .iter()
             .find(|(t, _)| t == tyre)
             .ok_or_else(|| Error::input("influence tables", "tyre", format!("no table for tyre {tyre:?}"), None))?
-            .1;
+            .1)
+    }
+}
+
+impl InfluenceSource for StudyInfluences {
+    fn influence(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+        let table = self.table(tyre)?;
         let (na, ns, nv) = table.lengths();
         out.strain_bottom.resize(na, 0.0);
         out.strain_subgrade.resize(ns, 0.0);
@@ -175,6 +181,33 @@ impl InfluenceSource for StudyInfluences {
 
     fn dx_m(&self) -> f64 {
         self.dx_m
+    }
+
+    fn single_offsets(&self) -> bool {
+        true
+    }
+
+    fn strains(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut InfluenceSet) -> Result<()> {
+        let table = self.table(tyre)?;
+        let (na, ns, _) = table.lengths();
+        out.strain_bottom.resize(na, 0.0);
+        out.strain_subgrade.resize(ns, 0.0);
+        table.elastic_into(h_m, e_mpa, &mut out.strain_bottom, &mut out.strain_subgrade)
+    }
+
+    fn table_point(&self, tyre: &Tyre, h_m: f64, e_mpa: f64) -> Result<Option<(&InfluenceTable, TablePoint)>> {
+        let table = self.table(tyre)?;
+        Ok(Some((table, table.point(h_m, e_mpa)?)))
+    }
+
+    fn viscous_by_thickness(&self) -> bool {
+        self.tables.iter().all(|(_, t)| t.viscous_by_thickness())
+    }
+
+    fn viscous(&self, tyre: &Tyre, h_m: f64, e_mpa: f64, out: &mut Vec<f64>) -> Result<()> {
+        let table = self.table(tyre)?;
+        out.resize(table.lengths().2, 0.0);
+        table.viscous_into(h_m, e_mpa, 1.0, out)
     }
 
     fn max_len(&self) -> usize {
