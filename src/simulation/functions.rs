@@ -11,17 +11,18 @@
 //! * **whole** ([`InfluenceSet`] with the exact tail bounds of [`damage::tail_cap`]): for
 //!   rainflow counting (which reads every offset), articulated vehicles, continuous modulus
 //!   stepping and sources without single-offset lookups;
-//! * **on demand** ([`OnDemand`]): the quarter-car peak searches read a few of the ≈ 60 offsets
-//!   (they stop once the forces' maximum times the tail bound cannot beat the best product), so
-//!   a table source interpolates each offset at first use, bit for bit as a whole lookup, and
-//!   the tail bound is the table cell's ([`InfluenceTable::asphalt_tail_bound`]): valid for the
-//!   whole cell, so the search ends without the rest of the function. Its result is the full
-//!   scan's (the bound only decides when to stop).
+//! * **prefixes on demand** ([`Prefix`]): the quarter-car peak searches read a few of the ≈ 60
+//!   offsets (they stop once the forces' maximum times the tail bound cannot beat the best
+//!   product), so a table source interpolates only a prefix of each function, bit for bit as a
+//!   whole lookup: up to the offset where the table cell's tail bound
+//!   ([`InfluenceTable::asphalt_tail_bound`], valid over the whole cell) falls to
+//!   [`PREFIX_FRACTION`] of its value at 0. The prefix's tail bounds are its exact running
+//!   maxima started at the cell's bound beyond it; a search that cannot end inside the prefixes
+//!   (the bound beyond times the largest force beats its best) goes on over the whole function,
+//!   reading the table offset by offset. Either way the result is the full scan's.
 //!
 //! A viscous function that depends on the thickness only (the rigid-base analogy) is looked up
-//! once per thickness level and run, not per pair, vehicle and slice.
-
-use std::cell::Cell;
+//! once per tyre and thickness level for the run, not per pair, vehicle and slice.
 
 use crate::damage::{self, LevelPosition, ModulusDegradation};
 use crate::response::table::{InfluenceTable, TablePoint};
@@ -137,80 +138,117 @@ pub(super) fn present_pairs(mod_level: &[LevelPosition], thick_level: &[usize], 
     present
 }
 
-/// One level pair's strain functions interpolated offset by offset at first use (see the module
-/// doc), with the table cell's tail bounds.
-pub(super) struct OnDemand<'t> {
+/// One level pair's strain functions interpolated from the table up to a prefix of offsets
+/// (module doc), with the table's point for the rare search that needs more.
+pub(super) struct Prefix<'t> {
     table: &'t InfluenceTable,
     point: TablePoint,
-    bottom: Vec<Cell<f64>>,
-    subgrade: Vec<Cell<f64>>,
-    /// Offsets of `bottom` and `subgrade` interpolated so far (a prefix).
-    filled: Cell<(usize, usize)>,
+    /// The first offsets of both strain functions (bit for bit a whole lookup's); viscous unused.
+    set: InfluenceSet,
+    /// `caps.bottom[k]` (k ≤ prefix length) bounds every offset ≥ k: the prefix's running
+    /// maximum from the end, started at the table cell's bound beyond the prefix (0 where the
+    /// prefix is the whole function).
+    caps: PeakCaps,
+    /// Searches that went on beyond the prefixes (a work counter).
+    whole_searches: std::cell::Cell<usize>,
 }
 
-/// Offsets interpolated at once beyond the one asked for (the searches walk outward).
-const ON_DEMAND_BLOCK: usize = 4;
+/// A prefix ends at the first offset whose cell bound is at most this fraction of the cell's
+/// bound at 0 (a search from a point whose force is at least that fraction of the largest ends
+/// inside it). Any value gives the same numbers; it only sets how often a search goes on.
+const PREFIX_FRACTION: f64 = 0.25;
 
-impl<'t> OnDemand<'t> {
+impl<'t> Prefix<'t> {
     fn new(table: &'t InfluenceTable, point: TablePoint) -> Self {
-        let (na, ns, _) = table.lengths();
-        OnDemand {
-            table,
-            point,
-            bottom: (0..na).map(|_| Cell::new(0.0)).collect(),
-            subgrade: (0..ns).map(|_| Cell::new(0.0)).collect(),
-            filled: Cell::new((0, 0)),
-        }
+        let (set, caps, whole_searches) = (InfluenceSet::default(), PeakCaps::default(), Default::default());
+        let mut p = Prefix { table, point, set, caps, whole_searches };
+        p.reset(table, point);
+        p
     }
 
-    /// The same functions at another point of the same table (nothing interpolated yet).
+    /// The prefixes at `point` of `table`.
     fn reset(&mut self, table: &'t InfluenceTable, point: TablePoint) {
-        if std::ptr::eq(self.table, table) {
-            self.point = point;
-            self.filled.set((0, 0));
-        } else {
-            *self = OnDemand::new(table, point);
-        }
-    }
-
-    #[cold]
-    fn fill_bottom(&self, k: usize) -> f64 {
-        let (from, s) = self.filled.get();
-        let to = (k + 1 + ON_DEMAND_BLOCK).min(self.bottom.len());
-        for q in from..to {
-            self.bottom[q].set(self.table.asphalt_at(&self.point, q));
-        }
-        self.filled.set((to, s));
-        self.bottom[k].get()
-    }
-
-    #[cold]
-    fn fill_subgrade(&self, k: usize) -> f64 {
-        let (b, from) = self.filled.get();
-        let to = (k + 1 + ON_DEMAND_BLOCK).min(self.subgrade.len());
-        for q in from..to {
-            self.subgrade[q].set(self.table.subgrade_at(&self.point, q));
-        }
-        self.filled.set((b, to));
-        self.subgrade[k].get()
+        (self.table, self.point) = (table, point);
+        let prefix = |cell: &[f64], at: &dyn Fn(usize) -> f64, out: &mut Vec<f64>, cap: &mut Vec<f64>| {
+            let limit = PREFIX_FRACTION * cell.first().copied().unwrap_or(0.0);
+            let n = cell.iter().position(|&c| c <= limit).map_or(cell.len(), |k| k.max(1));
+            out.clear();
+            out.extend((0..n).map(at));
+            cap.clear();
+            cap.resize(n + 1, 0.0);
+            let mut m = cell.get(n).copied().unwrap_or(0.0);
+            cap[n] = m;
+            for (c, &h) in cap[..n].iter_mut().zip(out.iter()).rev() {
+                m = if h > m { h } else { m };
+                *c = m;
+            }
+        };
+        let (t, p) = (table, &point);
+        prefix(t.asphalt_tail_bound(p), &|k| t.asphalt_at(p, k), &mut self.set.strain_bottom, &mut self.caps.bottom);
+        let sub = t.subgrade_tail_bound(p);
+        prefix(sub, &|k| t.subgrade_at(p, k), &mut self.set.strain_subgrade, &mut self.caps.subgrade);
     }
 }
 
-/// Read access to one set's strain functions and their tail bounds (0 beyond a function's
-/// length), whole or on demand.
+impl Prefix<'_> {
+    /// The prefix of one strain function and its bounds.
+    #[inline(always)]
+    fn pick(&self, subgrade: bool) -> (&[f64], &[f64]) {
+        if subgrade {
+            (&self.set.strain_subgrade, &self.caps.subgrade)
+        } else {
+            (&self.set.strain_bottom, &self.caps.bottom)
+        }
+    }
+
+    /// [`Strains::peak`] over the whole functions, offsets beyond the prefixes read from the
+    /// table (the rare search the prefixes cannot end).
+    #[cold]
+    #[inline(never)]
+    fn whole_peak(&self, other: &Self, subgrade: bool, w: f64, forces: &[f64], i: usize, f_max: f64) -> f64 {
+        self.whole_searches.set(self.whole_searches.get() + 1);
+        let ((a, _), (b, _)) = (self.pick(subgrade), other.pick(subgrade));
+        let whole = |p: &Prefix<'_>, h: &[f64], k: usize| {
+            if k < h.len() {
+                h[k]
+            } else if subgrade {
+                p.table.subgrade_at(&p.point, k)
+            } else {
+                p.table.asphalt_at(&p.point, k)
+            }
+        };
+        let (cell_a, cell_b) = (self.cell(subgrade), other.cell(subgrade));
+        damage::peak_response_blend_with(
+            forces,
+            |k| whole(self, a, k),
+            |k| cell_a[k],
+            |k| whole(other, b, k),
+            |k| cell_b[k],
+            w,
+            cell_a.len(),
+            i,
+            f_max,
+        )
+    }
+
+    /// The table cell's tail bounds of one strain function.
+    fn cell(&self, subgrade: bool) -> &[f64] {
+        if subgrade {
+            self.table.subgrade_tail_bound(&self.point)
+        } else {
+            self.table.asphalt_tail_bound(&self.point)
+        }
+    }
+}
+
+/// One set's strain functions for the peak searches: whole, or prefixes of them.
 pub(super) trait Strains {
-    /// ε_xx at the asphalt bottom per N at offset `k`.
-    fn bottom(&self, k: usize) -> f64;
-    /// Subgrade compressive strain per N at offset `k`.
-    fn subgrade(&self, k: usize) -> f64;
-    /// Tail bound of `bottom` at `k`.
-    fn bottom_cap(&self, k: usize) -> f64;
-    /// Tail bound of `subgrade` at `k`.
-    fn subgrade_cap(&self, k: usize) -> f64;
-    /// Offsets the peak searches of `bottom` and `subgrade` need at most (a whole function's
-    /// prefix up to its last positive value, [`positive_len`]; an on-demand one's length).
-    fn search_len(&self) -> (usize, usize);
-    /// Lengths of `bottom` and `subgrade`.
+    /// The peak of the blend `w·self + (1 − w)·other` of the asphalt-bottom (`subgrade` false)
+    /// or subgrade strain functions under `forces` at road sample `i` ([`damage::peak_response`]
+    /// of the blended function, for forces in [0, `f_max`]; a non-positive peak may differ,
+    /// it does no damage).
+    fn peak(&self, other: &Self, subgrade: bool, w: f64, forces: &[f64], i: usize, f_max: f64) -> f64;
+    /// Lengths of the whole `bottom` and `subgrade` functions.
     fn len(&self) -> (usize, usize);
     /// The whole `bottom` function (rainflow counting); only whole sets have it.
     fn whole_bottom(&self) -> &[f64];
@@ -226,23 +264,16 @@ pub(super) struct Whole<'a> {
 
 impl Strains for Whole<'_> {
     #[inline(always)]
-    fn bottom(&self, k: usize) -> f64 {
-        self.set.strain_bottom.get(k).copied().unwrap_or(0.0)
-    }
-    #[inline(always)]
-    fn subgrade(&self, k: usize) -> f64 {
-        self.set.strain_subgrade.get(k).copied().unwrap_or(0.0)
-    }
-    #[inline(always)]
-    fn bottom_cap(&self, k: usize) -> f64 {
-        self.caps.bottom.get(k).copied().unwrap_or(0.0)
-    }
-    #[inline(always)]
-    fn subgrade_cap(&self, k: usize) -> f64 {
-        self.caps.subgrade.get(k).copied().unwrap_or(0.0)
-    }
-    fn search_len(&self) -> (usize, usize) {
-        self.positive
+    fn peak(&self, other: &Self, subgrade: bool, w: f64, forces: &[f64], i: usize, f_max: f64) -> f64 {
+        // Up to the last positive value of either (see `positive_len`).
+        let (a, ca, b, cb, n) = if subgrade {
+            let n = self.positive.1.max(other.positive.1);
+            (&self.set.strain_subgrade, &self.caps.subgrade, &other.set.strain_subgrade, &other.caps.subgrade, n)
+        } else {
+            let n = self.positive.0.max(other.positive.0);
+            (&self.set.strain_bottom, &self.caps.bottom, &other.set.strain_bottom, &other.caps.bottom, n)
+        };
+        damage::peak_response_blend(forces, a, ca, b, cb, w, n, i, f_max)
     }
     fn len(&self) -> (usize, usize) {
         (self.set.strain_bottom.len(), self.set.strain_subgrade.len())
@@ -252,43 +283,28 @@ impl Strains for Whole<'_> {
     }
 }
 
-impl Strains for &OnDemand<'_> {
+impl Strains for &Prefix<'_> {
+    /// The search over the common prefix; it is the whole function's peak when the bound beyond
+    /// (`caps[n]`, the cells' bounds or the longer prefix's running maximum) times `f_max`
+    /// cannot beat it (rounding is monotone), else the search goes on over the whole function
+    /// with offsets beyond the prefixes interpolated as it reads them.
     #[inline(always)]
-    fn bottom(&self, k: usize) -> f64 {
-        if k < self.filled.get().0 {
-            self.bottom[k].get()
-        } else if k < self.bottom.len() {
-            self.fill_bottom(k)
-        } else {
-            0.0
+    fn peak(&self, other: &Self, subgrade: bool, w: f64, forces: &[f64], i: usize, f_max: f64) -> f64 {
+        let ((a, ca), (b, cb)) = (self.pick(subgrade), other.pick(subgrade));
+        let n = if w >= 1.0 { a.len() } else { a.len().min(b.len()) };
+        let best = damage::peak_response_blend(forces, a, ca, b, cb, w, n, i, f_max);
+        let beyond = if w >= 1.0 { ca[n] } else { w * ca[n] + (1.0 - w) * cb[n] };
+        if f_max * beyond <= best {
+            return best;
         }
-    }
-    #[inline(always)]
-    fn subgrade(&self, k: usize) -> f64 {
-        if k < self.filled.get().1 {
-            self.subgrade[k].get()
-        } else if k < self.subgrade.len() {
-            self.fill_subgrade(k)
-        } else {
-            0.0
-        }
-    }
-    #[inline(always)]
-    fn bottom_cap(&self, k: usize) -> f64 {
-        self.table.asphalt_tail_bound(&self.point).get(k).copied().unwrap_or(0.0)
-    }
-    #[inline(always)]
-    fn subgrade_cap(&self, k: usize) -> f64 {
-        self.table.subgrade_tail_bound(&self.point).get(k).copied().unwrap_or(0.0)
-    }
-    fn search_len(&self) -> (usize, usize) {
-        (self.bottom.len(), self.subgrade.len())
+        self.whole_peak(other, subgrade, w, forces, i, f_max)
     }
     fn len(&self) -> (usize, usize) {
-        (self.bottom.len(), self.subgrade.len())
+        let (na, ns, _) = self.table.lengths();
+        (na, ns)
     }
     fn whole_bottom(&self) -> &[f64] {
-        unreachable!("rainflow counting uses whole functions (LevelFns::new)")
+        unreachable!("rainflow counting uses whole functions (Responses::new)")
     }
 }
 
@@ -333,8 +349,8 @@ pub(super) struct LevelFns<'t> {
     table: Vec<Option<InfluenceSet>>,
     positive: Vec<(usize, usize)>,
     caps: Vec<PeakCaps>,
-    /// On-demand strains per pair.
-    on_demand: Vec<Option<OnDemand<'t>>>,
+    /// Prefix strains per pair.
+    on_demand: Vec<Option<Prefix<'t>>>,
     /// On-demand holding, viscous depending on the modulus: per pair.
     pair_viscous: Vec<Vec<f64>>,
     /// The viscous functions per thickness level (`by_thickness`) of each tyre met so far,
@@ -452,7 +468,7 @@ impl<'t> LevelFns<'t> {
                             .ok_or_else(|| Error::numerical("influence functions", "no single-offset lookup"))?;
                         match &mut self.on_demand[idx] {
                             Some(d) => d.reset(table, point),
-                            slot => *slot = Some(OnDemand::new(table, point)),
+                            slot => *slot = Some(Prefix::new(table, point)),
                         }
                         let (na, ns, _) = table.lengths();
                         if na == 0 || ns == 0 {
@@ -489,6 +505,16 @@ impl<'t> LevelFns<'t> {
                 damage::tail_cap(&set.strain_subgrade, &mut self.sub_caps[s].subgrade);
             }
         }
+    }
+
+    /// Per filled prefix pair: (pair, prefix lengths of `bottom` and `subgrade`, the whole
+    /// functions' lengths, searches that went on beyond the prefixes) — the work counters of the
+    /// prefix lookups.
+    #[cfg(test)]
+    pub(super) fn offsets_read(&self) -> Vec<PrefixWork> {
+        let pairs = self.on_demand.iter().enumerate();
+        let of = |d: &Prefix<'_>| (d.set.strain_bottom.len(), d.set.strain_subgrade.len(), (&d).len());
+        pairs.filter_map(|(i, d)| d.as_ref().map(|d| (i, of(d).0, of(d).1, of(d).2, d.whole_searches.get()))).collect()
     }
 
     /// The viscous function of pair `idx` (thickness level `t`).
@@ -541,7 +567,7 @@ impl<'t> LevelFns<'t> {
         mod_level: &[LevelPosition],
         thick_level: &[usize],
         n_m: usize,
-    ) -> Vec<SubFns<'_, &OnDemand<'t>>> {
+    ) -> Vec<SubFns<'_, &Prefix<'t>>> {
         assert_eq!(self.holding, Holding::OnDemand);
         mod_level
             .iter()
@@ -555,6 +581,10 @@ impl<'t> LevelFns<'t> {
             .collect()
     }
 }
+
+/// [`LevelFns::offsets_read`]: pair, prefix lengths, whole lengths, searches beyond.
+#[cfg(test)]
+pub(super) type PrefixWork = (usize, usize, usize, (usize, usize), usize);
 
 /// Tail bounds ([`damage::tail_cap`]) of one level pair's strain influence functions.
 #[derive(Default)]

@@ -370,11 +370,7 @@ pub(super) fn accumulate<S: Strains>(
         let (t_own, t_other) = (thick_level[b.own], thick_level[b.other]);
         let same = b.single(own.id, other.id);
         let (so, sb) = (&own.strains, &other.strains);
-        // Peaks need the blended influence functions only up to the last positive value of
-        // either (see `positive_len`), and only until the tail bound ends the search.
         let w = if same { 1.0 } else { b.w_own };
-        let ((po_b, po_s), (pb_b, pb_s)) = (so.search_len(), sb.search_len());
-        let ((lo_b, lo_s), _) = (so.len(), sb.len());
         let d_fat = if rainflow {
             // Rainflow needs the whole blended function.
             let (own_b, other_b) = (so.whole_bottom(), sb.whole_bottom());
@@ -388,33 +384,9 @@ pub(super) fn accumulate<S: Strains>(
             scratch.rainflow.count_response(forces, bottom, i);
             scratch.rainflow.damage(|e| fatigue_law.damage_per_cycle(e))
         } else {
-            let nb = po_b.max(pb_b);
-            let nb = if w >= 1.0 { nb.min(lo_b) } else { nb };
-            fatigue_law.damage_per_cycle(damage::peak_response_blend_with(
-                forces,
-                |k| so.bottom(k),
-                |k| so.bottom_cap(k),
-                |k| sb.bottom(k),
-                |k| sb.bottom_cap(k),
-                w,
-                nb,
-                i,
-                f_max,
-            ))
+            fatigue_law.damage_per_cycle(so.peak(sb, false, w, forces, i, f_max))
         };
-        let ns = po_s.max(pb_s);
-        let ns = if w >= 1.0 { ns.min(lo_s) } else { ns };
-        let peak_sub = damage::peak_response_blend_with(
-            forces,
-            |k| so.subgrade(k),
-            |k| so.subgrade_cap(k),
-            |k| sb.subgrade(k),
-            |k| sb.subgrade_cap(k),
-            w,
-            ns,
-            i,
-            f_max,
-        );
+        let peak_sub = so.peak(sb, true, w, forces, i, f_max);
         let d_sub = law.rut_per_pass_m(peak_sub);
         // The convolution is linear in I_v: blend the results (identical, and cheaper).
         let conv = if same {
@@ -613,5 +585,80 @@ mod tests {
                 assert!(x.iter().all(|&v| v > 0.0));
             }
         }
+    }
+
+    type PassArgs<'a> = (&'a [f64], &'a [Blend], &'a [usize], f64, &'a [f64]);
+
+    /// One pass of [`accumulate`] at 22.5 m/s and 1 000 passes.
+    fn pass<S: Strains>(
+        (forces, blend, thick_level, f_max, lambda): PassArgs<'_>,
+        fns: &[SubFns<'_, S>],
+        dm: &DamageModel,
+        law: &FatigueLaw,
+        out: (&mut [f64], &mut [f64], &mut [f64]),
+        scratch: &mut Scratch,
+    ) {
+        accumulate(forces, 100, blend, thick_level, fns, f_max, lambda, 0.1 / 22.5, 1e3, dm, law, out, scratch)
+    }
+
+    #[test]
+    fn on_demand_peak_searches_read_a_few_offsets_and_give_the_bits_of_whole_sets() {
+        // Work counter and oracle: one quarter-car pass with varying forces (no memo) over a
+        // real table, random thickness and three modulus levels. On demand, each level pair's
+        // searches interpolate a few of its offsets (the cell bounds end them) and give the
+        // bits of whole functions with exact tail bounds.
+        let c = config(LoadMode::Dynamic, 1, 1e5, true);
+        let inputs = random_thickness(&c);
+        let lv = &inputs.thickness;
+        let n_m = c.damage.degradation.levels;
+        let blend = blends(&c.section);
+        let n_sub = c.section.subsections();
+        let mod_level: Vec<LevelPosition> =
+            (0..n_sub).map(|s| LevelPosition { lower: (s * 5 / 3) % 3, frac: 0.0 }).collect();
+        let src = crate::study::influences::StudyInfluences::build(&c, [&c.fleet], (0.21, 0.29), 4, 6).unwrap();
+        let tyre = c.fleet.vehicles[0].tyre;
+        let e_by_t = vec![0.6 * src.tables()[0].1.modulus_range().1; lv.values.len()];
+        let present = present_pairs(&mod_level, &lv.index, lv.values.len(), n_m);
+        let lambda: Vec<f64> = lv.values.iter().map(|h| 2e6 * h / 0.25).collect();
+        // Forces down to 1/5 of the largest, so some searches cannot end inside the prefixes.
+        let forces: Vec<f64> =
+            (0..200 + blend.len()).map(|i| 40_000.0 * (0.6 + 0.4 * (0.37 * i as f64).sin())).collect();
+        let f_max = forces.iter().fold(0.0f64, |m, &f| m.max(f));
+        let law = FatigueLaw::from_mix(12.0, 53.6, crate::materials::FATIGUE_CONSTANT_LR1132);
+        let deg = c.damage.degradation;
+        let run = |holding: Holding| {
+            let mut fns = LevelFns::new(lv.values.len() * n_m, lv.values.len(), holding, true, 0);
+            fns.fill(&src, &tyre, &lv.values, &e_by_t, &present, n_m, &deg, &mod_level, &lv.index).unwrap();
+            let n = blend.len();
+            let (mut f, mut s, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let mut scratch = Scratch::default();
+            let (dm, out) = (&c.damage, (&mut f[..], &mut s[..], &mut a[..]));
+            let args = (&forces[..], &blend[..], &lv.index[..], f_max, &lambda[..]);
+            match holding {
+                Holding::Whole => pass(args, &fns.whole(&mod_level, &lv.index, n_m), dm, &law, out, &mut scratch),
+                Holding::OnDemand => {
+                    pass(args, &fns.on_demand(&mod_level, &lv.index, n_m), dm, &law, out, &mut scratch)
+                }
+            }
+            (f, s, a, fns.offsets_read())
+        };
+        let (whole, on_demand) = (run(Holding::Whole), run(Holding::OnDemand));
+        eprintln!("prefixes (pair, bottom, subgrade, lengths, searches beyond): {:?}", on_demand.3);
+        for (x, y) in [(&whole.0, &on_demand.0), (&whole.1, &on_demand.1), (&whole.2, &on_demand.2)] {
+            assert!(x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits()));
+            assert!(x.iter().all(|&v| v > 0.0));
+        }
+        let read = &on_demand.3;
+        assert_eq!(read.len(), present.iter().filter(|&&p| p).count());
+        for &(pair, bottom, subgrade, (nb, ns), _) in read {
+            assert!(bottom >= 1 && subgrade >= 1, "pair {pair}");
+            assert!(
+                bottom <= nb / 4 && subgrade <= ns / 4,
+                "pair {pair}: {bottom} of {nb}, {subgrade} of {ns} offsets"
+            );
+        }
+        // Both ways of ending a search were taken (the oracle covers the rare one too).
+        let whole_searches: usize = read.iter().map(|r| r.4).sum();
+        assert!(whole_searches > 0 && whole_searches < blend.len(), "{whole_searches} searches beyond the prefixes");
     }
 }
