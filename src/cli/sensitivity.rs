@@ -62,17 +62,7 @@ fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
     }
     match sens::load(text, path) {
         Ok(s) => Ok(Some((s, bytes))),
-        Err(wlppm::Error::Inputs(problems)) => {
-            for e in &problems {
-                eprintln!("error: {}", e.to_string().replace('\n', " "));
-            }
-            Err(anyhow::anyhow!(
-                "{} problems in {} (listed above); nothing was written",
-                problems.len(),
-                path.display()
-            ))
-        }
-        Err(e) => Err(e.into()),
+        Err(e) => Err(super::study::input_problems(e, path)),
     }
 }
 

@@ -131,17 +131,21 @@ fn load_study(path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
 fn study_from_bytes(bytes: Vec<u8>, path: &Path) -> anyhow::Result<(spec::StudyPlan, Vec<u8>)> {
     match spec::from_bytes(&bytes, path) {
         Ok(plan) => Ok((plan, bytes)),
-        Err(wlppm::Error::Inputs(problems)) => {
+        Err(e) => Err(input_problems(e, path)),
+    }
+}
+
+/// A loader's error for the CLI: a study file's several problems are listed on stderr, one a
+/// line, and summed up in the error; any other error passes through.
+pub(super) fn input_problems(e: wlppm::Error, path: &Path) -> anyhow::Error {
+    match e {
+        wlppm::Error::Inputs(problems) => {
             for e in &problems {
                 eprintln!("error: {}", e.to_string().replace('\n', " "));
             }
-            Err(anyhow::anyhow!(
-                "{} problems in {} (listed above); nothing was written",
-                problems.len(),
-                path.display()
-            ))
+            anyhow::anyhow!("{} problems in {} (listed above); nothing was written", problems.len(), path.display())
         }
-        Err(e) => Err(e.into()),
+        e => e.into(),
     }
 }
 
