@@ -11,15 +11,7 @@ use super::{Verbosity, EXIT_ERROR, EXIT_OK};
 use wlppm::matching::study::{self as hm, MatchingStudy};
 
 fn load(path: &Path) -> anyhow::Result<Option<(MatchingStudy, Vec<u8>)>> {
-    let bytes = wlppm::study::spec::read_study_file(path)?;
-    let Ok(text) = std::str::from_utf8(&bytes) else { return Ok(None) };
-    if !hm::is_matching(text, path) {
-        return Ok(None);
-    }
-    match hm::load(text, path) {
-        Ok(s) => Ok(Some((s, bytes))),
-        Err(e) => Err(super::study::input_problems(e, path)),
-    }
+    super::study::load_kind(path, hm::is_matching, hm::load)
 }
 
 /// `wlppm plan --estimate`: the base point's calibration scaled to every wave's points.

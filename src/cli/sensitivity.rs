@@ -55,15 +55,10 @@ pub fn list_factors() -> anyhow::Result<i32> {
 }
 
 fn load(path: &Path) -> anyhow::Result<Option<(SensitivityStudy, Vec<u8>)>> {
-    let bytes = wlppm::study::spec::read_study_file(path)?;
-    let Ok(text) = std::str::from_utf8(&bytes) else { return Ok(None) };
-    if !sens::is_sensitivity(text, path) || wlppm::matching::study::is_matching(text, path) {
-        return Ok(None);
-    }
-    match sens::load(text, path) {
-        Ok(s) => Ok(Some((s, bytes))),
-        Err(e) => Err(super::study::input_problems(e, path)),
-    }
+    // A history-matching study has a [sensitivity] table too; src/cli/matching.rs takes it.
+    let is =
+        |text: &str, path: &Path| sens::is_sensitivity(text, path) && !wlppm::matching::study::is_matching(text, path);
+    super::study::load_kind(path, is, sens::load)
 }
 
 /// `wlppm plan` of a sensitivity study: the design points and their factor values.

@@ -135,6 +135,24 @@ fn study_from_bytes(bytes: Vec<u8>, path: &Path) -> anyhow::Result<(spec::StudyP
     }
 }
 
+/// A study file of one kind (`is` says whether the text is one), read and loaded with `load`;
+/// `None` when the file is of another kind (or not UTF-8: the ordinary loader reports that).
+pub(super) fn load_kind<T>(
+    path: &Path,
+    is: impl Fn(&str, &Path) -> bool,
+    load: impl Fn(&str, &Path) -> wlppm::Result<T>,
+) -> anyhow::Result<Option<(T, Vec<u8>)>> {
+    let bytes = spec::read_study_file(path)?;
+    let Ok(text) = std::str::from_utf8(&bytes) else { return Ok(None) };
+    if !is(text, path) {
+        return Ok(None);
+    }
+    match load(text, path) {
+        Ok(s) => Ok(Some((s, bytes))),
+        Err(e) => Err(input_problems(e, path)),
+    }
+}
+
 /// A loader's error for the CLI: a study file's several problems are listed on stderr, one a
 /// line, and summed up in the error; any other error passes through.
 pub(super) fn input_problems(e: wlppm::Error, path: &Path) -> anyhow::Error {
