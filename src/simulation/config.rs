@@ -152,6 +152,10 @@ pub struct InstanceConfig {
     pub snapshot_passes: Vec<f64>,
     /// Internal quarter-car sub-steps per profile interval (1 is exact for a piecewise-linear road).
     pub vehicle_substeps: usize,
+    /// Largest relative tyre-force drift under which a quarter-car's increment reuses its last
+    /// refresh's forces, peak offsets and convolution sums (0: all recomputed every increment;
+    /// docs/model.md §2 "Loads refreshed on a schedule").
+    pub refresh_tolerance: f64,
 }
 
 /// The random (or measured) inputs of one instance.
@@ -211,6 +215,11 @@ pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> 
         Increments::Count(n) => need(n > 0, "traffic.increments", "must be ≥ 1".into()),
     }
     need(config.vehicle_substeps >= 1, "vehicle_substeps", "must be ≥ 1".into());
+    need(
+        config.refresh_tolerance.is_finite() && config.refresh_tolerance >= 0.0,
+        "refresh_tolerance",
+        format!("must be ≥ 0, got {}", config.refresh_tolerance),
+    );
     let h = config.asphalt.thickness_m;
     need(h.is_finite() && h > 0.0, "pavement.asphalt.thickness_mm", format!("must be > 0, got {}", h * 1e3));
     if s.dx_m > 0.0 && s.subsection_m > 0.0 && s.length_m > 0.0 {

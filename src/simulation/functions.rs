@@ -248,6 +248,13 @@ pub(super) trait Strains {
     /// of the blended function, for forces in [0, `f_max`]; a non-positive peak may differ,
     /// it does no damage).
     fn peak(&self, other: &Self, subgrade: bool, w: f64, forces: &[f64], i: usize, f_max: f64) -> f64;
+    /// The blend `w·self + (1 − w)·other` at offset `k` of the asphalt-bottom or subgrade strain
+    /// function, bit for bit the value [`Self::peak`]'s search multiplies by a force there (0
+    /// beyond a function's end).
+    fn value(&self, other: &Self, subgrade: bool, w: f64, k: usize) -> f64;
+    /// The first offsets of the asphalt-bottom or subgrade strain function, at hand without a
+    /// table read.
+    fn at_hand(&self, subgrade: bool) -> &[f64];
     /// Lengths of the whole `bottom` and `subgrade` functions.
     fn len(&self) -> (usize, usize);
     /// The whole `bottom` function (rainflow counting); only whole sets have it.
@@ -275,6 +282,22 @@ impl Strains for Whole<'_> {
         };
         damage::peak_response_blend(forces, a, ca, b, cb, w, n, i, f_max)
     }
+    fn value(&self, other: &Self, subgrade: bool, w: f64, k: usize) -> f64 {
+        let pick = |s: &Self| if subgrade { &s.set.strain_subgrade } else { &s.set.strain_bottom };
+        let at = |v: &[f64]| v.get(k).copied().unwrap_or(0.0);
+        if w >= 1.0 {
+            at(pick(self))
+        } else {
+            w * at(pick(self)) + (1.0 - w) * at(pick(other))
+        }
+    }
+    fn at_hand(&self, subgrade: bool) -> &[f64] {
+        if subgrade {
+            &self.set.strain_subgrade
+        } else {
+            &self.set.strain_bottom
+        }
+    }
     fn len(&self) -> (usize, usize) {
         (self.set.strain_bottom.len(), self.set.strain_subgrade.len())
     }
@@ -298,6 +321,29 @@ impl Strains for &Prefix<'_> {
             return best;
         }
         self.whole_peak(other, subgrade, w, forces, i, f_max)
+    }
+    /// Offsets beyond the prefixes are read from the table (as [`Prefix::whole_peak`] does).
+    fn value(&self, other: &Self, subgrade: bool, w: f64, k: usize) -> f64 {
+        let at = |p: &Prefix<'_>| {
+            let (h, _) = p.pick(subgrade);
+            if k < h.len() {
+                h[k]
+            } else if k >= p.cell(subgrade).len() {
+                0.0
+            } else if subgrade {
+                p.table.subgrade_at(&p.point, k)
+            } else {
+                p.table.asphalt_at(&p.point, k)
+            }
+        };
+        if w >= 1.0 {
+            at(self)
+        } else {
+            w * at(self) + (1.0 - w) * at(other)
+        }
+    }
+    fn at_hand(&self, subgrade: bool) -> &[f64] {
+        self.pick(subgrade).0
     }
     fn len(&self) -> (usize, usize) {
         let (na, ns, _) = self.table.lengths();
@@ -398,6 +444,11 @@ impl<'t> LevelFns<'t> {
     /// How the strain functions are held.
     pub(super) fn holding(&self) -> Holding {
         self.holding
+    }
+
+    /// Whether the viscous function is the thickness level's alone.
+    pub(super) fn viscous_by_thickness(&self) -> bool {
+        self.by_thickness
     }
 
     /// Fills every present level pair `t·n_m + m` for `tyre` at thickness `h[t]` and modulus

@@ -67,6 +67,7 @@ mod functions;
 mod increments;
 mod loads;
 mod records;
+mod refresh;
 mod repeatability;
 mod responses;
 mod state;
@@ -94,6 +95,7 @@ use functions::{blends, Blend, LevelFns};
 use increments::{slices, IncrementPlan};
 use loads::{ArticulatedLoads, QuarterCarLoads};
 use records::Recorder;
+use refresh::{Refresher, Reuse};
 use repeatability::{fleet_repeatability, section_forces};
 use responses::Responses;
 use state::SectionState;
@@ -207,6 +209,9 @@ pub fn run_instance_until(
         ArticulatedLoads::new(fleet, sec, config.loads, setup.i_cap, Setup::reach(influences), influences.max_len())?;
     let mut state = SectionState::new(&inputs.road_m, setup.i0, setup.n, setup.n_sub);
     let mut responses = Responses::new(&setup);
+    let keeps = config.loads == LoadMode::Dynamic && responses.can_keep();
+    let tolerance = if keeps { config.refresh_tolerance } else { 0.0 };
+    let mut refresher = Refresher::new(tolerance, fleet.vehicles.len(), setup.n);
     let point_thickness = setup.blend.iter().map(|b| setup.levels.value_of(b.own)).collect();
     let degradation = &config.damage.degradation;
     let feedback = config.damage.modulus_feedback.then_some((&setup.blend[..], degradation, &config.section));
@@ -246,7 +251,19 @@ pub fn run_instance_until(
                     let forces = section_forces(&[forces], &[setup.i_cap], setup.i0, setup.n);
                     runs.push(VehicleRun { forces, share: veh.share, static_loads_n });
                 }
-                responses.add_quarter_car(&setup, veh, forces, &slices, &state.mod_level, &mut warnings)?;
+                let (forces, f_max, reuse) = match refresher.active() {
+                    true => refresher.forces(v, forces),
+                    false => (forces, None, Reuse::Off),
+                };
+                responses.add_quarter_car(
+                    &setup,
+                    veh,
+                    (forces, f_max),
+                    reuse,
+                    &slices,
+                    &state.mod_level,
+                    &mut warnings,
+                )?;
             }
             for (v, veh) in fleet.articulated.iter().enumerate() {
                 let static_loads_n = if measure { articulated.static_loads_n(v) } else { Vec::new() };

@@ -16,6 +16,7 @@ use super::config::DamageModel;
 use super::functions::{blend_into, present_pairs, Blend, Holding, LevelFns, Strains, SubFns, Whole};
 use super::increments::{slice_states, Slice};
 use super::loads::ArticulatedGeometry;
+use super::refresh::{self, Reuse};
 use super::state::IncrementDamage;
 use super::Setup;
 
@@ -60,19 +61,28 @@ impl<'t> Responses<'t> {
         self.present = present_pairs(mod_level, &setup.levels.index, setup.levels.values.len(), setup.n_m);
     }
 
+    /// Whether a quarter-car's points can use kept forces (refresh.rs): peak counting over
+    /// prefixes on demand and a viscous function of the thickness only (its sums kept).
+    pub(super) fn can_keep(&self) -> bool {
+        self.qc_fns.holding() == Holding::OnDemand && self.qc_fns.viscous_by_thickness()
+    }
+
     /// Adds quarter-car `veh`'s passes in each of `slices` with tyre forces `forces` (from road
-    /// sample `setup.i_cap` on); new material-range warnings go to `warnings`.
+    /// sample `setup.i_cap` on; `f_max` their largest, computed when `None`) and their points'
+    /// `reuse` of kept forces; new material-range warnings go to `warnings`.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn add_quarter_car(
         &mut self,
         setup: &Setup<'t>,
         veh: &Vehicle,
-        forces: &[f64],
+        (forces, f_max): (&[f64], Option<f64>),
+        mut reuse: Reuse<'_>,
         slices: &[Slice],
         mod_level: &[LevelPosition],
         warnings: &mut Vec<String>,
     ) -> Result<()> {
         let (levels, n_m) = (setup.levels, setup.n_m);
-        let f_max = forces.iter().fold(0.0f64, |m, &f| m.max(f));
+        let f_max = f_max.unwrap_or_else(|| forces.iter().fold(0.0f64, |m, &f| m.max(f)));
         for sl in slices {
             let weight = sl.passes * veh.share;
             if weight <= 0.0 {
@@ -83,12 +93,14 @@ impl<'t> Responses<'t> {
             let (d, scratch) = (&mut self.damage, &mut self.scratch);
             let dt = setup.dx / veh.speed_m_per_s;
             let pass = (forces, f_max, &lambda_by_t[..], dt, weight);
+            let reuse = reuse.reborrow();
             match self.qc_fns.holding() {
                 Holding::Whole => {
-                    quarter_car(setup, &self.qc_fns.whole(mod_level, &levels.index, n_m), pass, d, scratch)
+                    quarter_car(setup, &self.qc_fns.whole(mod_level, &levels.index, n_m), pass, d, scratch, reuse)
                 }
                 Holding::OnDemand => {
-                    quarter_car(setup, &self.qc_fns.on_demand(mod_level, &levels.index, n_m), pass, d, scratch)
+                    let fns = self.qc_fns.on_demand(mod_level, &levels.index, n_m);
+                    quarter_car(setup, &fns, pass, d, scratch, reuse)
                 }
             }
         }
@@ -321,6 +333,7 @@ fn quarter_car<S: Strains>(
     (forces, f_max, lambda_by_t, dt, weight): QuarterCarPass<'_>,
     d: &mut IncrementDamage,
     scratch: &mut Scratch,
+    reuse: Reuse<'_>,
 ) {
     accumulate(
         forces,
@@ -336,6 +349,7 @@ fn quarter_car<S: Strains>(
         &setup.fatigue_law,
         (&mut d.fat, &mut d.rut_s, &mut d.rut_a),
         scratch,
+        reuse,
     )
 }
 
@@ -361,9 +375,11 @@ pub(super) fn accumulate<S: Strains>(
     fatigue_law: &FatigueLaw,
     (fat, rut_s, rut_a): (&mut [f64], &mut [f64], &mut [f64]),
     scratch: &mut Scratch,
+    mut reuse: Reuse<'_>,
 ) {
     let law = damage_model.subgrade;
     let rainflow = damage_model.cycle_counting == CycleCounting::Rainflow;
+    let (read, kept) = (matches!(reuse, Reuse::Read(_)), !matches!(reuse, Reuse::Off));
     // The fatigue, subgrade and viscous responses of one pass at road sample `i` for blend `b`.
     let point = |i: usize, b: &Blend, scratch: &mut Scratch| -> (f64, f64, f64) {
         let (own, other) = (&fns[b.own], &fns[b.other]);
@@ -371,6 +387,32 @@ pub(super) fn accumulate<S: Strains>(
         let same = b.single(own.id, other.id);
         let (so, sb) = (&own.strains, &other.strains);
         let w = if same { 1.0 } else { b.w_own };
+        if let Reuse::Store(memos) | Reuse::Read(memos) = &mut reuse {
+            // Kept forces (refresh.rs): peaks climbed from their last offsets, sums kept.
+            let m = &mut memos[i - i0];
+            let full = !read || m.sets != (own.id, other.id);
+            m.sets = (own.id, other.id);
+            let peak =
+                |subgrade: bool, offset: &mut i32| kept_peak(so, sb, subgrade, w, forces, i, f_max, offset, full);
+            let d_fat = fatigue_law.damage_per_cycle(peak(false, &mut m.offsets[0]));
+            let d_sub = law.rut_per_pass_m(peak(true, &mut m.offsets[1]));
+            if !read {
+                m.conv = if same {
+                    (damage::convolve_at(forces, own.viscous, i), f64::NAN)
+                } else {
+                    damage::convolve_pair_at(forces, own.viscous, other.viscous, i)
+                };
+            } else if !same && m.conv.1.is_nan() {
+                m.conv.1 = damage::convolve_at(forces, other.viscous, i);
+            }
+            let (c_own, c_other) = m.conv;
+            let conv = if same {
+                c_own / lambda_by_t[t_own]
+            } else {
+                b.w_own * (c_own / lambda_by_t[t_own]) + (1.0 - b.w_own) * (c_other / lambda_by_t[t_other])
+            };
+            return (d_fat, d_sub, conv);
+        }
         let d_fat = if rainflow {
             // Rainflow needs the whole blended function.
             let (own_b, other_b) = (so.whole_bottom(), sb.whole_bottom());
@@ -398,6 +440,7 @@ pub(super) fn accumulate<S: Strains>(
         (d_fat, d_sub, conv)
     };
     // Equal forces everywhere (static loads, or a vehicle at rest on a flat road): see `add_points`.
+    // Not with kept forces: their memos are per point.
     let constant = forces.first().is_some_and(|&f0| forces.iter().all(|&f| f == f0));
     let reach = fns
         .iter()
@@ -407,8 +450,59 @@ pub(super) fn accumulate<S: Strains>(
         })
         .max()
         .unwrap_or(0);
-    let memo_ok = |i: usize| constant && i >= reach && i + reach < forces.len();
+    let memo_ok = |i: usize| !kept && constant && i >= reach && i + reach < forces.len();
     add_points(blend, i0, memo_ok, |s| fns[s].id, point, (weight, dt), (fat, rut_s, rut_a), scratch);
+}
+
+/// A peak under kept forces (refresh.rs): climbed from `offset` with this increment's functions
+/// where `full` is false and the climb stays among the offsets at hand, else the full search
+/// ([`Strains::peak`]); `offset` is set to where the peak is.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn kept_peak<S: Strains>(
+    so: &S,
+    sb: &S,
+    subgrade: bool,
+    w: f64,
+    forces: &[f64],
+    i: usize,
+    f_max: f64,
+    offset: &mut i32,
+    full: bool,
+) -> f64 {
+    let (a, b) = (so.at_hand(subgrade), sb.at_hand(subgrade));
+    let hand = if w >= 1.0 { a.len() } else { a.len().min(b.len()) };
+    let wb = 1.0 - w;
+    // F·I at signed offset o (|o| < hand), the same product the full search forms.
+    let value = |o: i64| {
+        let k = o.unsigned_abs() as usize;
+        let h = if w >= 1.0 { a[k] } else { w * a[k] + wb * b[k] };
+        match forces.get(i.wrapping_add_signed(o as isize)) {
+            Some(&f) => f * h,
+            None => f64::NEG_INFINITY,
+        }
+    };
+    if !full {
+        if let Some((o, v)) = refresh::climb(value, i64::from(*offset), hand as i64) {
+            *offset = o as i32;
+            return v;
+        }
+    }
+    let best = so.peak(sb, subgrade, w, forces, i, f_max);
+    let n = {
+        let ((nb, ns), (mb, ms)) = (so.len(), sb.len());
+        if subgrade {
+            ns.max(ms)
+        } else {
+            nb.max(mb)
+        }
+    };
+    let anywhere = |o: i64| match forces.get(i.wrapping_add_signed(o as isize)) {
+        Some(&f) => f * so.value(sb, subgrade, w, o.unsigned_abs() as usize),
+        None => f64::NEG_INFINITY,
+    };
+    *offset = refresh::locate(anywhere, best, n as i64) as i32;
+    best
 }
 
 /// Adds `weight` passes of every point's responses `point(i, blend)` (fatigue, subgrade rut,
@@ -533,6 +627,7 @@ mod tests {
                     &law,
                     (&mut f, &mut s, &mut a),
                     &mut scratch,
+                    Reuse::Off,
                 );
                 (f, s, a, scratch.memo.len())
             };
@@ -598,7 +693,22 @@ mod tests {
         out: (&mut [f64], &mut [f64], &mut [f64]),
         scratch: &mut Scratch,
     ) {
-        accumulate(forces, 100, blend, thick_level, fns, f_max, lambda, 0.1 / 22.5, 1e3, dm, law, out, scratch)
+        accumulate(
+            forces,
+            100,
+            blend,
+            thick_level,
+            fns,
+            f_max,
+            lambda,
+            0.1 / 22.5,
+            1e3,
+            dm,
+            law,
+            out,
+            scratch,
+            Reuse::Off,
+        )
     }
 
     #[test]
@@ -660,5 +770,106 @@ mod tests {
         // Both ways of ending a search were taken (the oracle covers the rare one too).
         let whole_searches: usize = read.iter().map(|r| r.4).sum();
         assert!(whole_searches > 0 && whole_searches < blend.len(), "{whole_searches} searches beyond the prefixes");
+    }
+
+    #[test]
+    fn kept_forces_give_the_full_search_bits_and_stay_within_the_drift_bound() {
+        // One quarter-car pass over a real table with random thickness and three modulus
+        // levels: under kept forces F̂ a refresh (Store) and a reuse (Read, climbs from the
+        // stored offsets, sums kept) give the bits of the full computation under F̂, at the
+        // refresh's functions and at another modulus; and against this increment's forces F
+        // (drift δ) every point is within the bound of refresh.rs: peaks and sums within a
+        // factor 1 ± δ, so fatigue within (1 − δ)^−k2 and the subgrade rut within (1 − δ)^−L2.
+        let c = config(LoadMode::Dynamic, 1, 1e5, true);
+        let inputs = random_thickness(&c);
+        let lv = &inputs.thickness;
+        let n_m = c.damage.degradation.levels;
+        let blend = blends(&c.section);
+        let n_sub = c.section.subsections();
+        let mod_level: Vec<LevelPosition> =
+            (0..n_sub).map(|s| LevelPosition { lower: (s * 5 / 3) % 3, frac: 0.0 }).collect();
+        let src = crate::study::influences::StudyInfluences::build(&c, [&c.fleet], (0.21, 0.29), 4, 6).unwrap();
+        let tyre = c.fleet.vehicles[0].tyre;
+        let e_top = src.tables()[0].1.modulus_range().1;
+        let present = present_pairs(&mod_level, &lv.index, lv.values.len(), n_m);
+        let lambda: Vec<f64> = lv.values.iter().map(|h| 2e6 * h / 0.25).collect();
+        let now: Vec<f64> = (0..200 + blend.len()).map(|i| 40_000.0 * (0.8 + 0.2 * (0.37 * i as f64).sin())).collect();
+        let kept: Vec<f64> = now.iter().enumerate().map(|(i, f)| f * (1.0 + 2e-3 * (0.11 * i as f64).cos())).collect();
+        let delta = now.iter().zip(&kept).map(|(n, k)| (n - k).abs() / k).fold(0.0f64, f64::max);
+        assert!(delta > 1.9e-3 && delta < 2.01e-3, "δ = {delta}");
+        let law = FatigueLaw::from_mix(12.0, 53.6, crate::materials::FATIGUE_CONSTANT_LR1132);
+        let deg = c.damage.degradation;
+        let memos = std::cell::RefCell::new(vec![refresh::PointMemo::default(); blend.len()]);
+        let run = |forces: &[f64], e: f64, reuse: Option<bool>| {
+            let e_by_t = vec![e; lv.values.len()];
+            let mut fns = LevelFns::new(lv.values.len() * n_m, lv.values.len(), Holding::OnDemand, true, 0);
+            fns.fill(&src, &tyre, &lv.values, &e_by_t, &present, n_m, &deg, &mod_level, &lv.index).unwrap();
+            let n = blend.len();
+            let (mut f, mut s, mut a) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let f_max = forces.iter().fold(0.0f64, |m, &f| m.max(f));
+            let mut memos = memos.borrow_mut();
+            let reuse = match reuse {
+                None => Reuse::Off,
+                Some(false) => Reuse::Store(&mut memos),
+                Some(true) => Reuse::Read(&mut memos),
+            };
+            let mut scratch = Scratch::default();
+            accumulate(
+                forces,
+                100,
+                &blend,
+                &lv.index,
+                &fns.on_demand(&mod_level, &lv.index, n_m),
+                f_max,
+                &lambda,
+                0.1 / 22.5,
+                1e3,
+                &c.damage,
+                &law,
+                (&mut f, &mut s, &mut a),
+                &mut scratch,
+                reuse,
+            );
+            (f, s, a)
+        };
+        let bits = |x: &(Vec<f64>, Vec<f64>, Vec<f64>), y: &(Vec<f64>, Vec<f64>, Vec<f64>)| {
+            [(&x.0, &y.0), (&x.1, &y.1), (&x.2, &y.2)]
+                .iter()
+                .all(|(p, q)| p.iter().zip(q.iter()).all(|(a, b)| a.to_bits() == b.to_bits()))
+        };
+        let (e1, e2) = (0.6 * e_top, 0.35 * e_top);
+        let full_kept = run(&kept, e1, None);
+        assert!(bits(&run(&kept, e1, Some(false)), &full_kept), "a refresh is the full computation");
+        assert!(memos.borrow().iter().all(|m| m.conv.0 > 0.0), "every point's sum kept");
+        assert!(bits(&run(&kept, e1, Some(true)), &full_kept), "a reuse at the same functions");
+        assert!(bits(&run(&kept, e2, Some(true)), &run(&kept, e2, None)), "a reuse at another modulus");
+        // Against this increment's forces: the drift bound, point by point.
+        let exact = run(&now, e2, None);
+        let approx = run(&kept, e2, Some(true));
+        let rel = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| (a / b - 1.0).abs()).fold(0.0f64, f64::max);
+        let (fat, sub, visc) = (rel(&approx.0, &exact.0), rel(&approx.1, &exact.1), rel(&approx.2, &exact.2));
+        eprintln!("δ = {delta:e}: fatigue {fat:e}, subgrade {sub:e}, viscous {visc:e} (largest relative)");
+        let slack = 1e-12;
+        // |ε − ε̂| ≤ δ·ε̂ gives ε̂/ε within [1/(1 + δ), 1/(1 − δ)].
+        let bound = |p: f64| (1.0 - delta).powf(-p) - 1.0 + slack;
+        assert!(fat <= bound(law.k2), "fatigue {fat} (k2 = {})", law.k2);
+        assert!(sub <= bound(c.damage.subgrade.l2), "subgrade {sub}");
+        // The viscous sums: |Σ (F − F̂)·I_v| ≤ δ·Σ F̂·|I_v| (I_v changes sign along the road).
+        let mut fns = LevelFns::new(lv.values.len() * n_m, lv.values.len(), Holding::OnDemand, true, 0);
+        let e_by_t = vec![e2; lv.values.len()];
+        fns.fill(&src, &tyre, &lv.values, &e_by_t, &present, n_m, &deg, &mod_level, &lv.index).unwrap();
+        let sub_fns = fns.on_demand(&mod_level, &lv.index, n_m);
+        let per_pass = 1e3 * 0.1 / 22.5;
+        for (j, b) in blend.iter().enumerate() {
+            let abs_sum = |s: usize| {
+                let abs: Vec<f64> = sub_fns[s].viscous.iter().map(|v| v.abs()).collect();
+                damage::convolve_at(&kept, &abs, 100 + j) / lambda[lv.index[s]]
+            };
+            let limit = delta * per_pass * (b.w_own * abs_sum(b.own) + (1.0 - b.w_own) * abs_sum(b.other));
+            let off = (approx.2[j] - exact.2[j]).abs();
+            assert!(off <= limit * (1.0 + 1e-9), "point {j}: viscous rut off by {off:e} > {limit:e}");
+        }
+        // The bound is not loose by orders: the forces' drift shows in the responses.
+        assert!(fat > 0.2 * delta && visc > 0.05 * delta, "fatigue {fat}, viscous {visc}, δ = {delta}");
     }
 }

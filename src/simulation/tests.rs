@@ -79,6 +79,7 @@ pub(super) fn config(loads: LoadMode, increments: u32, horizon: f64, feedback: b
         loads,
         snapshot_passes: vec![],
         vehicle_substeps: 1,
+        refresh_tolerance: 0.0,
     }
 }
 
@@ -534,4 +535,39 @@ fn on_demand_offsets_and_per_thickness_viscous_functions_give_the_bits_of_whole_
             assert_eq!(x.to_bits(), y.to_bits());
         }
     }
+}
+
+#[test]
+fn refresh_tolerance_reuses_forces_within_its_bound_and_refreshing_every_increment_gives_the_bits_of_zero() {
+    // Tolerance 0 is the exact mode. A tolerance below every increment's drift refreshes every
+    // increment, so each pass is the full computation: the history of tolerance 0, bit for bit.
+    // A tolerance of 1e-2 reuses the forces (the history differs) and the rut stays within the
+    // per-pass bound of the subgrade law, (1 − τ)^−L2 − 1, relative.
+    let mut c = config(LoadMode::Dynamic, 24, 3e6, true);
+    c.fleet = Fleet::minor_road();
+    c.fleet.vehicles.truncate(2);
+    let mut inputs = random_thickness(&c);
+    inputs.road_m = wavy_road(&c);
+    let table = crate::study::influences::StudyInfluences::build(&c, [&c.fleet], (0.21, 0.29), 4, 6).unwrap();
+    let exact = run_instance(&c, &inputs, &table).unwrap();
+    assert!(exact.last().fatigue_p95 > 0.0 && exact.last().rut_mean_mm > 0.0);
+    let with = |tolerance: f64| {
+        let mut c = c.clone();
+        c.refresh_tolerance = tolerance;
+        run_instance(&c, &inputs, &table).unwrap()
+    };
+    let every = with(1e-300);
+    assert_eq!(format!("{:?}", every.history), format!("{:?}", exact.history));
+    let tau = 1e-2;
+    let kept = with(tau);
+    assert!(format!("{:?}", kept.history) != format!("{:?}", exact.history), "forces reused");
+    let bound = (1.0 - tau).powf(-c.damage.subgrade.l2) - 1.0;
+    for (p, q) in kept.history.iter().zip(&exact.history).skip(1) {
+        let rel = (p.rut_subgrade_mean_mm / q.rut_subgrade_mean_mm - 1.0).abs();
+        assert!(rel <= bound, "increment {}: subgrade rut off by {rel:e} > {bound:e}", p.increment);
+    }
+    // Bad values are refused naming the field.
+    c.refresh_tolerance = f64::NAN;
+    let err = run_instance(&c, &inputs, &table).unwrap_err().to_string();
+    assert!(err.contains("refresh_tolerance"), "{err}");
 }

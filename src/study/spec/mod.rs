@@ -562,11 +562,15 @@ pub struct NumericsSpec {
     pub table_thickness_nodes: usize,
     /// Modulus nodes (log-spaced) of the influence tables.
     pub table_modulus_nodes: usize,
+    /// Largest relative tyre-force drift under which an increment reuses the forces, peak
+    /// offsets and convolution sums of the last refresh (0: everything recomputed every
+    /// increment; docs/model.md §2 "Loads refreshed on a schedule").
+    pub refresh_tolerance: f64,
 }
 
 impl Default for NumericsSpec {
     fn default() -> Self {
-        NumericsSpec { vehicle_substeps: 1, table_thickness_nodes: 9, table_modulus_nodes: 13 }
+        NumericsSpec { vehicle_substeps: 1, table_thickness_nodes: 9, table_modulus_nodes: 13, refresh_tolerance: 0.0 }
     }
 }
 

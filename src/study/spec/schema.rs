@@ -233,8 +233,12 @@ pub(super) const OUTPUT: &[Field] = &[
     opt("histories", Ty::Enum(&["all", "replicate-0", "none"])),
     opt("curves", Ty::Enum(&["to-horizon", "to-outputs"])),
 ];
-pub(super) const NUMERICS: &[Field] =
-    &[opt("vehicle_substeps", SUBSTEPS), opt("table_thickness_nodes", H_NODES), opt("table_modulus_nodes", E_NODES)];
+pub(super) const NUMERICS: &[Field] = &[
+    opt("vehicle_substeps", SUBSTEPS),
+    opt("table_thickness_nodes", H_NODES),
+    opt("table_modulus_nodes", E_NODES),
+    opt("refresh_tolerance", Ty::Num),
+];
 
 pub(super) const TARGET: &[Field] = &[
     req("name", Ty::Str, Ph::Str("")),

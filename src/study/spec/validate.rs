@@ -702,7 +702,18 @@ pub(super) fn check_output_and_numerics(f: &StudyFile, p: &mut Problems) {
             Some("the default is 13"),
         );
     }
+    if !(0.0..=MAX_REFRESH_TOLERANCE).contains(&nu.refresh_tolerance) {
+        p.bad(
+            "numerics.refresh_tolerance",
+            format!("must be in 0 … {MAX_REFRESH_TOLERANCE}, got {}", nu.refresh_tolerance),
+            Some("0 recomputes the loads every increment (exact); see docs/model.md for the default"),
+        );
+    }
 }
+
+/// The largest `numerics.refresh_tolerance`: a 5 % force drift already bounds the fatigue
+/// damage rate only within ≈ (1.05)^k2 − 1 ≈ 25 % (docs/model.md §2), far beyond any use.
+const MAX_REFRESH_TOLERANCE: f64 = 0.05;
 
 /// The realization cap ([`MAX_REALIZATIONS`]).
 pub(super) fn check_size(f: &StudyFile, p: &mut Problems) {
@@ -947,6 +958,7 @@ pub(super) fn validate_with(
         loads: LoadMode::Dynamic,
         snapshot_passes: f.output.snapshot_passes.clone(),
         vehicle_substeps: nu.vehicle_substeps,
+        refresh_tolerance: nu.refresh_tolerance,
     };
     Ok(StudyPlan {
         name: f.study.name.clone(),

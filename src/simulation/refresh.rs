@@ -1,0 +1,225 @@
+//! Loads refreshed on a schedule (`numerics.refresh_tolerance`; docs/model.md §2 "Loads
+//! refreshed on a schedule").
+//!
+//! A quarter-car's tyre forces drift slowly as the road ruts (10⁻⁴ … 10⁻³ of the static load a
+//! month on the minor road). With a tolerance τ > 0 each dynamic quarter-car keeps the forces of
+//! its last **refresh**; every increment it is still driven over the current road (the check is
+//! exact, and cheap beside the point work), and the forces are refreshed when
+//!
+//! * the drift δ = max_i |F_i − F̂_i| / F̂_i over every road sample the points read exceeds τ
+//!   (F̂ the kept forces; a kept zero — lift-off — refreshes on any change), or
+//! * [`MAX_REUSED_INCREMENTS`] increments have reused them.
+//!
+//! Between refreshes each point's responses are computed under the kept forces F̂ with this
+//! increment's influence functions ([`Reuse`]): the viscous convolution sums Σ F̂·(λ·I_v) are kept
+//! from the refresh (exact: λ·I_v depends on the thickness only, so only the division by this
+//! slice's λ_a is redone), and each peak is the local maximum of F̂·I reached by climbing from
+//! the offset it had last time (falling back to the full search when the climb leaves the
+//! functions' computed prefix or a sub-section's modulus level changed).
+//!
+//! Error (docs/model.md): under kept forces every peak strain and viscous convolution is within
+//! a factor 1 ± δ ≤ 1 ± τ of the one under this increment's forces, so per pass the fatigue
+//! damage within (1 + τ)^k2 − 1 and the subgrade rut within (1 + τ)^L2 − 1, relative.
+//!
+//! All state is per realization (one instance's vehicles and points), so a study gives the same
+//! bytes for any thread count, shard or resume.
+
+/// The most increments in a row that reuse one refresh's forces. The drift check alone keeps the
+/// error bound; this cap limits how long a stale peak offset (a climb that stopped at a local
+/// maximum while the global one moved elsewhere) can last: 12 monthly increments, one climate
+/// cycle, over which each point meets every temperature — and so every shape of its functions.
+pub(super) const MAX_REUSED_INCREMENTS: u32 = 12;
+
+/// What one point keeps from the last time its responses were computed in full.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct PointMemo {
+    /// Σ F̂·(λ·I_v) of the point's own and its neighbour's thickness (NaN: not yet computed).
+    pub(super) conv: (f64, f64),
+    /// Signed offsets (force sample − point) of the asphalt-bottom and subgrade peaks.
+    pub(super) offsets: [i32; 2],
+    /// The function sets ([`super::functions::SubFns::id`]: a level pair's) of its own and its
+    /// neighbour's sub-section at that time: a changed id is a modulus-level change.
+    pub(super) sets: (usize, usize),
+}
+
+/// One quarter-car's kept forces and its points' memos.
+#[derive(Debug, Default)]
+pub(super) struct Kept {
+    pub(super) forces: Vec<f64>,
+    pub(super) f_max: f64,
+    pub(super) points: Vec<PointMemo>,
+    /// Increments since the last refresh.
+    age: u32,
+}
+
+/// How an increment's quarter-car pass treats its points.
+pub(super) enum Reuse<'k> {
+    /// Everything recomputed (tolerance 0, static loads, whole functions).
+    Off,
+    /// A refresh: computed in full, the memos written.
+    Store(&'k mut [PointMemo]),
+    /// Between refreshes: the memos read (and updated where a climb moved or a level changed).
+    Read(&'k mut [PointMemo]),
+}
+
+impl Reuse<'_> {
+    /// The same reuse for one more pass (a climate slice) of the increment.
+    pub(super) fn reborrow(&mut self) -> Reuse<'_> {
+        match self {
+            Reuse::Off => Reuse::Off,
+            Reuse::Store(m) => Reuse::Store(m),
+            Reuse::Read(m) => Reuse::Read(m),
+        }
+    }
+}
+
+/// Work counters of a run.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub(super) struct RefreshWork {
+    /// Vehicle increments that refreshed / reused the forces.
+    pub(super) refreshes: u64,
+    pub(super) reuses: u64,
+}
+
+/// The refresh schedule of a run's quarter-cars.
+pub(super) struct Refresher {
+    tolerance: f64,
+    kept: Vec<Kept>,
+    pub(super) work: RefreshWork,
+}
+
+impl Refresher {
+    /// `vehicles` quarter-cars over `points` section points; `tolerance` 0 keeps nothing.
+    pub(super) fn new(tolerance: f64, vehicles: usize, points: usize) -> Self {
+        let kept = (0..if tolerance > 0.0 { vehicles } else { 0 })
+            .map(|_| Kept { points: vec![PointMemo::default(); points], ..Kept::default() })
+            .collect();
+        Refresher { tolerance, kept, work: RefreshWork::default() }
+    }
+
+    /// Whether forces are kept at all.
+    pub(super) fn active(&self) -> bool {
+        !self.kept.is_empty()
+    }
+
+    /// Vehicle `v`'s forces this increment are `now`: refreshes its kept forces when the drift
+    /// exceeds the tolerance (or the cap is reached, or nothing is kept yet) and returns the
+    /// forces to use with how the points treat them.
+    pub(super) fn forces<'s>(&'s mut self, v: usize, now: &[f64]) -> (&'s [f64], Option<f64>, Reuse<'s>) {
+        let tolerance = self.tolerance;
+        let k = &mut self.kept[v];
+        let fresh = k.forces.is_empty() || k.age >= MAX_REUSED_INCREMENTS || drift_exceeds(&k.forces, now, tolerance);
+        if fresh {
+            k.forces.clear();
+            k.forces.extend_from_slice(now);
+            k.f_max = now.iter().fold(0.0f64, |m, &f| m.max(f));
+            k.age = 0;
+            self.work.refreshes += 1;
+            (&k.forces, Some(k.f_max), Reuse::Store(&mut k.points))
+        } else {
+            k.age += 1;
+            self.work.reuses += 1;
+            (&k.forces, Some(k.f_max), Reuse::Read(&mut k.points))
+        }
+    }
+}
+
+/// Whether some |now_i − kept_i| > τ·kept_i (or the lengths differ).
+pub(super) fn drift_exceeds(kept: &[f64], now: &[f64], tolerance: f64) -> bool {
+    kept.len() != now.len() || kept.iter().zip(now).any(|(&k, &n)| (n - k).abs() > tolerance * k)
+}
+
+/// The local maximum of `value(o)` (−∞ outside the forces) reached by climbing from `start`
+/// one offset at a time while a neighbour is larger; `None` when the climb would reach an offset
+/// of magnitude `limit` or more (values there are not at hand).
+#[inline(always)]
+pub(super) fn climb(value: impl Fn(i64) -> f64, start: i64, limit: i64) -> Option<(i64, f64)> {
+    if start.abs() + 1 >= limit {
+        return None;
+    }
+    let (mut o, mut best) = (start, value(start));
+    let (left, right) = (value(start - 1), value(start + 1));
+    let step = if right > best && right >= left {
+        best = right;
+        1
+    } else if left > best {
+        best = left;
+        -1
+    } else {
+        return Some((o, best));
+    };
+    o += step;
+    loop {
+        if o.abs() + 1 >= limit {
+            return None;
+        }
+        let next = value(o + step);
+        if next > best {
+            (o, best) = (o + step, next);
+        } else {
+            return Some((o, best));
+        }
+    }
+}
+
+/// The offset o (searched outward, 0, +1, −1, +2, …, up to magnitude `n`) whose `value(o)` has
+/// the bits of `best` (the full search's peak); 0 when none has.
+pub(super) fn locate(value: impl Fn(i64) -> f64, best: f64, n: i64) -> i64 {
+    let is = |o: i64| value(o).to_bits() == best.to_bits();
+    if is(0) {
+        return 0;
+    }
+    (1..n).find_map(|k| [k, -k].into_iter().find(|&o| is(o))).unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drift_check_refreshes_past_the_tolerance_and_at_the_cap() {
+        let mut r = Refresher::new(1e-3, 1, 4);
+        let base = vec![40_000.0, 41_000.0, 0.0, 39_000.0];
+        assert!(matches!(r.forces(0, &base).2, Reuse::Store(_)));
+        // 0.9e-3 relative everywhere (the zero unchanged): reused, the kept forces returned.
+        let near: Vec<f64> = base.iter().map(|f| f * (1.0 + 0.9e-3)).collect();
+        let (f, f_max, reuse) = r.forces(0, &near);
+        assert!(matches!(reuse, Reuse::Read(_)));
+        assert_eq!((f, f_max), (&base[..], Some(41_000.0)));
+        // 1.1e-3 at one sample: refreshed to the new forces.
+        let mut far = base.clone();
+        far[3] *= 1.0 + 1.1e-3;
+        let (f, _, reuse) = r.forces(0, &far);
+        assert!(matches!(reuse, Reuse::Store(_)) && f == &far[..]);
+        // A kept zero (lift-off) refreshes on any change.
+        let mut lift = far.clone();
+        lift[2] = 1e-9;
+        assert!(matches!(r.forces(0, &lift).2, Reuse::Store(_)));
+        // Unchanged forces: reused MAX_REUSED_INCREMENTS times, then refreshed.
+        for _ in 0..MAX_REUSED_INCREMENTS {
+            assert!(matches!(r.forces(0, &lift).2, Reuse::Read(_)));
+        }
+        assert!(matches!(r.forces(0, &lift).2, Reuse::Store(_)));
+        assert_eq!(r.work, RefreshWork { refreshes: 4, reuses: 1 + u64::from(MAX_REUSED_INCREMENTS) });
+        assert!(!Refresher::new(0.0, 3, 4).active());
+    }
+
+    #[test]
+    fn climb_finds_the_local_maximum_and_locate_the_full_search_offset() {
+        // A single hump at offset 3 (values by hand), a lower one at −6.
+        let f = |o: i64| match o {
+            -7..=-5 => 1.1 - 0.1 * (o + 6).abs() as f64,
+            _ => 2.0 - 0.25 * (o - 3).abs() as f64,
+        };
+        assert_eq!(climb(f, 0, 20), Some((3, 2.0)));
+        assert_eq!(climb(f, 5, 20), Some((3, 2.0)));
+        assert_eq!(climb(f, 3, 20), Some((3, 2.0)));
+        // From inside the far hump the climb stops at its top (a local maximum).
+        assert_eq!(climb(f, -5, 20), Some((-6, 1.1)));
+        // A climb that would reach the edge of what is at hand gives up.
+        assert_eq!(climb(f, 0, 4), None);
+        assert_eq!(locate(f, 2.0, 20), 3);
+        assert_eq!(locate(f, 1.1, 20), -6);
+        assert_eq!(locate(f, 7.0, 20), 0);
+    }
+}
