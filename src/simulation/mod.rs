@@ -211,7 +211,8 @@ pub fn run_instance_until(
     let mut responses = Responses::new(&setup);
     let keeps = config.loads == LoadMode::Dynamic && responses.can_keep();
     let tolerance = if keeps { config.refresh_tolerance } else { 0.0 };
-    let mut refresher = Refresher::new(tolerance, fleet.vehicles.len(), setup.n);
+    let first_point = setup.i0 - setup.i_cap;
+    let mut refresher = Refresher::new(tolerance, fleet.vehicles.len(), setup.n, first_point, Setup::reach(influences));
     let point_thickness = setup.blend.iter().map(|b| setup.levels.value_of(b.own)).collect();
     let degradation = &config.damage.degradation;
     let feedback = config.damage.modulus_feedback.then_some((&setup.blend[..], degradation, &config.section));

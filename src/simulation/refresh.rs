@@ -76,25 +76,33 @@ impl Reuse<'_> {
 /// Work counters of a run.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub(super) struct RefreshWork {
-    /// Vehicle increments that refreshed / reused the forces.
+    /// Vehicle increments that refreshed every force (the first, and after the cap).
     pub(super) refreshes: u64,
+    /// Vehicle increments that kept the forces but the drifted samples.
     pub(super) reuses: u64,
+    /// Force samples replaced in those increments.
+    pub(super) samples: u64,
 }
 
 /// The refresh schedule of a run's quarter-cars.
 pub(super) struct Refresher {
     tolerance: f64,
     kept: Vec<Kept>,
+    /// Force sample of section point 0, and how far either side of its sample a point's
+    /// viscous sum reads the forces.
+    first_point: usize,
+    reach: usize,
     pub(super) work: RefreshWork,
 }
 
 impl Refresher {
-    /// `vehicles` quarter-cars over `points` section points; `tolerance` 0 keeps nothing.
-    pub(super) fn new(tolerance: f64, vehicles: usize, points: usize) -> Self {
+    /// `vehicles` quarter-cars over `points` section points, point `j` at force sample
+    /// `first_point + j` reading up to `reach` samples either side; `tolerance` 0 keeps nothing.
+    pub(super) fn new(tolerance: f64, vehicles: usize, points: usize, first_point: usize, reach: usize) -> Self {
         let kept = (0..if tolerance > 0.0 { vehicles } else { 0 })
             .map(|_| Kept { points: vec![PointMemo::default(); points], ..Kept::default() })
             .collect();
-        Refresher { tolerance, kept, work: RefreshWork::default() }
+        Refresher { tolerance, kept, first_point, reach, work: RefreshWork::default() }
     }
 
     /// Whether forces are kept at all.
@@ -102,31 +110,43 @@ impl Refresher {
         !self.kept.is_empty()
     }
 
-    /// Vehicle `v`'s forces this increment are `now`: refreshes its kept forces when the drift
-    /// exceeds the tolerance (or the cap is reached, or nothing is kept yet) and returns the
-    /// forces to use with how the points treat them.
+    /// Vehicle `v`'s forces this increment are `now`. The first time, after
+    /// [`MAX_REUSED_INCREMENTS`] increments or when the length differs every force is refreshed
+    /// ([`Reuse::Store`]); otherwise each sample whose drift exceeds the tolerance takes its new
+    /// value and the points whose viscous sums read it recompute them ([`Reuse::Read`]). Returns
+    /// the forces to use (each within the tolerance of `now`), their largest and the reuse.
     pub(super) fn forces<'s>(&'s mut self, v: usize, now: &[f64]) -> (&'s [f64], Option<f64>, Reuse<'s>) {
-        let tolerance = self.tolerance;
+        let (tolerance, first, reach) = (self.tolerance, self.first_point, self.reach);
         let k = &mut self.kept[v];
-        let fresh = k.forces.is_empty() || k.age >= MAX_REUSED_INCREMENTS || drift_exceeds(&k.forces, now, tolerance);
-        if fresh {
+        if k.forces.is_empty() || k.age >= MAX_REUSED_INCREMENTS || k.forces.len() != now.len() {
             k.forces.clear();
             k.forces.extend_from_slice(now);
             k.f_max = now.iter().fold(0.0f64, |m, &f| m.max(f));
             k.age = 0;
             self.work.refreshes += 1;
-            (&k.forces, Some(k.f_max), Reuse::Store(&mut k.points))
-        } else {
-            k.age += 1;
-            self.work.reuses += 1;
-            (&k.forces, Some(k.f_max), Reuse::Read(&mut k.points))
+            return (&k.forces, Some(k.f_max), Reuse::Store(&mut k.points));
         }
+        k.age += 1;
+        self.work.reuses += 1;
+        let mut replaced = 0;
+        for (s, (kept, &f)) in k.forces.iter_mut().zip(now).enumerate() {
+            if (f - *kept).abs() > tolerance * *kept {
+                *kept = f;
+                replaced += 1;
+                // Points j with |first + j − s| < reach read sample s.
+                let lo = (s + 1).saturating_sub(first + reach).min(k.points.len());
+                let hi = (s + reach).saturating_sub(first).min(k.points.len());
+                for m in &mut k.points[lo..hi] {
+                    m.conv = (f64::NAN, f64::NAN);
+                }
+            }
+        }
+        if replaced > 0 {
+            k.f_max = k.forces.iter().fold(0.0f64, |m, &f| m.max(f));
+            self.work.samples += replaced;
+        }
+        (&k.forces, Some(k.f_max), Reuse::Read(&mut k.points))
     }
-}
-
-/// Whether some |now_i − kept_i| > τ·kept_i (or the lengths differ).
-pub(super) fn drift_exceeds(kept: &[f64], now: &[f64], tolerance: f64) -> bool {
-    kept.len() != now.len() || kept.iter().zip(now).any(|(&k, &n)| (n - k).abs() > tolerance * k)
 }
 
 /// The local maximum of `value(o)` (−∞ outside the forces) reached by climbing from `start`
@@ -177,31 +197,48 @@ mod tests {
     use super::*;
 
     #[test]
-    fn drift_check_refreshes_past_the_tolerance_and_at_the_cap() {
-        let mut r = Refresher::new(1e-3, 1, 4);
-        let base = vec![40_000.0, 41_000.0, 0.0, 39_000.0];
+    fn drifted_samples_are_replaced_and_the_sums_reading_them_recomputed() {
+        // 3 points at samples 2, 3, 4 of 7, each sum reading 2 samples either side (|Δ| < 2).
+        let mut r = Refresher::new(1e-3, 1, 3, 2, 2);
+        let base = vec![40_000.0, 41_000.0, 0.0, 39_000.0, 40_000.0, 40_500.0, 39_500.0];
         assert!(matches!(r.forces(0, &base).2, Reuse::Store(_)));
-        // 0.9e-3 relative everywhere (the zero unchanged): reused, the kept forces returned.
+        r.kept[0].points.iter_mut().for_each(|m| m.conv = (1.0, 2.0));
+        // 0.9e-3 relative everywhere (the zero unchanged): all kept, no sum recomputed.
         let near: Vec<f64> = base.iter().map(|f| f * (1.0 + 0.9e-3)).collect();
         let (f, f_max, reuse) = r.forces(0, &near);
         assert!(matches!(reuse, Reuse::Read(_)));
         assert_eq!((f, f_max), (&base[..], Some(41_000.0)));
-        // 1.1e-3 at one sample: refreshed to the new forces.
+        assert!(r.kept[0].points.iter().all(|m| m.conv == (1.0, 2.0)));
+        // 1.1e-3 at sample 6: replaced; no sum reads it (the last point, at sample 4, reads 3 … 5).
         let mut far = base.clone();
-        far[3] *= 1.0 + 1.1e-3;
-        let (f, _, reuse) = r.forces(0, &far);
-        assert!(matches!(reuse, Reuse::Store(_)) && f == &far[..]);
-        // A kept zero (lift-off) refreshes on any change.
-        let mut lift = far.clone();
-        lift[2] = 1e-9;
-        assert!(matches!(r.forces(0, &lift).2, Reuse::Store(_)));
-        // Unchanged forces: reused MAX_REUSED_INCREMENTS times, then refreshed.
-        for _ in 0..MAX_REUSED_INCREMENTS {
-            assert!(matches!(r.forces(0, &lift).2, Reuse::Read(_)));
+        far[6] *= 1.0 + 1.1e-3;
+        let (f, _, _) = r.forces(0, &far);
+        assert_eq!(f[6], far[6]);
+        assert_eq!(&f[..6], &base[..6]);
+        assert!(r.kept[0].points.iter().all(|m| m.conv == (1.0, 2.0)));
+        // Sample 5 replaced: the point at sample 4 (j = 2) recomputes its sums; a kept zero
+        // (lift-off, sample 2) is replaced on any change: points at samples 2 and 3.
+        let mut both = far.clone();
+        both[5] *= 1.0 - 2e-3;
+        both[2] = 1e-9;
+        let (f, _, _) = r.forces(0, &both);
+        assert_eq!(f, &both[..]);
+        let stale: Vec<bool> = r.kept[0].points.iter().map(|m| m.conv.0.is_nan()).collect();
+        assert_eq!(stale, [true, true, true]);
+        r.kept[0].points.iter_mut().for_each(|m| m.conv = (1.0, 2.0));
+        let mut one = both.clone();
+        one[1] *= 1.01;
+        r.forces(0, &one);
+        let stale: Vec<bool> = r.kept[0].points.iter().map(|m| m.conv.0.is_nan()).collect();
+        assert_eq!(stale, [true, false, false], "sample 1 is read by the point at sample 2 only (|Δ| < 2)");
+        // Unchanged forces: kept up to MAX_REUSED_INCREMENTS increments in a row, then refreshed.
+        for _ in 4..MAX_REUSED_INCREMENTS {
+            assert!(matches!(r.forces(0, &one).2, Reuse::Read(_)));
         }
-        assert!(matches!(r.forces(0, &lift).2, Reuse::Store(_)));
-        assert_eq!(r.work, RefreshWork { refreshes: 4, reuses: 1 + u64::from(MAX_REUSED_INCREMENTS) });
-        assert!(!Refresher::new(0.0, 3, 4).active());
+        assert!(matches!(r.forces(0, &one).2, Reuse::Store(_)));
+        let reuses = u64::from(MAX_REUSED_INCREMENTS);
+        assert_eq!(r.work, RefreshWork { refreshes: 2, reuses, samples: 4 });
+        assert!(!Refresher::new(0.0, 3, 4, 0, 1).active());
     }
 
     #[test]

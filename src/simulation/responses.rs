@@ -396,7 +396,7 @@ pub(super) fn accumulate<S: Strains>(
                 |subgrade: bool, offset: &mut i32| kept_peak(so, sb, subgrade, w, forces, i, f_max, offset, full);
             let d_fat = fatigue_law.damage_per_cycle(peak(false, &mut m.offsets[0]));
             let d_sub = law.rut_per_pass_m(peak(true, &mut m.offsets[1]));
-            if !read {
+            if !read || m.conv.0.is_nan() {
                 m.conv = if same {
                     (damage::convolve_at(forces, own.viscous, i), f64::NAN)
                 } else {

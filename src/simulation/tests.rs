@@ -539,8 +539,10 @@ fn on_demand_offsets_and_per_thickness_viscous_functions_give_the_bits_of_whole_
 
 #[test]
 fn refresh_tolerance_reuses_forces_within_its_bound_and_refreshing_every_increment_gives_the_bits_of_zero() {
-    // Tolerance 0 is the exact mode. A tolerance below every increment's drift refreshes every
-    // increment, so each pass is the full computation: the history of tolerance 0, bit for bit.
+    // Tolerance 0 is the exact mode. A tolerance below every drift replaces every changed force
+    // sample, so the kept forces are this increment's and the kept sums are of the same numbers;
+    // the peaks climbed from their last offsets are the full searches' (none stops at another
+    // local maximum here): the history of tolerance 0, bit for bit.
     // A tolerance of 1e-2 reuses the forces (the history differs) and the rut stays within the
     // per-pass bound of the subgrade law, (1 − τ)^−L2 − 1, relative.
     let mut c = config(LoadMode::Dynamic, 24, 3e6, true);
