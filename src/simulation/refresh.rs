@@ -128,17 +128,19 @@ impl Refresher {
         }
         k.age += 1;
         self.work.reuses += 1;
-        let mut replaced = 0;
+        let (mut replaced, mut stale_until) = (0, 0);
         for (s, (kept, &f)) in k.forces.iter_mut().zip(now).enumerate() {
             if (f - *kept).abs() > tolerance * *kept {
                 *kept = f;
                 replaced += 1;
-                // Points j with |first + j − s| < reach read sample s.
-                let lo = (s + 1).saturating_sub(first + reach).min(k.points.len());
+                // Points j with |first + j − s| < reach read sample s; ranges met in order, so
+                // each point is marked once.
+                let lo = (s + 1).saturating_sub(first + reach).max(stale_until).min(k.points.len());
                 let hi = (s + reach).saturating_sub(first).min(k.points.len());
-                for m in &mut k.points[lo..hi] {
+                for m in &mut k.points[lo..hi.max(lo)] {
                     m.conv = (f64::NAN, f64::NAN);
                 }
+                stale_until = stale_until.max(hi);
             }
         }
         if replaced > 0 {
