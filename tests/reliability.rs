@@ -1203,3 +1203,36 @@ fn negative_numbers_reach_the_range_checks_with_a_fix() {
         assert!(!out.exists(), "{args:?} wrote something");
     }
 }
+
+#[test]
+fn refresh_tolerance_is_validated_and_kept_forces_give_the_same_bytes_on_any_thread_count_and_shards() {
+    // numerics.refresh_tolerance keeps per-realization state only (simulation/refresh.rs): one
+    // and two threads, and two shards merged, give the same bytes; a value out of range is
+    // refused with exit code 2 naming the field, writing nothing.
+    let tmp = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(smoke()).unwrap();
+    let study = tmp.path().join("smoke_refresh.toml");
+    let bad = tmp.path().join("smoke_bad.toml");
+    std::fs::write(&study, format!("{base}\n[numerics]\nrefresh_tolerance = 1e-3\n")).unwrap();
+    std::fs::write(&bad, format!("{base}\n[numerics]\nrefresh_tolerance = -1e-3\n")).unwrap();
+    let out = tmp.path().join("bad");
+    let o = wlppm(&["run", s(&bad), "--out", s(&out), "--no-report"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("numerics.refresh_tolerance") && e.contains("fix"), "{e}");
+    assert!(!out.exists(), "a refused study writes nothing");
+    let (one, two, sharded) = (tmp.path().join("one"), tmp.path().join("two"), tmp.path().join("sharded"));
+    run_ok(&study, &one, &["--threads", "1"]);
+    run_ok(&study, &two, &["--threads", "2"]);
+    run_ok(&study, &sharded, &["--threads", "2", "--shard", "0/2"]);
+    run_ok(&study, &sharded, &["--threads", "1", "--shard", "1/2"]);
+    let o = wlppm(&["merge", s(&sharded), "--no-report"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let reference = results(&one);
+    assert_same_results(&reference, &results(&two), "2 threads");
+    assert_same_results(&reference, &results(&sharded), "2 shards merged");
+    // The tolerance is used: the outputs differ from the exact mode's.
+    let exact = tmp.path().join("exact");
+    run_ok(&smoke(), &exact, &["--threads", "2"]);
+    assert!(results(&exact)["summary.json"] != reference["summary.json"], "forces kept at 1e-3");
+}
