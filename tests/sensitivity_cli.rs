@@ -224,6 +224,24 @@ fn sensitivity_refusals_suggest_fixes_that_are_accepted() {
             "use confidence = 0.95",
             "[sensitivity]\ndesign = \"sobol\"\nsamples = 8\nconfidence = 0.95\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
         ),
+        (
+            "[sensitivity]\ndesign = \"sobol\"\nsamples = 8\ntarget_halfwidth = 0.1\nmax_samples = 12\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+            "sensitivity.max_samples",
+            "use max_samples = 128",
+            "[sensitivity]\ndesign = \"sobol\"\nsamples = 8\ntarget_halfwidth = 0.1\nmax_samples = 128\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+        ),
+        (
+            "[sensitivity]\ndesign = \"morris\"\ntarget_halfwidth = 0.1\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+            "sensitivity.target_halfwidth",
+            "use design = \"sobol\"",
+            "[sensitivity]\ndesign = \"sobol\"\nsamples = 8\ntarget_halfwidth = 0.1\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+        ),
+        (
+            "[sensitivity]\ndesign = \"sobol\"\nsamples = 8\ntarget_halfwidth = 0.1\ntarget_case = \"2\"\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+            "sensitivity.target_case",
+            "name one of 0, 3",
+            "[sensitivity]\ndesign = \"sobol\"\nsamples = 8\ntarget_halfwidth = 0.1\ntarget_case = \"3\"\n[[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.05\nmax = 0.08\n",
+        ),
     ];
     for (bad, field, fix, fixed) in cases {
         let dir = tempfile::tempdir().unwrap();
@@ -325,4 +343,53 @@ fn sobol_study_extended_with_resume_equals_a_fresh_run_of_the_larger_design() {
     assert!(
         csv.starts_with("output,case,factor,index,value,ci_low,ci_high,conf,units\n") && csv.contains(",ST_corrected,")
     );
+}
+
+/// `sensitivity.target_halfwidth` doubles N until the watched total indices are narrow enough:
+/// a target nobody can meet runs N = 8, then 16 (`max_samples`), says it was not reached, and
+/// ends with the same tables as a run at N = 16 from the start, the study copy recording
+/// N = 16; a target the indices meet at N = 16 stops there.
+#[test]
+fn target_halfwidth_doubles_the_design_until_met_or_capped() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = |n: usize, h: f64| {
+        format!(
+            "[sensitivity]\ndesign = \"sobol\"\nsamples = {n}   # start here\nseed = 3\nbootstrap = 40\n\
+             target_halfwidth = {h}\nmax_samples = 16\ntarget_top = 2\n\
+             outputs = [\"failure_rmst_passes\"]\ncases = [\"3\"]\n\
+             [[sensitivity.factors]]\npath = \"thickness.cov\"\nmin = 0.04\nmax = 0.1\n\
+             [[sensitivity.factors]]\npath = \"surface.initial_iri_mm_per_m\"\nmin = 2.0\nmax = 4.0\n"
+        )
+    };
+    let run = |s: &Path, out: &Path| {
+        let o = wlppm(&["run", s.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let grown = dir.path().join("grown");
+    let said = run(&study(dir.path(), &table(8, 1e-6)), &grown);
+    assert!(said.contains("doubling to N = 16"), "{said}");
+    assert!(said.contains("not reached at max_samples = 16"), "{said}");
+    let copy = std::fs::read_to_string(grown.join("study.toml")).unwrap();
+    assert!(copy.contains("samples = 16  # start here"), "{copy}");
+    let doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(grown.join("sensitivity.json")).unwrap()).unwrap();
+    assert_eq!(doc["target"]["samples"], 16);
+    assert_eq!(doc["target"]["met"], false);
+    assert_eq!(doc["target"]["ST_conf"].as_array().unwrap().len(), 2);
+    let fresh_dir = tempfile::tempdir().unwrap();
+    let fresh = fresh_dir.path().join("fresh");
+    run(&study(fresh_dir.path(), &table(16, 1e-6)), &fresh);
+    for f in
+        ["design.parquet", "point_summary.parquet", "sensitivity.parquet", "convergence.parquet", "sensitivity.json"]
+    {
+        assert!(std::fs::read(grown.join(f)).unwrap() == std::fs::read(fresh.join(f)).unwrap(), "{f} differs");
+    }
+    let met = dir.path().join("met");
+    let said = run(&study(dir.path(), &table(8, 0.99)), &met);
+    // At N = 8 the two half-widths are ≈ 3, at 16 ≈ 0.6: it stops at 16, met.
+    assert!(said.contains("doubling to N = 16") && said.contains("target reached at N = 16"), "{said}");
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(met.join("sensitivity.json")).unwrap()).unwrap();
+    assert_eq!((doc["target"]["samples"].as_u64(), doc["target"]["met"].as_bool()), (Some(16), Some(true)));
+    assert!(doc["target"]["ST_conf"].as_array().unwrap().iter().all(|h| h.as_f64().unwrap() <= 0.99));
 }

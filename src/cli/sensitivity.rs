@@ -205,14 +205,58 @@ pub fn run_if_sensitivity(args: &RunArgs, v: Verbosity) -> anyhow::Result<Option
             out.display()
         );
     }
+    // `sensitivity.target_halfwidth`: after each analysis, N doubles (the new points only run)
+    // until the watched half-widths are narrow enough (src/sensitivity/target.rs).
+    let (mut s, mut bytes, mut total, mut resume) = (s, bytes, total, args.resume);
+    loop {
+        match run_round(&s, &bytes, args, &out, &dir, (threads, shard, resume, total), &interrupt, &dest, v)? {
+            Round::Stopped(code) => return Ok(Some(code)),
+            Round::Failed => return Ok(Some(EXIT_ERROR)),
+            Round::Done if shard.is_some() => break,
+            Round::Done => {}
+        }
+        let Some(next) = extension(&s, &dir, v)? else { break };
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let text = wlppm::sensitivity::target::with_samples(&text, &args.study, next)?;
+        s = sens::load(&text, &args.study)?;
+        bytes = text.into_bytes();
+        total = s.plans.iter().map(|p| wlppm::study::run::shard_realizations(p, None)).sum();
+        resume = true;
+    }
+    dest.commit()?;
+    if shard.is_some() && v != Verbosity::Quiet {
+        eprintln!("shard done; when every shard has finished, run `wlppm merge {}`", out.display());
+    }
+    Ok(Some(EXIT_OK))
+}
+
+enum Round {
+    Done,
+    Failed,
+    Stopped(i32),
+}
+
+/// One run of every point of `s` into `dir` and its analysis (`wlppm run` of a sensitivity
+/// study; several with `sensitivity.target_halfwidth`).
+#[allow(clippy::too_many_arguments)]
+fn run_round(
+    s: &SensitivityStudy,
+    bytes: &[u8],
+    args: &RunArgs,
+    out: &Path,
+    dir: &Path,
+    (threads, shard, resume, total): (Option<usize>, Option<wlppm::store::Shard>, bool, u64),
+    interrupt: &super::interrupt::Interrupt,
+    dest: &SensitivityDestination,
+    v: Verbosity,
+) -> anyhow::Result<Round> {
     let bar = Progress::new(&s.name, total, v);
     let t0 = Instant::now();
-    wlppm::store::write_atomic(&dir.join(study_copy_name(&args.study)), &bytes)?;
+    wlppm::store::write_atomic(&dir.join(study_copy_name(&args.study)), bytes)?;
     let finished = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let announcer = (v != Verbosity::Quiet).then(|| interrupt.announce(&s.name, finished.clone()));
-    let report = sens::run(&s, &dir, threads, shard, args.resume, Some(interrupt.any.clone()), &|n, reused| {
-        bar.on_group(n, reused)
-    });
+    let report =
+        sens::run(s, dir, threads, shard, resume, Some(interrupt.any.clone()), &|n, reused| bar.on_group(n, reused));
     finished.store(true, std::sync::atomic::Ordering::SeqCst);
     if let Some(a) = announcer {
         let _ = a.join();
@@ -231,9 +275,9 @@ pub fn run_if_sensitivity(args: &RunArgs, v: Verbosity) -> anyhow::Result<Option
             "{}: {} after {done} of {total} realizations ({wall:.1} s); the finished ones are kept{kept}. Resume with: {}",
             s.name,
             interrupt.name(),
-            super::study::resume_command(args, &out)
+            super::study::resume_command(args, out)
         );
-        return Ok(Some(interrupt.exit_code()));
+        return Ok(Round::Stopped(interrupt.exit_code()));
     }
     let failed: Vec<&(String, String)> = report.runs.iter().flat_map(|r| r.failed.iter()).collect();
     let computed: u64 = report.runs.iter().map(|r| r.realizations_run).sum();
@@ -255,11 +299,48 @@ pub fn run_if_sensitivity(args: &RunArgs, v: Verbosity) -> anyhow::Result<Option
         eprintln!("error: realization {id} failed: {msg}");
     }
     print_warnings(&report.warnings, v);
-    dest.commit()?;
-    if shard.is_some() && v != Verbosity::Quiet {
-        eprintln!("shard done; when every shard has finished, run `wlppm merge {}`", out.display());
+    if !failed.is_empty() {
+        dest.commit()?;
+        return Ok(Round::Failed);
     }
-    Ok(Some(if failed.is_empty() { EXIT_OK } else { EXIT_ERROR }))
+    Ok(Round::Done)
+}
+
+/// The N a `sensitivity.target_halfwidth` study runs next: `None` once the watched indices are
+/// narrow enough, the study is sharded, or `max_samples` is reached (then a warning says so).
+fn extension(s: &SensitivityStudy, dir: &Path, v: Verbosity) -> anyhow::Result<Option<usize>> {
+    use wlppm::sensitivity::target;
+    let Some(h) = s.spec.target_halfwidth else { return Ok(None) };
+    let (output, case) = target::watched(&s.spec, &s.plans[0].base.criteria.reference_case);
+    let top = s.spec.target_top.unwrap_or(target::DEFAULT_TOP);
+    let n = s.spec.samples.unwrap_or(0);
+    let status = target::status_in(dir, &output, &case, top, h)?;
+    let line = status
+        .as_ref()
+        .map_or_else(|| format!("{output} in case {case} has no Sobol' indices"), |st| st.describe(h, &output, &case));
+    if status.as_ref().is_some_and(|st| st.met) {
+        if v != Verbosity::Quiet {
+            eprintln!("{}: target reached at N = {n}: {line}", s.name);
+        }
+        return Ok(None);
+    }
+    match target::next_samples(&s.spec) {
+        Some(next) => {
+            if v != Verbosity::Quiet {
+                eprintln!("{}: at N = {n}, {line}; doubling to N = {next} (only the new points run)", s.name);
+            }
+            Ok(Some(next))
+        }
+        None => {
+            if v != Verbosity::Quiet {
+                eprintln!(
+                    "warning: {}: sensitivity.target_halfwidth not reached at max_samples = {n}: {line}; raise max_samples and run with --resume",
+                    s.name
+                );
+            }
+            Ok(None)
+        }
+    }
 }
 
 /// `wlppm merge` of a sensitivity results directory.

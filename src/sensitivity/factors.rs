@@ -140,6 +140,24 @@ pub struct SensitivitySpec {
     /// (`rut_p95_mm@N`, `fatigue_p95@N`), read from each realization's `series` rows.
     #[serde(default)]
     pub at_passes: Vec<f64>,
+    /// Sobol': a run doubles `samples` (reusing every computed point) until the
+    /// [`Self::target_top`] largest total indices of [`Self::target_output`] in
+    /// [`Self::target_case`] have interval half-widths at most this ([`super::target`]).
+    #[serde(default)]
+    pub target_halfwidth: Option<f64>,
+    /// The output whose indices `target_halfwidth` watches (default: the first of `outputs`).
+    #[serde(default)]
+    pub target_output: Option<String>,
+    /// The case whose indices `target_halfwidth` watches (default: `criteria.reference_case`).
+    #[serde(default)]
+    pub target_case: Option<String>,
+    /// How many of the largest total indices must be narrow enough (default 3).
+    #[serde(default)]
+    pub target_top: Option<usize>,
+    /// The largest N `target_halfwidth` may double to (default 16 × samples, at most
+    /// [`super::design::SOBOL_MAX_N`]).
+    #[serde(default)]
+    pub max_samples: Option<usize>,
 }
 
 /// A factor's distribution (or level list) over its range.
@@ -358,13 +376,14 @@ pub fn typed_number(x: f64, kind: FieldKind) -> toml::Value {
     }
 }
 
-struct Checks<'a> {
+/// The problems found in `[sensitivity]`, reported together.
+pub(super) struct Checks<'a> {
     src: &'a str,
     errs: Vec<Error>,
 }
 
 impl Checks<'_> {
-    fn bad(&mut self, field: impl Into<String>, problem: impl Into<String>, fix: Option<String>) {
+    pub(super) fn bad(&mut self, field: impl Into<String>, problem: impl Into<String>, fix: Option<String>) {
         self.errs.push(Error::Input {
             source_name: self.src.to_owned(),
             field: field.into(),
@@ -516,6 +535,7 @@ pub fn parse_sensitivity(table: &toml::Value, tree: &Tree, src: &str) -> Result<
             );
         }
     }
+    super::target::check_spec(&mut c, &spec, sobol);
     if spec.bootstrap.is_some_and(|b| b < 10) {
         c.bad("sensitivity.bootstrap", "must be ≥ 10 resamples", Some("use 1000".into()));
     }

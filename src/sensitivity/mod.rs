@@ -28,4 +28,5 @@ pub mod report;
 pub mod sobol;
 pub mod study;
 pub mod tables;
+pub mod target;
 pub mod variance;

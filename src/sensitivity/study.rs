@@ -149,6 +149,7 @@ pub fn load_tree(mut tree: spec::Tree, path: &Path, hash: u64) -> Result<Sensiti
             Some("keep one [[subgrade_laws]] and one [[fleets]] entry; vary them with factors (e.g. subgrade_laws[*].l2_with_paper_l1)"),
         ));
     }
+    check_cases(&spec_, &base, path)?;
     let needs_passes = set_curves(&mut tree, &spec_, path)?;
     let design_seed = spec_.seed.unwrap_or(base.seed);
     let k = factors.len();
@@ -422,6 +423,49 @@ fn expand(
         tree,
         needs_passes,
     })
+}
+
+/// `sensitivity.target_halfwidth`: the watched indices of this analysis (sensitivity.json's
+/// `target`), with a warning when they are not yet narrow enough.
+fn target_status(s: &SensitivityStudy, a: &mut analysis::Analysis) -> serde_json::Value {
+    let Some(h) = s.spec.target_halfwidth else { return serde_json::Value::Null };
+    let (output, case) = super::target::watched(&s.spec, &s.plans[0].base.criteria.reference_case);
+    let top = s.spec.target_top.unwrap_or(super::target::DEFAULT_TOP);
+    let n = s.spec.samples.unwrap_or(0);
+    let doc = serde_json::json!({ "results": a.results });
+    let Some(st) = super::target::status(&doc, &output, &case, top, h) else {
+        a.warnings
+            .push(format!("sensitivity.target_halfwidth: {output} in case {case} has no Sobol' indices at N = {n}"));
+        return serde_json::json!({"halfwidth": h, "output": output, "case": case, "samples": n, "met": false});
+    };
+    if !st.met {
+        a.warnings.push(format!("sensitivity.target_halfwidth at N = {n}: {}", st.describe(h, &output, &case)));
+    }
+    let num = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+    serde_json::json!({
+        "halfwidth": h, "output": output, "case": case, "samples": n, "met": st.met, "indices": st.which,
+        "names": st.top.iter().map(|w| w.name.clone()).collect::<Vec<_>>(),
+        "ST": st.top.iter().map(|w| num(w.st)).collect::<Vec<_>>(),
+        "ST_conf": st.top.iter().map(|w| num(w.halfwidth)).collect::<Vec<_>>(),
+    })
+}
+
+/// `sensitivity.cases` and `sensitivity.target_case` must name cases the study runs.
+fn check_cases(s: &SensitivitySpec, base: &StudyPlan, path: &Path) -> Result<()> {
+    let run: Vec<&str> = base.cases.iter().map(|c| c.name.as_str()).collect();
+    let named = s.cases.iter().flatten().enumerate().map(|(i, c)| (format!("sensitivity.cases[{i}]"), c));
+    for (field, case) in named.chain(s.target_case.iter().map(|c| ("sensitivity.target_case".to_owned(), c))) {
+        if !run.contains(&case.as_str()) {
+            let fix = format!("name one of {}", run.join(", "));
+            return Err(Error::input(
+                src(path),
+                field,
+                format!("case {case:?} is not run by the study (cases.run: {})", run.join(", ")),
+                Some(&fix),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// How far a sensitivity study's realizations run: `output.curves = "to-outputs"` (written into
@@ -886,7 +930,8 @@ pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<Vec<String>> {
     }
     let level = s.spec.confidence.unwrap_or(factors::DEFAULT_CONFIDENCE);
     let boot = Bootstrap { resamples: s.spec.bootstrap.unwrap_or(1000), level, seed: 0 };
-    let a = analysis::analyse(s, &series, boot);
+    let mut a = analysis::analyse(s, &series, boot);
+    let target = target_status(s, &mut a);
     store::write_whole(out, &design_rows, &meta)?;
     store::write_whole(out, &summary_rows, &meta)?;
     store::write_whole(out, &a.rows, &meta)?;
@@ -903,6 +948,7 @@ pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<Vec<String>> {
         "factors": s.factors.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
         "names": columns,
         "results": a.results,
+        "target": target,
         "warnings": a.warnings,
     });
     let text =
