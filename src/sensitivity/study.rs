@@ -468,9 +468,9 @@ fn check_cases(s: &SensitivitySpec, base: &StudyPlan, path: &Path) -> Result<()>
     Ok(())
 }
 
-/// How far a sensitivity study's realizations run: `output.curves = "to-outputs"` (written into
-/// the points' study files, so each point's `study.json` says so) unless the file sets it or an
-/// output is an end-of-run value ([`qoi::END_OF_RUN`]), which needs the horizon. Returns the
+/// How far a sensitivity study's realizations run, written into the points' study files (so each
+/// point's `study.json` says so) unless the file sets it: `output.curves = "to-outputs"`, or
+/// `"to-horizon"` when an output is an end-of-run value ([`qoi::END_OF_RUN`]). Returns the
 /// pass count every history must reach for `at_passes`.
 fn set_curves(tree: &mut spec::Tree, s: &SensitivitySpec, path: &Path) -> Result<f64> {
     let mut end = qoi::end_of_run(s.outputs.as_deref());
@@ -493,10 +493,11 @@ fn set_curves(tree: &mut spec::Tree, s: &SensitivitySpec, path: &Path) -> Result
                 Some("use their values at stated pass counts (sensitivity.at_passes, e.g. rut_p95_mm@1500000) instead, or set output.curves = \"to-horizon\""),
             ));
         }
-        None if end.is_empty() => {
+        None => {
             let output = tree.entry("output").or_insert_with(|| toml::Value::Table(Default::default()));
+            let mode = if end.is_empty() { "to-outputs" } else { "to-horizon" };
             if let Some(t) = output.as_table_mut() {
-                t.insert("curves".into(), toml::Value::String("to-outputs".into()));
+                t.insert("curves".into(), toml::Value::String(mode.into()));
             }
         }
         _ => {}

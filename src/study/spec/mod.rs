@@ -511,16 +511,16 @@ pub struct OutputSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CurveOutput {
-    /// Every realization to the horizon: full histories and curves (the default of a run study,
-    /// and wlppm's behaviour before the option).
-    #[default]
+    /// Every realization to the horizon: full histories and curves (wlppm's behaviour before
+    /// the option; what a study asking for end-of-run values gets).
     ToHorizon,
     /// A realization ends after the first increment at which its critical and failure lives,
     /// the pass count of the reference case's failure in its replicate (for SE) and the
     /// study's pass counts (snapshots, sensitivity `at_passes`) are known: the same lives,
     /// PLRF, SE and values at pass counts, bit for bit, for less work. Its history (and the
-    /// curves' bands) end there, and its end-of-run columns are null (the default of a
-    /// sensitivity study whose outputs are not end-of-run values).
+    /// curves' bands) end there, and its end-of-run columns are null. The default: a study
+    /// that wants full curves or end-of-run values says `to-horizon`.
+    #[default]
     ToOutputs,
 }
 
