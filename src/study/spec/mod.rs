@@ -501,8 +501,9 @@ pub struct OutputSpec {
     /// Which realizations' per-increment histories and sub-section thickness rows a study run
     /// writes (`histories` and `thickness` tables).
     pub histories: HistoryOutput,
-    /// How far each realization runs (`output.curves`).
-    pub curves: CurveOutput,
+    /// How far each realization runs (`output.curves`; unset: `to-outputs`, or `to-horizon` for
+    /// a study with `[[targets]]`, whose quantities may be values at the horizon).
+    pub curves: Option<CurveOutput>,
 }
 
 /// `output.curves`: whether every realization runs to the horizon, or each ends once the
@@ -848,6 +849,20 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
 mod tests {
     use super::*;
     use toml::Value as V;
+
+    /// `output.curves` unset: a plain study ends its realizations once their outputs are known,
+    /// a study with `[[targets]]` (whose quantities may be horizon values) runs to the horizon;
+    /// set, it is what the file says.
+    #[test]
+    fn curves_default_to_outputs_but_a_study_with_targets_runs_to_the_horizon() {
+        let smoke = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/smoke.toml")).unwrap();
+        let target = "\n[[targets]]\nname = \"t\"\nquantity = \"failure_passes\"\ncase = \"3\"\nl2 = 3.5\nobserved = 1.0e5\ndiscrepancy_sd = 1.0e4\n";
+        let set = smoke.replace("[output]\n", "[output]\ncurves = \"to-outputs\"\n");
+        let curves = |text: &str| from_text(text, Path::new("s.toml")).unwrap().curves;
+        assert_eq!(curves(&smoke), CurveOutput::ToOutputs);
+        assert_eq!(curves(&format!("{smoke}{target}")), CurveOutput::ToHorizon);
+        assert_eq!(curves(&format!("{set}{target}")), CurveOutput::ToOutputs);
+    }
 
     /// A value of every field (`all`) or of the required ones only.
     fn example(ty: &Ty, all: bool) -> V {

@@ -962,7 +962,11 @@ pub(super) fn validate_with(
         numerics: nu,
         output_dir: f.output.dir.clone().unwrap_or_else(|| PathBuf::from("results").join(&f.study.name)),
         histories: f.output.histories,
-        curves: f.output.curves,
+        curves: f.output.curves.unwrap_or(if f.targets.is_empty() {
+            CurveOutput::ToOutputs
+        } else {
+            CurveOutput::ToHorizon
+        }),
         needs_passes: 0.0,
         file_hash: 0,
         source: path.to_path_buf(),
