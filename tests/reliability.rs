@@ -819,25 +819,36 @@ fn measured_profile_and_thickness_are_shared_by_every_replicate() {
         let expect = if t.x_m < 15.0 { 0.060 } else { 0.200 };
         assert!((t.level_thickness_m - expect).abs() < 1e-12, "{t:?}");
     }
-    assert!(of(&hist, "2", 0).len() > 10);
-    assert_eq!(
-        of(&hist, "2", 0),
-        of(&hist, "2", 1),
-        "case 2 (smooth, measured thickness) is the same in every replicate"
-    );
-    assert_eq!(of(&hist, "2", 0), of(&hist, "2", 2));
+    // Identical inputs give identical histories as far as both ran: with the default
+    // `output.curves = "to-outputs"` replicate 0 runs on to its snapshots, the others end once
+    // their lives are known.
+    let common = |a: Vec<(u64, u64)>, b: Vec<(u64, u64)>| {
+        let n = a.len().min(b.len());
+        assert!(n > 5, "{} and {} rows", a.len(), b.len());
+        (a[..n].to_vec(), b[..n].to_vec())
+    };
+    let (a, b) = common(of(&hist, "2", 0), of(&hist, "2", 1));
+    assert_eq!(a, b, "case 2 (smooth, measured thickness) is the same in every replicate");
+    let (a, b) = common(of(&hist, "2", 1), of(&hist, "2", 2));
+    assert_eq!(a, b);
+    let lives = |rep: u32| -> Vec<(Option<u64>, Option<u64>)> {
+        rows.iter()
+            .filter(|r| r.case == "2" && r.replicate == rep)
+            .map(|r| (r.critical_passes.map(f64::to_bits), r.failure_passes.map(f64::to_bits)))
+            .collect()
+    };
+    assert_eq!(lives(0), lives(1), "and so are its lives");
+    assert_eq!(lives(0), lives(2));
     assert_ne!(of(&hist, "3", 0), of(&hist, "3", 1), "case 3 has each replicate's random road");
 
     // Measured road, random thickness.
     let (rows, _, hist) =
         run("road", smoke_text.replacen("initial_iri_mm_per_m = 3.0 ", "profile_file = \"road.csv\" ", 1));
     assert!(rows.iter().all(|r| r.is_ok()));
-    assert_eq!(
-        of(&hist, "1", 0),
-        of(&hist, "1", 1),
-        "case 1 (measured road, uniform thickness) is the same in every replicate"
-    );
-    assert_eq!(of(&hist, "1", 0), of(&hist, "1", 2));
+    let (a, b) = common(of(&hist, "1", 0), of(&hist, "1", 1));
+    assert_eq!(a, b, "case 1 (measured road, uniform thickness) is the same in every replicate");
+    let (a, b) = common(of(&hist, "1", 1), of(&hist, "1", 2));
+    assert_eq!(a, b);
     assert_ne!(of(&hist, "3", 0), of(&hist, "3", 1), "case 3 has each replicate's random thickness");
     let flat = of(&hist, "0", 0);
     assert_ne!(of(&hist, "1", 0), flat, "the measured road loads differently from the smooth one");
