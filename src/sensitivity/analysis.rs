@@ -33,7 +33,7 @@ pub struct Series {
 }
 
 /// How many values of a series are known, censored or missing, and how many points are usable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Counts {
     /// Point × replicate values.
     pub values: usize,
@@ -45,6 +45,9 @@ pub struct Counts {
     pub points: usize,
     /// Points known at every replicate.
     pub usable: usize,
+    /// The lowest and highest pass count the censored values are censored at (those that keep
+    /// one: lives and restricted lives; a PLRF or SE keeps none), `None` when none does.
+    pub censored_at: Option<(f64, f64)>,
 }
 
 impl Counts {
@@ -57,6 +60,11 @@ impl Counts {
             missing: all.filter(|o| matches!(o, Obs::Missing)).count(),
             points: per_point.len(),
             usable: per_point.iter().filter(|v| !v.is_empty() && v.iter().all(|o| o.value().is_some())).count(),
+            censored_at: per_point.iter().flatten().fold(None, |range, o| match (o, range) {
+                (Obs::Censored(n), None) if n.is_finite() => Some((*n, *n)),
+                (Obs::Censored(n), Some((lo, hi))) if n.is_finite() => Some((n.min(lo), n.max(hi))),
+                _ => range,
+            }),
         }
     }
 }
@@ -412,7 +420,10 @@ mod tests {
         ];
         assert_eq!(point_replicates(&per_point), vec![Some(vec![1.0, 3.0]), None, None]);
         let c = Counts::of(&per_point);
-        assert_eq!(c, Counts { values: 6, censored: 1, missing: 1, points: 3, usable: 1 });
+        assert_eq!(
+            c,
+            Counts { values: 6, censored: 1, missing: 1, points: 3, usable: 1, censored_at: Some((1.5e6, 1.5e6)) }
+        );
     }
 
     #[test]

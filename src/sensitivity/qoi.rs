@@ -13,14 +13,17 @@
 //! Two outputs are defined whatever the censoring, up to a pass count τ every realization
 //! reached:
 //!
-//! * the **restricted life** `min(N, τ)` with τ = `traffic.horizon_passes`: its mean over the
-//!   replicates is the restricted mean survival time up to τ (Royston & Parmar 2013, BMC Med.
-//!   Res. Methodol. 13:152; with every censoring count ≥ τ the Kaplan–Meier area up to τ is this
-//!   plain mean);
+//! * the **restricted life** `min(N, τ)` with τ the censoring bound — `traffic.max_horizon_passes`
+//!   when the horizon extends on demand (every realization then either reaches its lives or runs
+//!   to it), else `traffic.horizon_passes`: its mean over the replicates is the restricted mean
+//!   survival time up to τ (Royston & Parmar 2013, BMC Med. Res. Methodol. 13:152; with every
+//!   censoring count ≥ τ the Kaplan–Meier area up to τ is this plain mean);
 //! * the **failure indicator** `1{N ≤ n}`: its mean is the probability of failure by n passes
-//!   (the Kaplan–Meier estimate, again, when every realization reached n).
+//!   (the Kaplan–Meier estimate, again, when every realization reached n). `p_critical` and
+//!   `p_failure` take n = `traffic.horizon_passes`, with or without an extension (the design
+//!   horizon; `sensitivity.at_passes` adds other counts).
 //!
-//! A realization that stopped before τ without the life is censored for these too.
+//! A realization that stopped before τ (or n) without the life is censored for these too.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -67,12 +70,12 @@ pub const QOIS: &[(&str, &str, &str)] = &[
     (
         "critical_rmst_passes",
         "passes",
-        "restricted critical life min(N, horizon): its mean is the restricted mean life up to the horizon",
+        "restricted critical life min(N, τ), τ = traffic.max_horizon_passes if set, else the horizon: its mean is the restricted mean life up to τ",
     ),
     (
         "failure_rmst_passes",
         "passes",
-        "restricted failure life min(N, horizon): its mean is the restricted mean life up to the horizon",
+        "restricted failure life min(N, τ), τ = traffic.max_horizon_passes if set, else the horizon: its mean is the restricted mean life up to τ",
     ),
     ("p_critical", "", "1 if critical by the horizon, else 0 (its mean is the probability)"),
     ("p_failure", "", "1 if failed by the horizon, else 0 (its mean is the probability of failure)"),
@@ -175,6 +178,7 @@ pub fn point_values_of_law(plan: &StudyPlan, dir: &Path, at_passes: &[f64], law:
     let of_law = |l2: f64| law.is_none_or(|l| l.to_bits() == l2.to_bits());
     let reps = plan.replicates as usize;
     let horizon = plan.base.traffic.horizon_passes;
+    let tau = plan.base.traffic.censoring_passes();
     let criteria = &plan.base.criteria;
     let mut out: PointValues = BTreeMap::new();
     let mut ok_of: BTreeMap<(String, u32), bool> = BTreeMap::new();
@@ -192,8 +196,8 @@ pub fn point_values_of_law(plan: &StudyPlan, dir: &Path, at_passes: &[f64], law:
             let known = |x: Option<f64>| x.filter(|_| ok).map_or(Obs::Missing, Obs::Value);
             slot(case, "critical_passes", r, life(ok, row.critical_passes, reached));
             slot(case, "failure_passes", r, life(ok, row.failure_passes, reached));
-            slot(case, "critical_rmst_passes", r, restricted(ok, row.critical_passes, reached, horizon));
-            slot(case, "failure_rmst_passes", r, restricted(ok, row.failure_passes, reached, horizon));
+            slot(case, "critical_rmst_passes", r, restricted(ok, row.critical_passes, reached, tau));
+            slot(case, "failure_rmst_passes", r, restricted(ok, row.failure_passes, reached, tau));
             slot(case, "p_critical", r, by(ok, row.critical_passes, reached, horizon));
             slot(case, "p_failure", r, by(ok, row.failure_passes, reached, horizon));
             let fat = row.failure_mode.as_deref().map_or(0.0, |m| if m == "fatigue" { 1.0 } else { 0.0 });

@@ -422,8 +422,14 @@ fn convergence_svg(title: &str, lines: &[Line]) -> String {
 fn count_line(a: &Analysis, case: &str, output: &str, replicates: u32) -> String {
     let Some(c) = a.counts.get(&(case.to_owned(), output.to_owned())) else { return String::new() };
     let pct = |n: usize| if c.values > 0 { 100.0 * n as f64 / c.values as f64 } else { 0.0 };
+    // The pass counts the censored values are censored at (where they keep one).
+    let at = match c.censored_at {
+        Some((lo, hi)) if lo == hi => format!(" at {} passes", g(lo)),
+        Some((lo, hi)) => format!(" at {} … {} passes", g(lo), g(hi)),
+        None => String::new(),
+    };
     format!(
-        "Values: {} ({} points × {replicates} replicates): **{} censored** ({:.0} %), {} missing; {} of {} points known at every replicate (the points the indices use).",
+        "Values: {} ({} points × {replicates} replicates): **{} censored**{at} ({:.0} %), {} missing; {} of {} points known at every replicate (the points the indices use).",
         c.values,
         c.points,
         c.censored,
@@ -453,6 +459,10 @@ pub fn write(s: &SensitivityStudy, out: &Path, a: &Analysis, summary: &[PointSum
         s.design_seed
     );
     let _ = writeln!(md, "A point's value is the mean over all its replicates; a point where an output is censored (a life not reached by the pass count its realization ran to, or a PLRF/SE that needs one) or missing at some replicate is left out of that output's indices, never averaged over the other replicates. Lives are also given as restricted lives min(N, horizon) — their mean is the restricted mean life — and as the probabilities p_critical, p_failure of reaching them by the horizon, which no censoring affects. Intervals: {pct} bootstrap, the design's units (trajectories, base rows, points) and the replicates resampled together (Owen's pigeonhole bootstrap).\n");
+    let traffic = &s.plans[0].base.traffic;
+    if let Some(max) = traffic.max_horizon_passes {
+        let _ = writeln!(md, "The horizon extends on demand (traffic.max_horizon_passes): a realization whose critical or failure life is not reached by the horizon, {} passes, runs on until both are, or to {} passes. Lives are therefore censored at {} passes (or where the model-validity stop ended a run), the restricted lives are min(N, {}) — restricted at the extended horizon — and p_critical, p_failure and the values at the end of the run stay those at the horizon, {} passes.\n", g(traffic.horizon_passes), g(max), g(max), g(max), g(traffic.horizon_passes));
+    }
     match &s.layout {
         Layout::Morris(d) => {
             let _ = writeln!(md, "Morris: r = {} trajectories on p = {} levels (every step Δ = {}). μ* is the mean |output change| when a factor moves across its whole range; σ large against μ* means interactions or non-linearity.\n", d.r, d.p, g(d.delta));

@@ -93,10 +93,24 @@ pub enum Increments {
 pub struct Traffic {
     /// Passes of the whole fleet per year, spread evenly over the months (default 75 000).
     pub passes_per_year: f64,
-    /// Cumulative passes at which the simulation stops.
+    /// Cumulative passes at which the simulation stops (the horizon every value "at the end of
+    /// the run" is read at).
     pub horizon_passes: f64,
     /// Increment definition.
     pub increments: Increments,
+    /// The horizon extended on demand: a run whose critical or failure life is not reached at
+    /// `horizon_passes` goes on, increment by increment, until both are (or the model-validity
+    /// stop, or this many passes). `None`: every run ends at the horizon.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_horizon_passes: Option<f64>,
+}
+
+impl Traffic {
+    /// The pass count a life not reached is censored at: the extended horizon when there is
+    /// one, else the horizon.
+    pub fn censoring_passes(&self) -> f64 {
+        self.max_horizon_passes.unwrap_or(self.horizon_passes)
+    }
 }
 
 pub use crate::response::influence::ViscousMethod;
@@ -206,6 +220,13 @@ pub fn validate(config: &InstanceConfig, inputs: &InstanceInputs) -> Result<()> 
         "traffic.horizon_passes",
         format!("must be > 0, got {}", t.horizon_passes),
     );
+    if let Some(m) = t.max_horizon_passes {
+        need(
+            m.is_finite() && m >= t.horizon_passes,
+            "traffic.max_horizon_passes",
+            format!("must be ≥ traffic.horizon_passes = {}, got {m}", t.horizon_passes),
+        );
+    }
     match t.increments {
         Increments::Months(m) => need(m > 0, "traffic.increment_months", "must be ≥ 1".into()),
         Increments::Count(n) => need(n > 0, "traffic.increments", "must be ≥ 1".into()),

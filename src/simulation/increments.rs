@@ -8,17 +8,27 @@ use crate::materials::Asphalt;
 
 use super::config::{Increments, InstanceConfig, Traffic};
 
-/// How the horizon is cut into increments.
+/// How the horizon is cut into increments, and how a horizon extended on demand
+/// ([`Traffic::max_horizon_passes`]) goes on past it.
+///
+/// Increments 1 … `count` are those of the horizon (the last cut there). An extension continues
+/// from the horizon with full increments, the last cut at the extended horizon, so its months
+/// keep the calendar (Eq 1) and ageing clock of the run: a run extended from a horizon that is a
+/// whole number of increments has the increments of a run whose horizon is the extended one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct IncrementPlan {
     /// Number of increments to the horizon.
     pub(super) count: u32,
-    /// Passes of a full increment (the last may carry fewer).
+    /// Number of increments to the extended horizon (`count` without an extension).
+    pub(super) extended_count: u32,
+    /// Passes of a full increment (the last before a horizon may carry fewer).
     pub(super) passes_per_increment: f64,
     /// Months of traffic per pass (12 / passes per year).
     pub(super) months_per_pass: f64,
     /// The horizon (passes).
     pub(super) horizon_passes: f64,
+    /// The extended horizon (passes; the horizon without an extension).
+    pub(super) max_horizon_passes: f64,
 }
 
 impl IncrementPlan {
@@ -32,17 +42,22 @@ impl IncrementPlan {
             }
             Increments::Count(c) => (c, traffic.horizon_passes / f64::from(c)),
         };
+        let max_horizon_passes = traffic.censoring_passes();
+        let beyond = ((max_horizon_passes - traffic.horizon_passes) / passes_per_increment - 1e-9).ceil().max(0.0);
         IncrementPlan {
             count,
+            extended_count: count + beyond as u32,
             passes_per_increment,
             months_per_pass: 12.0 / traffic.passes_per_year,
             horizon_passes: traffic.horizon_passes,
+            max_horizon_passes,
         }
     }
 
-    /// The passes of the increment that starts after `passes_done`.
-    pub(super) fn passes_after(&self, passes_done: f64) -> f64 {
-        self.passes_per_increment.min(self.horizon_passes - passes_done).max(0.0)
+    /// The passes of increment `k` (1-based), which starts after `passes_done`.
+    pub(super) fn passes_of(&self, k: u32, passes_done: f64) -> f64 {
+        let end = if k <= self.count { self.horizon_passes } else { self.max_horizon_passes };
+        self.passes_per_increment.min(end - passes_done).max(0.0)
     }
 }
 
@@ -118,6 +133,45 @@ mod tests {
     use crate::simulation::tests::config;
     use crate::vehicle::LoadMode;
     use std::f64::consts::PI;
+
+    /// The passes of every increment of `plan`, in order.
+    fn increments_of(plan: &IncrementPlan) -> Vec<f64> {
+        let mut done = 0.0;
+        (1..=plan.extended_count)
+            .map(|k| {
+                let p = plan.passes_of(k, done);
+                done += p;
+                p
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_extended_horizon_goes_on_with_full_increments_from_the_horizon() {
+        let traffic = |horizon: f64, max: Option<f64>, increments| Traffic {
+            passes_per_year: 12_000.0,
+            horizon_passes: horizon,
+            increments,
+            max_horizon_passes: max,
+        };
+        // 1 000 passes a month; horizon 2 500 cut in the third month, then on to 5 200.
+        let plan = IncrementPlan::of(&traffic(2_500.0, Some(5_200.0), Increments::Months(1)));
+        assert_eq!((plan.count, plan.extended_count), (3, 6));
+        assert_eq!(increments_of(&plan), [1e3, 1e3, 500.0, 1e3, 1e3, 700.0]);
+        // No extension, or one to the horizon itself: the horizon's increments.
+        for max in [None, Some(2_500.0)] {
+            let plan = IncrementPlan::of(&traffic(2_500.0, max, Increments::Months(1)));
+            assert_eq!((plan.count, plan.extended_count), (3, 3));
+            assert_eq!(increments_of(&plan), [1e3, 1e3, 500.0]);
+        }
+        // A horizon of whole increments: the increments of the run whose horizon is the extended one.
+        let extended = IncrementPlan::of(&traffic(3_000.0, Some(5_000.0), Increments::Months(1)));
+        let longer = IncrementPlan::of(&traffic(5_000.0, None, Increments::Months(1)));
+        assert_eq!(increments_of(&extended), increments_of(&longer));
+        // Equal increments: the extension keeps their length (horizon / count).
+        let plan = IncrementPlan::of(&traffic(1_000.0, Some(1_650.0), Increments::Count(4)));
+        assert_eq!(increments_of(&plan), [250.0, 250.0, 250.0, 250.0, 250.0, 250.0, 150.0]);
+    }
 
     #[test]
     fn slices_average_months_and_merge_without_ageing() {

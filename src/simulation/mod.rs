@@ -182,7 +182,8 @@ impl<'a> Setup<'a> {
     }
 }
 
-/// Runs one WLPPM instance to the horizon.
+/// Runs one WLPPM instance to the horizon (and, with an extended horizon, on until its lives
+/// are known: [`Traffic::max_horizon_passes`]).
 pub fn run_instance(
     config: &InstanceConfig,
     inputs: &InstanceInputs,
@@ -191,9 +192,15 @@ pub fn run_instance(
     run_instance_until(config, inputs, influences, None)
 }
 
-/// Runs one WLPPM instance to the horizon (`needs` = `None`) or until the first increment after
-/// which everything in `needs` is known and every snapshot taken ([`Needs`]): its history then
-/// ends there, a prefix of the run to the horizon, bit for bit.
+/// Runs one WLPPM instance to the horizon (`needs` = `None`, or needs with
+/// [`Needs::before_horizon`] false) or until the first increment after which everything in
+/// `needs` is known and every snapshot taken ([`Needs`]): its history then ends there, a prefix
+/// of the run to the horizon, bit for bit.
+///
+/// With an extended horizon ([`Traffic::max_horizon_passes`]) a run whose needs (without
+/// `needs`: its critical and failure lives) are not met at the horizon goes on, increment by
+/// increment, until they are, the model-validity stop fires or the extended horizon is reached.
+/// Its rows up to the horizon are those of the run without the extension, bit for bit.
 pub fn run_instance_until(
     config: &InstanceConfig,
     inputs: &InstanceInputs,
@@ -224,9 +231,11 @@ pub fn run_instance_until(
     )?;
     let plan = IncrementPlan::of(&config.traffic);
     let (mut warnings, mut repeatability) = (Vec::new(), None);
-    let (mut passes_done, mut stopped, mut to_horizon) = (0.0, false, true);
-    for k in 1..=plan.count {
-        let passes = plan.passes_after(passes_done);
+    let (mut passes_done, mut stopped, mut last) = (0.0, false, 0);
+    let early = needs.filter(|n| n.before_horizon);
+    let extension = needs.copied().unwrap_or(Needs::past_horizon(0.0));
+    for k in 1..=plan.extended_count {
+        let passes = plan.passes_of(k, passes_done);
         let (t0, t1) = (passes_done * plan.months_per_pass, (passes_done + passes) * plan.months_per_pass);
         responses.start(&setup, &state.mod_level);
         let mut liftoffs = 0u64;
@@ -270,11 +279,18 @@ pub fn run_instance_until(
         let air = config.climate.mean_air_temperature_between(t0, t1);
         let row = records.push(k, passes_done, years, air, &state, liftoffs)?;
         stopped = stopped || config.criteria.stops(row);
-        if let Some(needs) = needs.filter(|_| k < plan.count && records.snapshots_taken()) {
-            if needs.met(&config.criteria.lives(records.history()), passes_done) {
-                to_horizon = false;
-                break;
+        last = k;
+        if k < plan.count {
+            if let Some(needs) = early.filter(|_| records.snapshots_taken()) {
+                if needs.met(&config.criteria.lives(records.history()), passes_done) {
+                    break;
+                }
             }
+        } else if k < plan.extended_count
+            && (stopped || extension.met(&config.criteria.lives(records.history()), passes_done))
+        {
+            // At or past the horizon with everything known (or the state held): the extension ends.
+            break;
         }
     }
     let (history, snapshots) = records.finish();
@@ -289,7 +305,8 @@ pub fn run_instance_until(
         warnings,
         repeatability,
         validity_stop,
-        to_horizon,
+        to_horizon: last >= plan.count,
+        beyond_horizon: last.saturating_sub(plan.count) as usize,
     })
 }
 

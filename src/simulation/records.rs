@@ -55,12 +55,20 @@ pub struct Outcome {
     /// Whether the history reaches the horizon (`false`: it ended once its outputs were known,
     /// [`super::Needs`]; the last row is then not the state at the horizon).
     pub to_horizon: bool,
+    /// History rows after the horizon's: the increments an extended horizon ran on for
+    /// ([`super::Traffic::max_horizon_passes`]; 0 without one).
+    pub beyond_horizon: usize,
 }
 
 impl Outcome {
     /// The last history row (the state at the horizon, or where the run ended: [`Self::to_horizon`]).
     pub fn last(&self) -> &IncrementRecord {
         self.history.last().expect("a history has at least its initial row")
+    }
+
+    /// The history up to the horizon's row (all of it without an extension past the horizon).
+    pub fn to_horizon_rows(&self) -> &[IncrementRecord] {
+        &self.history[..self.history.len() - self.beyond_horizon]
     }
 }
 

@@ -11,6 +11,13 @@
 //! reads the two rows around n, so it is final once a row reaches n. The run therefore ends
 //! after the first increment at which all its needs hold, and its lives, PLRF (Eq 18), SE
 //! (Eq 19) and values at pass counts are bit-identical to those of the run to the horizon.
+//!
+//! The same test decides how far a horizon extended on demand
+//! ([`super::Traffic::max_horizon_passes`]) runs on: after the increment that reaches the
+//! horizon, a run whose needs are not met goes on until they are, the model-validity stop fires
+//! or the extended horizon is reached. A run to the horizon (`output.curves = "to-horizon"`)
+//! reads its needs only there ([`Needs::before_horizon`] false); without needs it runs on for its
+//! own lives.
 
 use crate::history::{CriterionPasses, Lives};
 
@@ -25,12 +32,22 @@ pub struct Needs {
     /// (sensitivity `at_passes`, the reference case's failure life for SE). Snapshots are
     /// always awaited.
     pub passes: f64,
+    /// Whether the run may end before the horizon once the needs are met (`output.curves =
+    /// "to-outputs"`); `false`: it runs to the horizon and the needs only decide how far an
+    /// extended horizon goes past it.
+    pub before_horizon: bool,
 }
 
 impl Needs {
     /// The needs of a study's realization: both lives, and a history reaching `passes`.
     pub fn lives_and(passes: f64) -> Needs {
-        Needs { critical: true, failure: true, passes }
+        Needs { critical: true, failure: true, passes, before_horizon: true }
+    }
+
+    /// The needs of a run to the horizon whose extension ([`super::Traffic::max_horizon_passes`])
+    /// goes on for both lives and a history reaching `passes`.
+    pub fn past_horizon(passes: f64) -> Needs {
+        Needs { before_horizon: false, ..Needs::lives_and(passes) }
     }
 
     /// Whether the lives `lives` of a history whose last row is at `passes_done` satisfy the
@@ -66,7 +83,8 @@ mod tests {
         // No failure yet.
         assert!(!n.met(&lives((Some(1e5), None), (None, None)), 6e5));
         // Only the critical life needed.
-        assert!(Needs { critical: true, failure: false, passes: 0.0 }.met(&lives((None, Some(2.0)), (None, None)), 3.0));
+        assert!(Needs { critical: true, failure: false, passes: 0.0, before_horizon: true }
+            .met(&lives((None, Some(2.0)), (None, None)), 3.0));
         // Nothing needed: met at once.
         assert!(Needs::default().met(&Lives::default(), 1.0));
     }

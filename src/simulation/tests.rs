@@ -63,6 +63,7 @@ pub(super) fn config(loads: LoadMode, increments: u32, horizon: f64, feedback: b
             passes_per_year: 75_000.0,
             horizon_passes: horizon,
             increments: Increments::Count(increments),
+            max_horizon_passes: None,
         },
         damage: DamageModel {
             fatigue_constant: crate::materials::FATIGUE_CONSTANT_LR1132,
@@ -534,4 +535,91 @@ fn on_demand_offsets_and_per_thickness_viscous_functions_give_the_bits_of_whole_
             assert_eq!(x.to_bits(), y.to_bits());
         }
     }
+}
+
+/// A horizon extended on demand (`traffic.max_horizon_passes`): a run whose lives are known by
+/// the horizon is unchanged, bit for bit; one whose lives lie past it runs on to the first
+/// increment that knows them and has the rows and lives of the run whose horizon is the
+/// extended one (the oracle: that longer run alone); one that does not reach them stops at the
+/// extended horizon, its lives not reached.
+#[test]
+fn an_extended_horizon_runs_on_exactly_as_far_as_the_lives_need() {
+    // The early-stop test's instance: 40 increments of 3e5 passes to 1.2e7.
+    let mut long = config(LoadMode::Dynamic, 40, 1.2e7, true);
+    long.criteria.critical_rut_mm = 2.0;
+    long.criteria.failure_rut_mm = 4.0;
+    let mut inputs = random_thickness(&long);
+    inputs.road_m = wavy_road(&long);
+    let src = Bells { dx: 0.1 };
+    let full = run_instance(&long, &inputs, &src).unwrap();
+    let (nc, nf) = (full.critical.first().expect("critical").0, full.failure.first().expect("failure").0);
+    let per = 3e5;
+    // A horizon of whole increments before the critical life, more than one increment before it.
+    let m = (nc / per).floor() as u32 - 1;
+    assert!(m >= 1 && nc < nf, "the test needs lives past a few increments, got {nc}, {nf}");
+    let horizon = f64::from(m) * per;
+    let short = |max: Option<f64>| {
+        let mut c = long.clone();
+        c.traffic =
+            Traffic { horizon_passes: horizon, increments: Increments::Count(m), max_horizon_passes: max, ..c.traffic };
+        c
+    };
+    let at_horizon = run_instance(&short(None), &inputs, &src).unwrap();
+    assert_eq!((at_horizon.history.len(), at_horizon.beyond_horizon), (m as usize + 1, 0));
+    assert_eq!((at_horizon.critical.first(), at_horizon.failure.first()), (None, None));
+
+    // Extended to the long run's horizon: it ends after the first row past both lives.
+    let extended = run_instance(&short(Some(long.traffic.horizon_passes)), &inputs, &src).unwrap();
+    let k = first_row_knowing(&full, 0.0, &[]);
+    assert_eq!(format!("{:?}", extended.history), format!("{:?}", &full.history[..=k]));
+    assert_eq!((extended.critical.first(), extended.failure.first()), (full.critical.first(), full.failure.first()));
+    assert!(extended.to_horizon && extended.beyond_horizon == k - m as usize);
+    // Its rows to the horizon are the run to the horizon's.
+    assert_eq!(format!("{:?}", extended.to_horizon_rows()), format!("{:?}", at_horizon.history));
+    // A study's needs past the horizon (e.g. the reference case's failure for SE) run it further.
+    let needs = Needs::past_horizon(full.history[k + 3].passes);
+    let further = run_instance_until(&short(Some(long.traffic.horizon_passes)), &inputs, &src, Some(&needs)).unwrap();
+    assert_eq!(format!("{:?}", further.history), format!("{:?}", &full.history[..=k + 3]));
+
+    // An extension that ends before the critical life: the lives are not reached, the run
+    // stops at the extended horizon (half an increment past the horizon here).
+    let halfway = run_instance(&short(Some(horizon + 0.5 * per)), &inputs, &src).unwrap();
+    assert_eq!((halfway.history.len(), halfway.beyond_horizon), (m as usize + 2, 1));
+    assert_eq!(halfway.last().passes, horizon + 0.5 * per);
+    assert_eq!((halfway.critical.first(), halfway.failure.first()), (None, None));
+
+    // The long run itself, extended: its lives are known by its horizon, nothing changes.
+    let mut same = long.clone();
+    same.traffic.max_horizon_passes = Some(2.0 * long.traffic.horizon_passes);
+    assert_eq!(format!("{:?}", run_instance(&same, &inputs, &src).unwrap()), format!("{full:?}"));
+    // Nor does an extension in a run that may end early once its outputs are known.
+    let early = Needs::lives_and(0.0);
+    assert_eq!(
+        format!("{:?}", run_instance_until(&same, &inputs, &src, Some(&early)).unwrap()),
+        format!("{:?}", run_instance_until(&long, &inputs, &src, Some(&early)).unwrap())
+    );
+}
+
+/// The model-validity stop ends an extension: the state is held after it, so nothing more
+/// can be learnt past the horizon.
+#[test]
+fn the_model_validity_stop_ends_an_extended_horizon() {
+    let mut c = config(LoadMode::Dynamic, 10, 3e6, true);
+    // Critical and failure far beyond what the rut stop allows.
+    c.criteria.critical_rut_mm = 1e3;
+    c.criteria.failure_rut_mm = 2e3;
+    c.criteria.critical_fatigue = 1e9;
+    c.criteria.failure_fatigue = 2e9;
+    let mut inputs = random_thickness(&c);
+    inputs.road_m = wavy_road(&c);
+    let src = Bells { dx: 0.1 };
+    let base = run_instance(&c, &inputs, &src).unwrap();
+    assert_eq!(c.criteria.stop_passes(&base.history), None, "the test needs a run that stops past its horizon");
+    c.traffic.max_horizon_passes = Some(1e3 * c.traffic.horizon_passes);
+    let out = run_instance(&c, &inputs, &src).unwrap();
+    // It ran on until the first row that reached the stop, and no further.
+    let at = c.criteria.stop_passes(&out.history).expect("the rut stop is reached within 1 000 horizons");
+    assert_eq!(out.last().passes, at);
+    assert!(out.beyond_horizon > 0 && out.validity_stop.is_some());
+    assert_eq!(format!("{:?}", out.to_horizon_rows()), format!("{:?}", base.history));
 }

@@ -481,6 +481,26 @@ impl RealizationRow {
         }
     }
 
+    /// The row of a realization whose horizon was extended ([`crate::simulation::Traffic::max_horizon_passes`]):
+    /// the values at the end of the run (rut, fatigue, IRI, the lift-off count) are those of
+    /// `to_horizon`, its history up to the horizon, so they keep their meaning; the lives,
+    /// `passes` and validity-stop columns are those of the whole run.
+    pub fn with_end_of_run_of(self, to_horizon: &[IncrementRecord]) -> RealizationRow {
+        let Some(last) = to_horizon.last() else { return self };
+        RealizationRow {
+            rut_mean_mm: Some(last.rut_mean_mm),
+            rut_p95_mm: Some(last.rut_p95_mm),
+            rut_max_mm: Some(last.rut_max_mm),
+            rut_asphalt_mean_mm: Some(last.rut_asphalt_mean_mm),
+            rut_subgrade_mean_mm: Some(last.rut_subgrade_mean_mm),
+            fatigue_p95: Some(last.fatigue_p95),
+            fatigue_max: Some(last.fatigue_max),
+            iri_mm_per_m: Some(last.iri_mm_per_m),
+            liftoff_events: Some(to_horizon.iter().map(|r| r.liftoff_events).sum()),
+            ..self
+        }
+    }
+
     /// The row of a realization that ended in an error (`message`): everything but the key,
     /// seeds and status is null.
     pub fn failed(key: &RealizationKey, surface_seed: u64, thickness_seed: u64, message: &str) -> RealizationRow {

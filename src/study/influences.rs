@@ -7,7 +7,7 @@
 //!   (σ = CoV·mean; a sub-section mean beyond 6σ has probability < 2e-9 per sub-section), or just
 //!   around the nominal thickness when no case has random thickness;
 //! * modulus: Eq 2, 4, 6–8 evaluated at the corners of (air temperature min/max of Eq 1, age 0 and
-//!   the horizon, every vehicle speed, the thickness range ends) — E0 is monotone in each — times
+//!   the (extended) horizon, every vehicle speed, the thickness range ends) — E0 is monotone in each — times
 //!   the lowest modulus level (E/E0)_c, with a 2 % margin in log E either side.
 //!
 //! A lookup outside the grid is an error of that realization (never an extrapolation).
@@ -64,7 +64,9 @@ pub fn modulus_range<'a>(
     h_range: (f64, f64),
 ) -> (f64, f64) {
     let asphalt = Asphalt::new(config.asphalt.mix, config.asphalt.ageing_lambda);
-    let horizon_hours = config.traffic.horizon_passes / config.traffic.passes_per_year * crate::climate::HOURS_PER_YEAR;
+    // The oldest asphalt a run reaches: at the extended horizon when there is one.
+    let horizon_hours =
+        config.traffic.censoring_passes() / config.traffic.passes_per_year * crate::climate::HOURS_PER_YEAR;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let temps = [config.climate.air_min_c, config.climate.air_max_c];
     for f in fleets {

@@ -61,7 +61,7 @@ use std::sync::{Mutex, OnceLock};
 use rayon::prelude::*;
 
 use crate::aggregate::{StudyAggregator, StudySummary};
-use crate::simulation::{run_instance, run_instance_until, InfluenceSource, Needs, Outcome};
+use crate::simulation::{run_instance_until, InfluenceSource, Needs, Outcome};
 use crate::store::lock::{DirLock, LockRole};
 use crate::store::{
     self, ChunkRecord, CurveRow, FileRecord, GroupSummaryRow, HistoryRow, Manifest, ProfileRow, RealizationRow,
@@ -231,7 +231,12 @@ fn run_one(
             let computed;
             let outcome = match shared.cell(r) {
                 Some(cell) => {
-                    match cell.get_or_init(|| run_instance(&config, &inputs, influences).map_err(|e| e.to_string())) {
+                    // It serves every replicate, so with an extended horizon it runs to the end
+                    // of it: SE (Eq 19) reads it at any replicate's reference failure.
+                    let all = Needs::past_horizon(config.traffic.censoring_passes());
+                    let run =
+                        || run_instance_until(&config, &inputs, influences, Some(&all)).map_err(|e| e.to_string());
+                    match cell.get_or_init(run) {
                         Ok(o) => o,
                         Err(msg) => return Ok(Err(msg.clone())),
                     }
@@ -254,6 +259,8 @@ fn run_one(
             )?;
             if !outcome.to_horizon {
                 row = row.without_end_of_run();
+            } else if outcome.beyond_horizon > 0 {
+                row = row.with_end_of_run_of(outcome.to_horizon_rows());
             }
             let keep = plan.histories.keeps(r.key.replicate);
             Ok(Ok((
@@ -284,10 +291,15 @@ fn run_order(plan: &StudyPlan, group: &Group) -> Vec<usize> {
 /// `output.curves = "to-outputs"`, its lives, the study's pass count and — for the cases Eq 19
 /// compares with the reference — the reference's failure life in the same replicate
 /// (`reference_failure`, `None` when it did not fail or is not in the study: no SE then).
+///
+/// With an extended horizon (`traffic.max_horizon_passes`) the same needs decide how far a
+/// realization runs past the horizon, in both modes.
 fn needs_of(plan: &StudyPlan, reference_failure: Option<f64>) -> Option<Needs> {
+    let passes = plan.needs_passes.max(reference_failure.unwrap_or(0.0));
     match plan.curves {
-        CurveOutput::ToHorizon => None,
-        CurveOutput::ToOutputs => Some(Needs::lives_and(plan.needs_passes.max(reference_failure.unwrap_or(0.0)))),
+        CurveOutput::ToHorizon if plan.base.traffic.max_horizon_passes.is_none() => None,
+        CurveOutput::ToHorizon => Some(Needs::past_horizon(passes)),
+        CurveOutput::ToOutputs => Some(Needs::lives_and(passes)),
     }
 }
 

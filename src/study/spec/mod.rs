@@ -318,6 +318,11 @@ pub struct TrafficSpec {
     /// Number of equal increments over the horizon (simplified case: 80).
     #[serde(default)]
     pub increments: Option<u32>,
+    /// The horizon extended on demand (absent: none): a realization whose critical or failure
+    /// life is not reached by `horizon_passes` runs on, with the same increments, until both are
+    /// or this many passes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_horizon_passes: Option<f64>,
 }
 
 /// `[damage]`.

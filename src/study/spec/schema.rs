@@ -122,6 +122,7 @@ pub(super) const TRAFFIC: &[Field] = &[
     req("horizon_passes", Ty::Num, Ph::Num(1e6)),
     opt("increment_months", COUNT),
     opt("increments", COUNT),
+    opt("max_horizon_passes", Ty::Num),
 ];
 pub(super) const DAMAGE: &[Field] = &[
     opt("fatigue_constant", Ty::Num),

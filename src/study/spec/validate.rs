@@ -288,7 +288,44 @@ pub(super) fn check_traffic(f: &StudyFile, p: &mut Problems) -> Option<Increment
             );
         }
     }
+    check_max_horizon(f, p, increments);
     increments
+}
+
+/// `traffic.max_horizon_passes`: a pass count at or beyond the horizon, within the increment cap.
+fn check_max_horizon(f: &StudyFile, p: &mut Problems, increments: Option<Increments>) {
+    let t = f.traffic;
+    let Some(m) = t.max_horizon_passes else { return };
+    if !(m.is_finite() && m < 1e12 && m >= t.horizon_passes) {
+        let fix = if finite_pos(t.horizon_passes) {
+            format!(
+                "e.g. max_horizon_passes = {} (twice the horizon), or remove it to end every run at the horizon",
+                2.0 * t.horizon_passes
+            )
+        } else {
+            "a pass count ≥ horizon_passes, or remove it to end every run at the horizon".to_owned()
+        };
+        p.bad(
+            "traffic.max_horizon_passes",
+            format!("must be a pass count in [traffic.horizon_passes = {}, 1e12), got {m}", t.horizon_passes),
+            Some(&fix),
+        );
+        return;
+    }
+    // Increments past the horizon have the length of a full increment before it.
+    let per = match increments {
+        Some(Increments::Months(k)) if finite_pos(t.passes_per_year) => t.passes_per_year * f64::from(k) / 12.0,
+        Some(Increments::Count(n)) if finite_pos(t.horizon_passes) => t.horizon_passes / f64::from(n),
+        _ => return,
+    };
+    let count = ((m - t.horizon_passes) / per).ceil() + (t.horizon_passes / per).ceil();
+    if count > 100_000.0 {
+        p.bad(
+            "traffic.max_horizon_passes",
+            format!("gives {count} increments, more than 100 000"),
+            Some("use longer increments or a lower max_horizon_passes"),
+        );
+    }
 }
 
 /// `[damage]`: fatigue constant and modulus degradation (Eq 10–16).
@@ -926,6 +963,7 @@ pub(super) fn validate_with(
             passes_per_year: t.passes_per_year,
             horizon_passes: t.horizon_passes,
             increments: increments.expect("validated"),
+            max_horizon_passes: t.max_horizon_passes,
         },
         damage: DamageModel {
             fatigue_constant: d.fatigue_constant,
