@@ -115,7 +115,9 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
     store::write_whole(dir, &HistoryRow::from_history(&r.key, &outcome.history), &meta)?;
     store::write_whole(dir, &runner::profile_rows(&plan, &r.key, &outcome)?, &meta)?;
     store::write_whole(dir, &runner::thickness_rows(&plan, &r.key, &inputs)?, &meta)?;
-    let last = outcome.last();
+    // Values at the end of the run are those at the horizon, also when an extended horizon
+    // (`traffic.max_horizon_passes`) ran on for the lives; `passes` says how far it ran.
+    let last = outcome.to_horizon_rows().last().expect("a history has at least its initial row");
     let first = outcome.failure.first();
     let summary = store::InstanceSummary {
         study: plan.name.clone(),
@@ -127,7 +129,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         replicate: r.key.replicate,
         surface_seed: r.surface_seed,
         thickness_seed: r.thickness_seed,
-        passes: last.passes,
+        passes: outcome.last().passes,
         rut_mean_mm: last.rut_mean_mm,
         rut_p95_mm: last.rut_p95_mm,
         rut_max_mm: last.rut_max_mm,
@@ -136,7 +138,7 @@ pub fn run(args: Args, v: Verbosity) -> anyhow::Result<i32> {
         fatigue_p95: last.fatigue_p95,
         fatigue_max: last.fatigue_max,
         iri_mm_per_m: last.iri_mm_per_m,
-        liftoff_events: outcome.history.iter().map(|h| h.liftoff_events).sum(),
+        liftoff_events: outcome.to_horizon_rows().iter().map(|h| h.liftoff_events).sum(),
         critical_passes: outcome.critical.first().map(|(p, _)| p),
         failure_passes: first.map(|(p, _)| p),
         failure_mode: first.map(|(_, m)| m.as_str().to_owned()),

@@ -122,7 +122,8 @@ pub struct CurveSeries {
 /// Final-state statistics of one group over its finished realizations.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FinalState {
-    /// Cumulative passes at the end of the histories.
+    /// Cumulative passes at the end of the histories (at most the horizon when it was extended:
+    /// the final state is that at the horizon).
     pub passes: SummaryStats,
     /// Final mean rut depth (mm).
     pub rut_mean_mm: SummaryStats,
@@ -432,6 +433,10 @@ fn load_run(dir: &Path) -> Result<ReportData> {
             });
         }
     }
+    // With an extended horizon a realization's `passes` is how far it ran, while its values at
+    // the end of the run are those at the horizon: the final state is at the horizon.
+    let extended_from =
+        info.file.as_ref().filter(|f| f.traffic.max_horizon_passes.is_some()).map(|f| f.traffic.horizon_passes);
     let mut finals = Vec::with_capacity(groups.len());
     for g in &groups {
         let rows = per_group.get(&gid(g.l2, g.l1_mm, &g.fleet, &g.case));
@@ -443,7 +448,7 @@ fn load_run(dir: &Path) -> Result<ReportData> {
                     SummaryStats::from_options(sorted.iter().map(|r| f(r)))
                 };
                 Some(FinalState {
-                    passes: stat(&|r| r.passes)?,
+                    passes: stat(&|r| r.passes.map(|p| extended_from.map_or(p, |h| p.min(h))))?,
                     rut_mean_mm: stat(&|r| r.rut_mean_mm)?,
                     rut_asphalt_mean_mm: stat(&|r| r.rut_asphalt_mean_mm)?,
                     rut_p95_mm: stat(&|r| r.rut_p95_mm)?,

@@ -7,7 +7,9 @@ use std::fmt::Write as _;
 
 use super::data::{DirKind, ReportData};
 use super::paper::{self, PaperStudy};
-use super::{case_label, fmt_l2, fmt_m, fmt_median_iqr, fmt_pct, fmt_spread, fmt_stats, FigureEntry, FIGURES_DIR};
+use super::{
+    case_label, fmt_l2, fmt_m, fmt_median_iqr, fmt_passes, fmt_pct, fmt_spread, fmt_stats, FigureEntry, FIGURES_DIR,
+};
 use crate::aggregate::SummaryStats;
 use crate::study::spec::{ProfileKind, ThicknessKind};
 use crate::vehicle::LoadMode;
@@ -193,6 +195,23 @@ pub fn render(data: &ReportData, paper: Option<PaperStudy>, figs: &[FigureEntry]
                 row(&mut o, &cells)
             }
         }
+    }
+
+    if let Some((h, max)) =
+        s.file.as_ref().and_then(|f| f.traffic.max_horizon_passes.map(|m| (f.traffic.horizon_passes, m)))
+    {
+        let _ = writeln!(
+            o,
+            "\n**Horizon extended on demand** (`traffic.max_horizon_passes`): a realization whose critical or \
+             failure life was not reached by the horizon, {} passes, ran on with the same increments until both \
+             were (and, for SE, its replicate's reference case had failed), or to {} passes. \"Within the \
+             horizon\" below means within {} passes: lives, n, PLRF and SE count what was reached by then. \
+             The state at the end of the run is that at the horizon; the curves run past it only where \
+             every replicate of the group did.",
+            fmt_passes(h),
+            fmt_passes(max),
+            fmt_passes(max)
+        );
     }
 
     // Lives.
