@@ -105,14 +105,27 @@ fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 
 #[test]
 fn an_extended_horizon_gives_the_lives_plrf_and_se_of_the_longer_run_and_keeps_the_horizon_values() {
+    // Both ways a realization may run: ended once its outputs are known (the default) and to
+    // the horizon (full curves).
+    for curves in ["to-outputs", "to-horizon"] {
+        let with = |t: String| {
+            assert!(t.contains("[output]\n") && !t.contains("curves ="));
+            t.replace("[output]\n", &format!("[output]\ncurves = \"{curves}\"\n"))
+        };
+        check_extension(&|h, m| with(unaged(h, m)));
+    }
+}
+
+/// The study `variant(horizon, max)` at 0.15 M, extended to 0.3 M, and at 0.3 M, compared.
+fn check_extension(variant: &dyn Fn(&str, &str) -> String) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (short, ext, ext1, long) = (d.join("short"), d.join("ext"), d.join("ext1"), d.join("long"));
-    run(&write(d, "short.toml", &unaged("0.15e6", "")), &short, "2");
-    let ext_study = write(d, "ext.toml", &unaged("0.15e6", "0.3e6"));
+    run(&write(d, "short.toml", &variant("0.15e6", "")), &short, "2");
+    let ext_study = write(d, "ext.toml", &variant("0.15e6", "0.3e6"));
     run(&ext_study, &ext, "2");
     run(&ext_study, &ext1, "1");
-    run(&write(d, "long.toml", &unaged("0.3e6", "")), &long, "2");
+    run(&write(d, "long.toml", &variant("0.3e6", "")), &long, "2");
 
     // Deterministic: 1 and 2 threads give the same bytes, every file.
     assert!(files(&ext) == files(&ext1), "1 and 2 threads differ");
