@@ -53,13 +53,13 @@
 //! | file | stage |
 //! |---|---|
 //! | `config.rs` | what defines an instance ([`InstanceConfig`], [`InstanceInputs`], [`validate`]) |
-//! | `increments.rs` | the increments and their climate slices; the asphalt's state in a slice |
+//! | `increments.rs` | the increments (to the horizon, and past it to an extended one) and their climate slices; the asphalt's state in a slice |
 //! | `loads.rs` | step 1: the fleet's tyre forces over the current road |
 //! | `functions.rs` | step 2: the influence functions of each present level pair; each point's blend |
 //! | `responses.rs` | step 3: each point's fatigue, subgrade rut and viscous rut |
 //! | `state.rs` | steps 4–5: damage added, the profile and the modulus levels updated |
 //! | `records.rs` | the history rows, snapshots and lives ([`Outcome`]) |
-//! | `stop.rs` | when a run may end before the horizon: its outputs known ([`Needs`]) |
+//! | `stop.rs` | when a run may end before the horizon, or an extended one past it: its outputs known ([`Needs`]) |
 //! | `repeatability.rs` | the fleet's spatial repeatability on the initial road |
 
 mod config;
