@@ -318,6 +318,11 @@ pub struct TrafficSpec {
     /// Number of equal increments over the horizon (simplified case: 80).
     #[serde(default)]
     pub increments: Option<u32>,
+    /// The horizon extended on demand (absent: none): a realization whose critical or failure
+    /// life is not reached by `horizon_passes` runs on, with the same increments, until both are
+    /// or this many passes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_horizon_passes: Option<f64>,
 }
 
 /// `[damage]`.
@@ -501,8 +506,9 @@ pub struct OutputSpec {
     /// Which realizations' per-increment histories and sub-section thickness rows a study run
     /// writes (`histories` and `thickness` tables).
     pub histories: HistoryOutput,
-    /// How far each realization runs (`output.curves`).
-    pub curves: CurveOutput,
+    /// How far each realization runs (`output.curves`; unset: `to-outputs`, or `to-horizon` for
+    /// a study with `[[targets]]`, whose quantities may be values at the horizon).
+    pub curves: Option<CurveOutput>,
 }
 
 /// `output.curves`: whether every realization runs to the horizon, or each ends once the
@@ -511,16 +517,16 @@ pub struct OutputSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CurveOutput {
-    /// Every realization to the horizon: full histories and curves (the default of a run study,
-    /// and wlppm's behaviour before the option).
-    #[default]
+    /// Every realization to the horizon: full histories and curves (wlppm's behaviour before
+    /// the option; what a study asking for end-of-run values gets).
     ToHorizon,
     /// A realization ends after the first increment at which its critical and failure lives,
     /// the pass count of the reference case's failure in its replicate (for SE) and the
     /// study's pass counts (snapshots, sensitivity `at_passes`) are known: the same lives,
     /// PLRF, SE and values at pass counts, bit for bit, for less work. Its history (and the
-    /// curves' bands) end there, and its end-of-run columns are null (the default of a
-    /// sensitivity study whose outputs are not end-of-run values).
+    /// curves' bands) end there, and its end-of-run columns are null. The default: a study
+    /// that wants full curves or end-of-run values says `to-horizon`.
+    #[default]
     ToOutputs,
 }
 
@@ -852,6 +858,20 @@ pub fn validate(f: &StudyFile, path: &Path) -> Result<StudyPlan> {
 mod tests {
     use super::*;
     use toml::Value as V;
+
+    /// `output.curves` unset: a plain study ends its realizations once their outputs are known,
+    /// a study with `[[targets]]` (whose quantities may be horizon values) runs to the horizon;
+    /// set, it is what the file says.
+    #[test]
+    fn curves_default_to_outputs_but_a_study_with_targets_runs_to_the_horizon() {
+        let smoke = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/studies/smoke.toml")).unwrap();
+        let target = "\n[[targets]]\nname = \"t\"\nquantity = \"failure_passes\"\ncase = \"3\"\nl2 = 3.5\nobserved = 1.0e5\ndiscrepancy_sd = 1.0e4\n";
+        let set = smoke.replace("[output]\n", "[output]\ncurves = \"to-outputs\"\n");
+        let curves = |text: &str| from_text(text, Path::new("s.toml")).unwrap().curves;
+        assert_eq!(curves(&smoke), CurveOutput::ToOutputs);
+        assert_eq!(curves(&format!("{smoke}{target}")), CurveOutput::ToHorizon);
+        assert_eq!(curves(&format!("{set}{target}")), CurveOutput::ToOutputs);
+    }
 
     /// A value of every field (`all`) or of the required ones only.
     fn example(ty: &Ty, all: bool) -> V {
