@@ -60,14 +60,8 @@ pub fn plan_if_matching(path: &Path, json: bool) -> anyhow::Result<Option<i32>> 
     }
     for (w, s) in waves.iter().enumerate() {
         if json {
-            for (p, vals) in s.values.iter().enumerate() {
-                let v: serde_json::Map<String, serde_json::Value> = s
-                    .factors
-                    .iter()
-                    .zip(vals)
-                    .map(|(f, v)| (f.name.clone(), serde_json::to_value(v).unwrap_or_default()))
-                    .collect();
-                println!("{}", serde_json::json!({"wave": w + 1, "point": p, "values": v}));
+            for p in 0..s.points() {
+                println!("{}", serde_json::json!({"wave": w + 1, "point": p, "values": s.values_json(p)}));
             }
             continue;
         }

@@ -89,14 +89,8 @@ pub fn estimate_if_sensitivity(path: &Path, threads: Option<usize>) -> anyhow::R
 pub fn plan_if_sensitivity(path: &Path, json: bool, _v: Verbosity) -> anyhow::Result<Option<i32>> {
     let Some((s, _)) = load(path)? else { return Ok(None) };
     if json {
-        for (p, vals) in s.values.iter().enumerate() {
-            let m: serde_json::Map<String, serde_json::Value> = s
-                .factors
-                .iter()
-                .zip(vals)
-                .map(|(f, v)| (f.name.clone(), serde_json::to_value(v).unwrap_or_default()))
-                .collect();
-            println!("{}", serde_json::json!({"point": p, "values": m}));
+        for p in 0..s.points() {
+            println!("{}", serde_json::json!({"point": p, "values": s.values_json(p)}));
         }
         return Ok(Some(EXIT_OK));
     }
@@ -310,14 +304,10 @@ fn run_round(
 /// narrow enough, the study is sharded, or `max_samples` is reached (then a warning says so).
 fn extension(s: &SensitivityStudy, dir: &Path, v: Verbosity) -> anyhow::Result<Option<usize>> {
     use wlppm::sensitivity::target;
-    let Some(h) = s.spec.target_halfwidth else { return Ok(None) };
-    let (output, case) = target::watched(&s.spec, &s.plans[0].base.criteria.reference_case);
-    let top = s.spec.target_top.unwrap_or(target::DEFAULT_TOP);
-    let n = s.spec.samples.unwrap_or(0);
-    let status = target::status_in(dir, &output, &case, top, h)?;
-    let line = status
-        .as_ref()
-        .map_or_else(|| format!("{output} in case {case} has no Sobol' indices"), |st| st.describe(h, &output, &case));
+    let Some(w) = target::Watch::of(&s.spec, &s.plans[0].base.criteria.reference_case) else { return Ok(None) };
+    let n = w.samples;
+    let status = w.status_in(dir)?;
+    let line = w.describe(status.as_ref());
     if status.as_ref().is_some_and(|st| st.met) {
         if v != Verbosity::Quiet {
             eprintln!("{}: target reached at N = {n}: {line}", s.name);

@@ -428,26 +428,23 @@ fn expand(
 /// `sensitivity.target_halfwidth`: the watched indices of this analysis (sensitivity.json's
 /// `target`), with a warning when they are not yet narrow enough.
 fn target_status(s: &SensitivityStudy, a: &mut analysis::Analysis) -> serde_json::Value {
-    let Some(h) = s.spec.target_halfwidth else { return serde_json::Value::Null };
-    let (output, case) = super::target::watched(&s.spec, &s.plans[0].base.criteria.reference_case);
-    let top = s.spec.target_top.unwrap_or(super::target::DEFAULT_TOP);
-    let n = s.spec.samples.unwrap_or(0);
-    let doc = serde_json::json!({ "results": a.results });
-    let Some(st) = super::target::status(&doc, &output, &case, top, h) else {
-        a.warnings
-            .push(format!("sensitivity.target_halfwidth: {output} in case {case} has no Sobol' indices at N = {n}"));
-        return serde_json::json!({"halfwidth": h, "output": output, "case": case, "samples": n, "met": false});
+    let Some(w) = super::target::Watch::of(&s.spec, &s.plans[0].base.criteria.reference_case) else {
+        return serde_json::Value::Null;
     };
-    if !st.met {
-        a.warnings.push(format!("sensitivity.target_halfwidth at N = {n}: {}", st.describe(h, &output, &case)));
+    let st = w.status(&serde_json::json!({ "results": a.results }));
+    if !st.as_ref().is_some_and(|st| st.met) {
+        a.warnings.push(format!("sensitivity.target_halfwidth at N = {}: {}", w.samples, w.describe(st.as_ref())));
     }
-    let num = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
-    serde_json::json!({
-        "halfwidth": h, "output": output, "case": case, "samples": n, "met": st.met, "indices": st.which,
-        "names": st.top.iter().map(|w| w.name.clone()).collect::<Vec<_>>(),
-        "ST": st.top.iter().map(|w| num(w.st)).collect::<Vec<_>>(),
-        "ST_conf": st.top.iter().map(|w| num(w.halfwidth)).collect::<Vec<_>>(),
-    })
+    let mut rec = serde_json::json!({"halfwidth": w.halfwidth, "output": w.output, "case": w.case,
+                                     "samples": w.samples, "met": st.as_ref().is_some_and(|st| st.met)});
+    if let Some(st) = st {
+        let num = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+        rec["indices"] = serde_json::json!(st.which);
+        rec["names"] = serde_json::json!(st.top.iter().map(|w| w.name.clone()).collect::<Vec<_>>());
+        rec["ST"] = serde_json::json!(st.top.iter().map(|w| num(w.st)).collect::<Vec<_>>());
+        rec["ST_conf"] = serde_json::json!(st.top.iter().map(|w| num(w.halfwidth)).collect::<Vec<_>>());
+    }
+    rec
 }
 
 /// `sensitivity.cases` and `sensitivity.target_case` must name cases the study runs.
@@ -544,6 +541,15 @@ impl SensitivityStudy {
             needs_passes: self.needs_passes,
         };
         expand(frame, Layout::SpaceFilling, unit, None)
+    }
+
+    /// Point `p`'s factor values by factor name (`wlppm plan --json`).
+    pub fn values_json(&self, p: usize) -> serde_json::Map<String, serde_json::Value> {
+        self.factors
+            .iter()
+            .zip(&self.values[p])
+            .map(|(f, v)| (f.name.clone(), serde_json::to_value(v).unwrap_or_default()))
+            .collect()
     }
 
     /// Design points.

@@ -78,14 +78,60 @@ fn max_samples_default(n: usize) -> usize {
     n.saturating_mul(DEFAULT_GROWTH).clamp(n, super::design::SOBOL_MAX_N)
 }
 
-/// The output and case a target watches (defaults applied).
-pub fn watched(spec: &SensitivitySpec, reference_case: &str) -> (String, String) {
-    let output = spec
-        .target_output
-        .clone()
-        .or_else(|| spec.outputs.as_ref().and_then(|o| o.first().cloned()))
-        .unwrap_or_else(|| super::qoi::QOIS[0].0.to_owned());
-    (output, spec.target_case.clone().unwrap_or_else(|| reference_case.to_owned()))
+/// What a study's target watches, its defaults applied: the analysis (sensitivity.json's
+/// `target` record) and the run loop (whether to double) read it from here.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Watch {
+    /// `target_halfwidth`.
+    pub halfwidth: f64,
+    /// `target_output` (default: the first of `outputs`).
+    pub output: String,
+    /// `target_case` (default: the reference case).
+    pub case: String,
+    /// `target_top` (default [`DEFAULT_TOP`]).
+    pub top: usize,
+    /// The N analysed (`samples`).
+    pub samples: usize,
+}
+
+impl Watch {
+    /// The watch of `spec` (`None` without `target_halfwidth`).
+    pub fn of(spec: &SensitivitySpec, reference_case: &str) -> Option<Watch> {
+        let output = spec
+            .target_output
+            .clone()
+            .or_else(|| spec.outputs.as_ref().and_then(|o| o.first().cloned()))
+            .unwrap_or_else(|| super::qoi::QOIS[0].0.to_owned());
+        Some(Watch {
+            halfwidth: spec.target_halfwidth?,
+            output,
+            case: spec.target_case.clone().unwrap_or_else(|| reference_case.to_owned()),
+            top: spec.target_top.unwrap_or(DEFAULT_TOP),
+            samples: spec.samples.unwrap_or(0),
+        })
+    }
+
+    /// [`status`] in a `sensitivity.json` document.
+    pub fn status(&self, doc: &serde_json::Value) -> Option<Status> {
+        status(doc, &self.output, &self.case, self.top, self.halfwidth)
+    }
+
+    /// [`Self::status`] of the `sensitivity.json` in `dir`.
+    pub fn status_in(&self, dir: &Path) -> Result<Option<Status>> {
+        let path = dir.join(super::study::MARKER);
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let doc: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| Error::numerical(path.display().to_string(), e.to_string()))?;
+        Ok(self.status(&doc))
+    }
+
+    /// One line for the terminal and the report.
+    pub fn describe(&self, status: Option<&Status>) -> String {
+        match status {
+            Some(st) => st.describe(self.halfwidth, &self.output, &self.case),
+            None => format!("{} in case {} has no Sobol' indices", self.output, self.case),
+        }
+    }
 }
 
 /// The N a target asks for after a run at `spec.samples`: the next power of two, or `None`
@@ -155,15 +201,6 @@ pub fn status(doc: &serde_json::Value, output: &str, case: &str, top: usize, tar
     all.truncate(top);
     let met = !all.is_empty() && all.iter().all(|w| w.halfwidth <= target);
     Some(Status { top: all, met, which })
-}
-
-/// [`status`] of the `sensitivity.json` in `dir`.
-pub fn status_in(dir: &Path, output: &str, case: &str, top: usize, target: f64) -> Result<Option<Status>> {
-    let path = dir.join(super::study::MARKER);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    let doc: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| Error::numerical(path.display().to_string(), e.to_string()))?;
-    Ok(status(&doc, output, case, top, target))
 }
 
 /// The study file `text` with `sensitivity.samples` set to `n`: the one `samples = …` line of
