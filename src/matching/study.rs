@@ -23,9 +23,7 @@ use serde::Deserialize;
 use super::implausibility::{not_ruled_out, Rule, TargetFit};
 use super::targets;
 use super::waves::{self, Region, TargetSurface};
-use crate::sensitivity::factors;
 use crate::sensitivity::study::{self as sens, SensitivityReport, SensitivityStudy};
-use crate::sensitivity::tables::DesignRow;
 use crate::store::{self, TableMeta};
 use crate::study::spec::{self, StudyPlan, TargetSpec};
 use crate::{Error, Result};
@@ -365,18 +363,6 @@ pub fn run(
 
 /// `design.parquet` of a wave (as a sensitivity study's).
 fn write_design(s: &SensitivityStudy, dir: &Path) -> Result<()> {
-    let mut rows = Vec::new();
-    for (p, vals) in s.values.iter().enumerate() {
-        for (i, v) in vals.iter().enumerate() {
-            rows.push(DesignRow {
-                point: p as u32,
-                factor: s.factors[i].name.clone(),
-                value: factors::number(v),
-                label: factors::text(v),
-                unit_coordinate: Some(s.unit[p][i]).filter(|x| x.is_finite()),
-            });
-        }
-    }
-    store::write_whole(dir, &rows, &TableMeta { study: s.name.clone(), seed: s.seed })?;
+    store::write_whole(dir, &s.design_rows(), &TableMeta { study: s.name.clone(), seed: s.seed })?;
     Ok(())
 }

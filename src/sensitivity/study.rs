@@ -543,6 +543,23 @@ impl SensitivityStudy {
         expand(frame, Layout::SpaceFilling, unit, None)
     }
 
+    /// `design.parquet`: every point's factor values and unit coordinates.
+    pub fn design_rows(&self) -> Vec<DesignRow> {
+        let mut rows = Vec::new();
+        for (p, vals) in self.values.iter().enumerate() {
+            for (i, v) in vals.iter().enumerate() {
+                rows.push(DesignRow {
+                    point: p as u32,
+                    factor: self.factors[i].name.clone(),
+                    value: factors::number(v),
+                    label: factors::text(v),
+                    unit_coordinate: Some(self.unit[p][i]).filter(|x| x.is_finite()),
+                });
+            }
+        }
+        rows
+    }
+
     /// Point `p`'s factor values by factor name (`wlppm plan --json`).
     pub fn values_json(&self, p: usize) -> serde_json::Map<String, serde_json::Value> {
         self.factors
@@ -904,19 +921,7 @@ pub fn analyse(s: &SensitivityStudy, out: &Path) -> Result<Vec<String>> {
     }
     let meta = TableMeta { study: s.name.clone(), seed: s.seed };
 
-    // design.parquet
-    let mut design_rows = Vec::new();
-    for (p, vals) in s.values.iter().enumerate() {
-        for (i, v) in vals.iter().enumerate() {
-            design_rows.push(DesignRow {
-                point: p as u32,
-                factor: s.factors[i].name.clone(),
-                value: factors::number(v),
-                label: factors::text(v),
-                unit_coordinate: Some(s.unit[p][i]).filter(|x| x.is_finite()),
-            });
-        }
-    }
+    let design_rows = s.design_rows();
     // point_summary.parquet
     let mut summary_rows = Vec::new();
     for sr in &series {
