@@ -170,14 +170,11 @@ fn sobol_warnings(out: &mut Out<'_>, names: &[String], ix: &SobolIndices, which:
     );
     for (g, name) in names.iter().enumerate() {
         for (label, e) in [("S1", &ix.s1[g]), ("ST", &ix.st[g])] {
-            if e.lo.is_finite() && e.hi.is_finite() {
-                let outside = (e.hi - 1.0).max(0.0) + (-e.lo).max(0.0);
-                if outside > 0.5 * (e.hi - e.lo) {
-                    out.warn(format!(
-                        "{which} {label} of {name} = {} leaves [0, 1] by more than its half-width; {fix}",
-                        show(e)
-                    ));
-                }
+            if leaves_unit_interval(e) {
+                out.warn(format!(
+                    "{which} {label} of {name} = {} leaves [0, 1] by more than its width; {fix}",
+                    show(e)
+                ));
             }
         }
         let (s1, st) = (&ix.s1[g], &ix.st[g]);
@@ -192,6 +189,18 @@ fn sobol_warnings(out: &mut Out<'_>, names: &[String], ix: &SobolIndices, which:
     if ix.sum_s1.value > 1.0 {
         out.warn(format!("{which} ΣS1 = {} is above 1; {fix}", show(&ix.sum_s1)));
     }
+}
+
+/// Whether an index's interval leaves [0, 1] by more than its own width (the rule): for
+/// an interval reaching below 0 that is an interval wholly below 0, so an index whose estimate
+/// is negative by less than its spread (a near-zero index) is no warning, and one whose whole
+/// interval lies outside [0, 1] is.
+fn leaves_unit_interval(e: &Estimate) -> bool {
+    if !(e.lo.is_finite() && e.hi.is_finite()) {
+        return false;
+    }
+    let outside = (e.hi - 1.0).max(0.0) + (-e.lo).max(0.0);
+    outside > e.hi - e.lo
 }
 
 /// The headline indices: the noise-corrected ones when there are replicates, else the plain.
@@ -424,6 +433,26 @@ mod tests {
             c,
             Counts { values: 6, censored: 1, missing: 1, points: 3, usable: 1, censored_at: Some((1.5e6, 1.5e6)) }
         );
+    }
+
+    /// The warning rule: an interval that leaves [0, 1] by more than its width.
+    #[test]
+    fn an_interval_warns_only_when_it_leaves_the_unit_interval_by_more_than_its_width() {
+        let e = |lo: f64, hi: f64| Estimate { value: 0.5 * (lo + hi), lo, hi, conf: 0.5 * (hi - lo) };
+        // A near-zero index: negative estimate, interval straddling 0 (0.0198 outside, width 0.0386).
+        assert!(!leaves_unit_interval(&e(-0.0198, 0.0188)));
+        // Inside, or touching the ends.
+        assert!(!leaves_unit_interval(&e(0.1, 0.4)));
+        assert!(!leaves_unit_interval(&e(0.0, 1.0)));
+        // Wholly below 0 or above 1: outside by more than the width.
+        assert!(leaves_unit_interval(&e(-0.07, -0.007)));
+        assert!(leaves_unit_interval(&e(1.05, 1.2)));
+        // Above 1 by 0.3 with width 0.4: no; an interval over both ends is outside by its width
+        // less 1, never by more than its width.
+        assert!(!leaves_unit_interval(&e(0.9, 1.3)));
+        assert!(!leaves_unit_interval(&e(-0.8, 1.9)));
+        // No resamples: no interval, no warning.
+        assert!(!leaves_unit_interval(&e(f64::NAN, f64::NAN)));
     }
 
     #[test]
