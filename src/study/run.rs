@@ -8,7 +8,9 @@
 //! replicate block across every law and fleet, so a replicate's random inputs are generated
 //! once. A chunk's result depends only on the plan and its index — never on the thread that
 //! runs it — and it is written to `DIR/<table>/part-<chunk:06>.parquet` as soon as it finishes,
-//! so memory does not grow with the study. The manifest lists finished chunks with their files'
+//! so memory does not grow with the study. One writer thread beside the workers writes the parts
+//! and the manifest (the workers hand it at most one unit each in advance), so the files' fsyncs
+//! wait beside the computation rather than stalling a worker. The manifest lists finished chunks with their files'
 //! sizes and hashes; it is rewritten atomically after every chunk while it lists at most
 //! [`MANIFEST_EVERY_CHUNK`] chunks, then at most once per [`MANIFEST_INTERVAL`] (a crash loses at
 //! most that much bookkeeping: the chunks finished but not yet listed are recomputed by
@@ -749,23 +751,14 @@ pub fn run_study(
             units[u].push(chunk);
         }
     }
-    let work = || -> Result<()> {
-        units.par_iter().try_for_each(|unit| -> Result<()> {
-            // After a cancel nothing new starts; the units in flight finish and are written.
-            if opts.cancelled() {
-                return Ok(());
-            }
-            let mut outputs: Vec<GroupOutput> = vec![GroupOutput::default(); unit.len()];
-            let groups_per_chunk = unit[0].groups.end - unit[0].groups.start;
-            for k in 0..groups_per_chunk {
-                let mut rep = None;
-                for (chunk, out) in unit.iter().zip(outputs.iter_mut()) {
-                    let group = plan::group(plan, chunk.groups.start + k);
-                    let rep = rep.get_or_insert_with(|| group_inputs(plan, synthesis.as_ref(), &group));
-                    out.append(run_group_with(plan, &group, influences, &shared, opts.profile_replicates, rep));
-                }
-            }
-            for (chunk, out) in unit.iter().zip(outputs) {
+    // The workers compute units and hand them to one writer thread, which writes each chunk's
+    // parts and then the manifest: the files' fsyncs wait beside the computation, not in it.
+    // At most `queue` computed units wait to be written, so memory stays bounded.
+    let queue = opts.threads.unwrap_or_else(rayon::current_num_threads).max(1);
+    let (to_writer, written) = std::sync::mpsc::sync_channel::<(usize, Vec<GroupOutput>)>(queue);
+    let write = |written: std::sync::mpsc::Receiver<(usize, Vec<GroupOutput>)>| -> Result<()> {
+        for (u, outputs) in written {
+            for (chunk, out) in units[u].iter().zip(outputs) {
                 // All part files first, then the manifest: it never lists a chunk whose files are
                 // not all in place.
                 let record = write_chunk(dir, plan, chunk, &out)?;
@@ -784,10 +777,36 @@ pub fn run_study(
                 failed.lock().unwrap_or_else(|e| e.into_inner()).extend(out.failed);
                 on_group(chunk_realizations(chunk.index), false);
             }
-            Ok(())
+        }
+        Ok(())
+    };
+    let work = |to_writer: std::sync::mpsc::SyncSender<(usize, Vec<GroupOutput>)>| -> Result<()> {
+        units.par_iter().enumerate().try_for_each(|(u, unit)| -> Result<()> {
+            // After a cancel nothing new starts; the units in flight finish and are written.
+            if opts.cancelled() {
+                return Ok(());
+            }
+            let mut outputs: Vec<GroupOutput> = vec![GroupOutput::default(); unit.len()];
+            let groups_per_chunk = unit[0].groups.end - unit[0].groups.start;
+            for k in 0..groups_per_chunk {
+                let mut rep = None;
+                for (chunk, out) in unit.iter().zip(outputs.iter_mut()) {
+                    let group = plan::group(plan, chunk.groups.start + k);
+                    let rep = rep.get_or_insert_with(|| group_inputs(plan, synthesis.as_ref(), &group));
+                    out.append(run_group_with(plan, &group, influences, &shared, opts.profile_replicates, rep));
+                }
+            }
+            // The writer has stopped only on an error, which it returns (below).
+            to_writer.send((u, outputs)).map_err(|_| Error::numerical("writer", "stopped".to_owned()))
         })
     };
-    let result = with_threads(opts.threads, work)?;
+    let (computed, wrote) = std::thread::scope(|s| {
+        let writer = s.spawn(move || write(written));
+        let computed = with_threads(opts.threads, move || work(to_writer));
+        (computed, writer.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+    });
+    // A write error is the cause of a worker's failed hand-over: report it first.
+    let result = wrote.and(computed?);
     let (mut manifest, dirty, _) = manifest.into_inner().unwrap_or_else(|e| e.into_inner());
     if dirty {
         // Whatever happened, record the chunks that are in place (a resume then keeps them).
