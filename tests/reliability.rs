@@ -264,6 +264,33 @@ fn resume_of_a_complete_run_recomputes_nothing_and_changes_no_byte() {
     assert_same_results(&before, &results(&dir), "resume of a complete run");
 }
 
+/// A part that cannot be written (here its name is taken by a directory) stops the run with exit
+/// code 2 and an error naming the file; the chunks written stay listed and intact, no temporary
+/// file is left, and once the obstacle is gone `--resume` gives the uninterrupted bytes. The
+/// parts are written by one writer thread beside the workers (src/study/run.rs), so this is
+/// the path on which its error reaches the command.
+#[test]
+fn a_part_that_cannot_be_written_stops_the_run_naming_it_and_resume_finishes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    run_ok(&smoke(), &dir, &[]);
+    let reference = results(&dir);
+    let blocked = dir.join("series/part-000001.parquet");
+    std::fs::remove_file(&blocked).unwrap();
+    std::fs::create_dir(&blocked).unwrap();
+    for threads in ["1", "2"] {
+        let o = wlppm(&["run", s(&smoke()), "--out", s(&dir), "--no-report", "--resume", "--threads", threads]);
+        assert_eq!(o.status.code(), Some(2), "threads {threads}: {}", stderr(&o));
+        assert!(stderr(&o).contains("series/part-000001.parquet"), "threads {threads}: {}", stderr(&o));
+        assert!(temporaries(&dir).is_empty(), "threads {threads}: {:?}", temporaries(&dir));
+        let listed = listed_chunks_are_intact(&dir);
+        assert!(!listed.contains_key(&1) && listed.len() == 5, "threads {threads}: {:?}", listed.keys());
+    }
+    std::fs::remove_dir(&blocked).unwrap();
+    run_ok(&smoke(), &dir, &["--resume"]);
+    assert_same_results(&reference, &results(&dir), "resume after a failed write");
+}
+
 fn truncate(p: &Path) {
     let bytes = std::fs::read(p).unwrap();
     std::fs::write(p, &bytes[..bytes.len() / 2]).unwrap();
