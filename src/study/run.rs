@@ -10,8 +10,8 @@
 //! runs it — and it is written to `DIR/<table>/part-<chunk:06>.parquet` as soon as it finishes,
 //! so memory does not grow with the study. One writer thread beside the workers writes the parts
 //! and the manifest (the workers hand it at most one unit each in advance), so the files' fsyncs
-//! wait beside the computation rather than stalling a worker. The manifest lists finished chunks with their files'
-//! sizes and hashes; it is rewritten atomically after every chunk while it lists at most
+//! wait beside the computation rather than stalling a worker. The manifest lists finished chunks
+//! with their files' sizes and hashes; it is rewritten atomically after every chunk while it lists at most
 //! [`MANIFEST_EVERY_CHUNK`] chunks, then at most once per [`MANIFEST_INTERVAL`] (a crash loses at
 //! most that much bookkeeping: the chunks finished but not yet listed are recomputed by
 //! `--resume`), and at the end. The aggregated tables are computed
@@ -755,8 +755,10 @@ pub fn run_study(
     // parts and then the manifest: the files' fsyncs wait beside the computation, not in it.
     // At most `queue` computed units wait to be written, so memory stays bounded.
     let queue = opts.threads.unwrap_or_else(rayon::current_num_threads).max(1);
-    let (to_writer, written) = std::sync::mpsc::sync_channel::<(usize, Vec<GroupOutput>)>(queue);
-    let write = |written: std::sync::mpsc::Receiver<(usize, Vec<GroupOutput>)>| -> Result<()> {
+    // A computed unit: its index in `units` and its chunks' outputs.
+    type Computed = (usize, Vec<GroupOutput>);
+    let (to_writer, written) = std::sync::mpsc::sync_channel::<Computed>(queue);
+    let write = |written: std::sync::mpsc::Receiver<Computed>| -> Result<()> {
         for (u, outputs) in written {
             for (chunk, out) in units[u].iter().zip(outputs) {
                 // All part files first, then the manifest: it never lists a chunk whose files are
@@ -780,7 +782,7 @@ pub fn run_study(
         }
         Ok(())
     };
-    let work = |to_writer: std::sync::mpsc::SyncSender<(usize, Vec<GroupOutput>)>| -> Result<()> {
+    let work = |to_writer: std::sync::mpsc::SyncSender<Computed>| -> Result<()> {
         units.par_iter().enumerate().try_for_each(|(u, unit)| -> Result<()> {
             // After a cancel nothing new starts; the units in flight finish and are written.
             if opts.cancelled() {
